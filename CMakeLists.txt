@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because CMake's FindHDF5 needs it (BUILD-NOTES.md).
+project(riser VERSION 0.1.0 DESCRIPTION "LES-DSMC simulation service for CFB risers"
+        LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RISER_WITH_SERVICE "Build the protobuf/gRPC parts: case files, CLI, worker, server" ON)
+option(RISER_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(RISER_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(RISER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(RISER_WERROR "Treat warnings as errors" OFF)
+
+# Warnings as an interface target, linked PRIVATE so they never leak into consumers' flags.
+add_library(riser_warnings INTERFACE)
+target_compile_options(riser_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       $<$<BOOL:${RISER_WERROR}>:-Werror>)
+
+if(RISER_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP)
+find_package(SQLite3 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+
+add_subdirectory(solver)
+add_subdirectory(analysis)
+add_subdirectory(store)
+
+if(RISER_WITH_SERVICE)
+  find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
+  find_package(CLI11 CONFIG REQUIRED)
+  add_subdirectory(proto)
+  add_subdirectory(casespec)
+  add_subdirectory(client)
+endif()
+
+if(RISER_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(RISER_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,46 @@
+// Gas-particle drag, Eq. (13)-(16) of the seed paper: Dallavalle's single-sphere coefficient with
+// Di Felice's voidage correction.
+//
+// Departure from the printed text (Eq. 13): the paper prints the prefactor 1/16. With it a Table 1
+// particle would settle faster than Stokes' law allows although Dallavalle's C_d exceeds 24/Re, so
+// it is a misprint; the single-sphere drag is C_d (pi d^2 / 4) rho_g |w| w / 2, i.e. prefactor 1/8.
+//
+// Form of Di Felice's law used (Di Felice 1994, as in Xu & Yu 1997 and Hoomans et al. 1996): the
+// single-sphere drag is evaluated with the superficial slip eps_g (u - v), and multiplied by
+// eps_g^(-delta):
+//   f_d = (pi d^2 / 8) C_d0(Re_s) rho_g eps_g^2 |u - v| (u - v) eps_g^(-delta(Re_s)),
+//   Re_s = eps_g rho_g d |u - v| / mu_g.
+// This is the form Di Felice fitted his data with; at eps_g -> 1 it reduces exactly to the
+// single-sphere drag. The printed Eq. (13) omits eps_g^2 and Eq. (15) uses the interstitial slip;
+// in the dilute riser (eps_g > 0.95) the two differ by less than 10%.
+#pragma once
+
+#include <cmath>
+
+namespace riser::solver {
+
+// Eq. (14): Dallavalle's drag coefficient of a single sphere, C_d0 = (0.63 + 4.8 / sqrt(Re))^2.
+inline double DallavalleCd(double re) {
+  const double s = 0.63 + 4.8 / std::sqrt(re);
+  return s * s;
+}
+
+// Eq. (16): Di Felice's voidage exponent delta = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2).
+inline double DiFeliceExponent(double re) {
+  const double a = 1.5 - std::log10(re);
+  return 3.7 - 0.65 * std::exp(-0.5 * a * a);
+}
+
+// Stokes relaxation time of a particle, tau_p = rho_s d^2 / (18 mu) [s].
+inline double StokesRelaxationTime(double rho_s, double d, double mu) {
+  return rho_s * d * d / (18.0 * mu);
+}
+
+// Terminal settling speed [m/s] of a single sphere in still gas (eps_g = 1) under Eq. (12)-(14):
+// weight less buoyancy (pi/6) d^3 (rho_s - rho_g) g balances (pi d^2 / 8) C_d0 rho_g w^2. With
+// sqrt(C_d0) = 0.63 + 4.8 sqrt(mu / (rho_g d w)) the balance is a quadratic in s = sqrt(w):
+//   0.63 s^2 + 4.8 sqrt(mu / (rho_g d)) s - A = 0,   A = sqrt(8 m g' / (pi d^2 rho_g)),
+// solved here in closed form (no iteration).
+double TerminalVelocity(double rho_s, double rho_g, double d, double mu, double gravity);
+
+}  // namespace riser::solver

@@ -1,0 +1,22 @@
+# One GoogleTest executable per module; ctest runs every TEST as its own case.
+include(GoogleTest)
+
+# riser_add_test(<name> SOURCES <files...> LIBS <targets...>)
+function(riser_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main riser_warnings)
+  target_compile_definitions(${name} PRIVATE RISER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+riser_add_test(drag_test SOURCES drag_test.cpp LIBS riser_solver)
+riser_add_test(statistics_test SOURCES statistics_test.cpp LIBS riser_analysis)
+riser_add_test(sqlite_db_test SOURCES sqlite_db_test.cpp LIBS riser_store)
+
+if(RISER_WITH_SERVICE)
+  riser_add_test(casespec_test
+    SOURCES casespec_load_test.cpp casespec_validate_test.cpp casespec_derived_test.cpp
+    LIBS riser_casespec)
+endif()

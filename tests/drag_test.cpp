@@ -1,0 +1,49 @@
+#include "solver/drag_difelice.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace riser::solver {
+namespace {
+
+// Force balance residual at speed w: (pi/8) C_d0(Re) rho_g d^2 w^2 - (pi/6) d^3 (rho_s - rho_g) g.
+double NetForce(double w, double rho_s, double rho_g, double d, double mu, double g) {
+  const double re = rho_g * d * w / mu;
+  return std::numbers::pi / 8.0 * DallavalleCd(re) * rho_g * d * d * w * w -
+         std::numbers::pi / 6.0 * d * d * d * (rho_s - rho_g) * g;
+}
+
+TEST(Drag, TerminalVelocityBalancesWeightForTable1Particle) {
+  // Table 1: d = 0.1 mm, rho_s = 1700, rho_g = 1.2, mu = 1.5e-5. The closed-form root must zero the
+  // force balance; Re_t = rho_g d w / mu ~ 3.5 lies in Dallavalle's intermediate regime, so the speed
+  // is below Stokes' rho_s g d^2 / (18 mu) = 0.618 m/s.
+  const double w = TerminalVelocity(1700, 1.2, 1e-4, 1.5e-5, 9.81);
+  const double weight = std::numbers::pi / 6.0 * 1e-12 * (1700 - 1.2) * 9.81;
+  EXPECT_LT(std::abs(NetForce(w, 1700, 1.2, 1e-4, 1.5e-5, 9.81)), 1e-12 * weight);
+  EXPECT_LT(w, 1700 * 9.81 * 1e-8 / (18 * 1.5e-5));
+  EXPECT_GT(w, 0.3);
+}
+
+TEST(Drag, TerminalVelocityApproachesCreepingFlowLimit) {
+  // As Re -> 0, C_d0 -> 4.8^2 / Re = 23.04 / Re, so w -> (rho_s - rho_g) g d^2 / (17.28 mu), which is
+  // 18/17.28 = 1.0417 times Stokes' law. At d = 1 um Re ~ 1e-5 and the 0.63 term changes w by
+  // 2 * 0.63 / 4.8 * sqrt(Re) ~ 1e-3 relative.
+  const double d = 1e-6;
+  const double w = TerminalVelocity(1700, 1.2, d, 1.5e-5, 9.81);
+  const double creeping = (1700 - 1.2) * 9.81 * d * d / (17.28 * 1.5e-5);
+  EXPECT_NEAR(w / creeping, 1.0, 2e-3);
+}
+
+TEST(Drag, DallavalleAndDiFeliceValues) {
+  // Eq. (14) at Re = 1: (0.63 + 4.8)^2 = 29.4849. Eq. (16) at Re = 10^1.5: exponent at its minimum
+  // 3.7 - 0.65 = 3.05; far from it (Re = 1e-3 or 1e6) it tends to 3.7.
+  EXPECT_NEAR(DallavalleCd(1.0), 29.4849, 1e-12);
+  EXPECT_NEAR(DiFeliceExponent(std::pow(10.0, 1.5)), 3.05, 1e-12);
+  EXPECT_NEAR(DiFeliceExponent(1e-3), 3.7 - 0.65 * std::exp(-0.5 * 4.5 * 4.5), 1e-12);
+  EXPECT_NEAR(StokesRelaxationTime(1700, 1e-4, 1.5e-5), 1700 * 1e-8 / (18 * 1.5e-5), 1e-15);
+}
+
+}  // namespace
+}  // namespace riser::solver
