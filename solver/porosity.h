@@ -15,7 +15,7 @@
 namespace riser::solver {
 
 // 2 / sqrt(pi sqrt(3)) of Eq. (29).
-inline constexpr double kMonolayerTo3D = 0.85739244;
+inline constexpr double kMonolayerTo3D = 0.8573827581049918;
 
 // Eq. (29): 3D solids fraction from the 2D area fraction of the disks.
 inline double SolidsFraction3DFromArea(double area_fraction_2d) {

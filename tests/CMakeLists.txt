@@ -14,6 +14,9 @@ endfunction()
 riser_add_test(drag_test SOURCES drag_test.cpp LIBS riser_solver)
 riser_add_test(statistics_test SOURCES statistics_test.cpp LIBS riser_analysis)
 riser_add_test(sqlite_db_test SOURCES sqlite_db_test.cpp LIBS riser_store)
+include(${CMAKE_CURRENT_LIST_DIR}/gas.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/parcels.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/dsmc.cmake)
 
 if(RISER_WITH_SERVICE)
   riser_add_test(casespec_test
