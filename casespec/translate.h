@@ -1,0 +1,19 @@
+// The one translation from the protobuf case to the solver's plain struct: applies the documented
+// defaults (scene defaults for unset model switches, 0.63 packing, 9.81 gravity, default probes).
+// Call it on a validated case; it does not re-check ranges.
+#pragma once
+
+#include "riser/v1/case.pb.h"
+#include "solver/case_params.h"
+
+namespace riser::casespec {
+
+// Default C_v of Eq. (11) when gas.les_cv is 0 (see docs/gas.md for its source).
+inline constexpr double kDefaultLesCv = 0.05;
+
+solver::CaseParams ToSolverParams(const riser::v1::Case& c);
+
+// The model switches a scene uses when the case leaves them unset.
+solver::ModelSwitches SceneDefaultModels(riser::v1::Scene scene);
+
+}  // namespace riser::casespec

@@ -1,0 +1,30 @@
+// Validation of a riser.v1.Case: a range check on every field the scene uses and the cross-field
+// rules (sub-cells fit the grid, restitution in [0, 1], averaging before the end, probes inside the
+// domain, dt against the CFL estimate, inlet concentration below packing, ...). Every violation
+// names the field path, the value, the rule and why, e.g.
+//   particles.diameter_m = -0.0001: must be > 0 (a particle has a positive size)
+#pragma once
+
+#include <set>
+#include <string>
+#include <vector>
+
+#include "riser/v1/case.pb.h"
+
+namespace riser::casespec {
+
+struct Violation {
+  std::string rule_id;  // stable identifier of the rule, e.g. "particles.diameter_m.range"
+  std::string path;     // field path, e.g. "particles.diameter_m"
+  std::string value;    // the offending value as text
+  std::string rule;     // e.g. "must be > 0"
+  std::string why;      // the reason for the rule
+  std::string ToString() const;  // "path = value: rule (why)"
+};
+
+// All violations of the case (empty when valid). When evaluated is given, the ids of every rule
+// the validator checked for this case are added to it (tests use this to prove that every rule has
+// a failing example).
+std::vector<Violation> Validate(const riser::v1::Case& c, std::set<std::string>* evaluated = nullptr);
+
+}  // namespace riser::casespec

@@ -1,0 +1,95 @@
+#include <cstdio>
+#include <ostream>
+
+#include "casespec/case_file.h"
+#include "casespec/derived.h"
+#include "casespec/translate.h"
+#include "casespec/validate.h"
+#include "client/commands.h"
+
+namespace riser::client {
+namespace {
+
+const char* OnOff(bool b) { return b ? "on" : "off"; }
+
+const char* CollisionName(solver::CollisionScheme s) {
+  switch (s) {
+    case solver::CollisionScheme::kNone:
+      return "none";
+    case solver::CollisionScheme::kModifiedNanbu:
+      return "modified Nanbu";
+    case solver::CollisionScheme::kNtc:
+      return "NTC";
+  }
+  return "?";
+}
+
+std::string JsonEscape(const std::string& s) {
+  std::string o;
+  for (char ch : s) {
+    if (ch == '"' || ch == '\\') {
+      o += '\\';
+      o += ch;
+    } else if (static_cast<unsigned char>(ch) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", ch);
+      o += buf;
+    } else {
+      o += ch;
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+int RunValidate(const std::string& case_path, const std::vector<std::string>& overrides, bool json,
+                std::ostream& out, std::ostream& err) {
+  const auto read = casespec::ReadCaseWithOverrides(case_path, overrides);
+  if (!read.ok()) {
+    for (const auto& e : read.errors) err << e.ToString() << "\n";
+    err << case_path << ": " << read.errors.size() << " error(s) reading the case\n";
+    return kExitBadInput;
+  }
+  const auto violations = casespec::Validate(read.value);
+  if (json) {
+    out << "{\"case\": \"" << JsonEscape(case_path) << "\", \"valid\": "
+        << (violations.empty() ? "true" : "false") << ", \"errors\": [";
+    for (std::size_t k = 0; k < violations.size(); ++k) {
+      const auto& v = violations[k];
+      out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(v.rule_id) << "\", \"path\": \""
+          << JsonEscape(v.path) << "\", \"value\": \"" << JsonEscape(v.value)
+          << "\", \"message\": \"" << JsonEscape(v.ToString()) << "\"}";
+    }
+    out << "]}\n";
+    return violations.empty() ? kExitOk : kExitBadInput;
+  }
+  if (!violations.empty()) {
+    for (const auto& v : violations) err << case_path << ": " << v.ToString() << "\n";
+    err << case_path << ": " << violations.size() << " error(s); the case is not valid\n";
+    return kExitBadInput;
+  }
+  const auto params = casespec::ToSolverParams(read.value);
+  const auto& m = params.models;
+  out << case_path << ": valid " << riser::v1::Scene_Name(read.value.scene()) << " case '"
+      << params.name << "'\n";
+  out << "models: gas " << OnOff(m.gas_solve) << ", LES " << OnOff(m.les) << ", rotation "
+      << OnOff(m.rotation) << ", collisions " << CollisionName(m.collisions) << ", g0 "
+      << OnOff(m.radial_distribution) << ", two-way coupling " << OnOff(m.two_way_coupling)
+      << ", wall law "
+      << (m.wall_restitution == solver::WallRestitution::kImpactAngle ? "impact angle (Eq. 31)"
+                                                                      : "constant")
+      << ", drag integration "
+      << (m.drag_integration == solver::DragIntegration::kExponential ? "exponential"
+                                                                      : "explicit Euler")
+      << "\n";
+  if (!params.probes.empty()) {
+    out << "probes:";
+    for (const auto& pr : params.probes) out << " " << pr.name << "(" << pr.x_m << "," << pr.y_m << ")";
+    out << "\n";
+  }
+  out << casespec::FormatDerived(params, casespec::Derive(params));
+  return kExitOk;
+}
+
+}  // namespace riser::client
