@@ -22,4 +22,5 @@ if(RISER_WITH_SERVICE)
   riser_add_test(casespec_test
     SOURCES casespec_load_test.cpp casespec_validate_test.cpp casespec_derived_test.cpp
     LIBS riser_casespec)
+  riser_add_test(client_test SOURCES client_validate_test.cpp LIBS riser_client)
 endif()

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Builds riser and runs every test: a Release build, then the same suite under AddressSanitizer and
+# UndefinedBehaviorSanitizer (set RISER_SKIP_SANITIZE=1 to skip the second pass). Exits non-zero
+# on any failure.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bash "$root/deploy/install-deps.sh"
+
+echo "== Release build and tests"
+bash "$root/deploy/build.sh" "$root/build"
+(cd "$root/build" && ctest --output-on-failure -j"$(nproc)" --timeout 900)
+
+if [ "${RISER_SKIP_SANITIZE:-0}" != "1" ]; then
+  echo "== ASan + UBSan build and tests"
+  RISER_BUILD_TYPE=RelWithDebInfo bash "$root/deploy/build.sh" "$root/build-asan" \
+    -DRISER_SANITIZE=ON -DRISER_BUILD_BENCH=OFF
+  (cd "$root/build-asan" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+     ctest --output-on-failure -j"$(nproc)" --timeout 1800 -E "${RISER_SANITIZE_EXCLUDE:-^$}")
+fi
