@@ -27,7 +27,8 @@ SampleStats Summarize(std::span<const double> values) {
 double StudentT975(std::size_t dof) {
   if (dof == 0) throw std::invalid_argument("StudentT975: degrees of freedom must be >= 1");
   // Exact table for small dof (Abramowitz & Stegun, Table 26.10); beyond it the Cornish-Fisher
-  // expansion in 1/dof about the normal quantile 1.959964, accurate to better than 1e-5 at dof > 30.
+  // expansion in 1/dof about the normal quantile 1.959964, accurate to better than 1e-5 at dof
+  // > 30.
   static constexpr std::array<double, 30> kTable = {
       12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004,
       2.262157,  2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905,

@@ -10,8 +10,9 @@ namespace riser::analysis {
 struct SampleStats {
   std::size_t n = 0;
   double mean = 0;
-  double stddev = 0;     // sample standard deviation, divisor n - 1 (0 when n < 2)
-  double ci95_half = 0;  // half-width of the 95% CI of the mean, t_{0.975,n-1} s / sqrt(n); 0 if n < 2
+  double stddev = 0;  // sample standard deviation, divisor n - 1 (0 when n < 2)
+  double ci95_half =
+      0;  // half-width of the 95% CI of the mean, t_{0.975,n-1} s / sqrt(n); 0 if n < 2
   double ci95_low() const { return mean - ci95_half; }
   double ci95_high() const { return mean + ci95_half; }
 };

@@ -71,7 +71,8 @@ ReadResult ReadCaseFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     ReadResult r;
-    r.errors.push_back({path, 0, 0, "cannot open the case file (does it exist and is it readable?)"});
+    r.errors.push_back(
+        {path, 0, 0, "cannot open the case file (does it exist and is it readable?)"});
     return r;
   }
   std::ostringstream buf;
@@ -97,7 +98,8 @@ std::vector<ParseError> ApplyOverrideInPlace(riser::v1::Case& c, const std::stri
   std::size_t start = 0;
   while (true) {
     const std::size_t dot = path.find('.', start);
-    std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    std::string part =
+        path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     const int column = static_cast<int>(start) + 1;
     int index = -1;
     const auto bracket = part.find('[');
@@ -113,8 +115,8 @@ std::vector<ParseError> ApplyOverrideInPlace(riser::v1::Case& c, const std::stri
     const Descriptor* desc = msg->GetDescriptor();
     const FieldDescriptor* field = desc->FindFieldByName(part);
     if (field == nullptr) {
-      return fail(column, desc->full_name() + " has no field '" + part + "' (fields: " +
-                              FieldNames(desc) + ")");
+      return fail(column, desc->full_name() + " has no field '" + part +
+                              "' (fields: " + FieldNames(desc) + ")");
     }
     const Reflection* refl = msg->GetReflection();
     const bool last = dot == std::string::npos;

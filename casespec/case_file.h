@@ -37,7 +37,8 @@ std::vector<ParseError> ApplyOverride(riser::v1::Case& c, const std::string& ass
 
 // Reads a file and applies the overrides in order; stops adding override errors after the first
 // failed parse of the file (the overrides would have nothing to apply to).
-ReadResult ReadCaseWithOverrides(const std::string& path, const std::vector<std::string>& overrides);
+ReadResult ReadCaseWithOverrides(const std::string& path,
+                                 const std::vector<std::string>& overrides);
 
 // The canonical text form (TextFormat, fields in number order): the form that is hashed and stored.
 std::string CanonicalText(const riser::v1::Case& c);

@@ -38,11 +38,12 @@ Derived Derive(const sv::CaseParams& p) {
   if (p.mu_g > 0 && p.rho_g > 0) {
     d.gas_reynolds = p.rho_g * p.superficial_velocity * p.width_m / p.mu_g;
     if (has_grid) {
-      d.viscous_number = p.mu_g / p.rho_g * d.dt_s *
-                         (1.0 / (d.dx_m * d.dx_m) + 1.0 / (d.dy_m * d.dy_m));
+      d.viscous_number =
+          p.mu_g / p.rho_g * d.dt_s * (1.0 / (d.dx_m * d.dx_m) + 1.0 / (d.dy_m * d.dy_m));
     }
   }
-  if (p.temperature_k > 0) d.mach = p.superficial_velocity / std::sqrt(1.4 * 287.0 * p.temperature_k);
+  if (p.temperature_k > 0)
+    d.mach = p.superficial_velocity / std::sqrt(1.4 * 287.0 * p.temperature_k);
 
   if (p.scene == sv::Scene::kRiser && has_particles) {
     d.parcels_per_s = p.inflow_parcels_per_s;
@@ -83,12 +84,12 @@ Derived Derive(const sv::CaseParams& p) {
   } else if (p.scene == sv::Scene::kPeriodicBox && has_particles) {
     if (p.real_per_parcel > 0 && d.particle_mass_kg > 0) {
       // Parcels that fill the box at box_eps_s.
-      const double n_real =
-          p.depth_model == sv::DepthModel::kSlab
-              ? p.box_eps_s * p.width_m * p.height_m * p.depth_m /
-                    (std::numbers::pi / 6.0 * p.d_p * p.d_p * p.d_p)
-              : std::pow(p.box_eps_s / sv::kMonolayerTo3D, 2.0 / 3.0) * p.width_m * p.height_m /
-                    (0.25 * std::numbers::pi * p.d_p * p.d_p);
+      const double n_real = p.depth_model == sv::DepthModel::kSlab
+                                ? p.box_eps_s * p.width_m * p.height_m * p.depth_m /
+                                      (std::numbers::pi / 6.0 * p.d_p * p.d_p * p.d_p)
+                                : std::pow(p.box_eps_s / sv::kMonolayerTo3D, 2.0 / 3.0) *
+                                      p.width_m * p.height_m /
+                                      (0.25 * std::numbers::pi * p.d_p * p.d_p);
       d.parcels_in_domain = n_real / p.real_per_parcel;
     }
     // <|g|> = sqrt(pi theta) for an in-plane Maxwellian of component variance theta.
@@ -108,7 +109,8 @@ Derived Derive(const sv::CaseParams& p) {
     d.g0 = p.models.radial_distribution ? sv::RadialDistributionG0(d.collision_eps_s, p.eps_s_max)
                                         : 1.0;
     const double n = sv::NumberDensity(d.collision_eps_s, p.d_p);
-    d.collision_frequency_hz = n * std::numbers::pi * p.d_p * p.d_p * d.g0 * d.relative_velocity_m_s;
+    d.collision_frequency_hz =
+        n * std::numbers::pi * p.d_p * p.d_p * d.g0 * d.relative_velocity_m_s;
     d.max_collision_probability = d.collision_frequency_hz * d.dt_s;
   }
   return d;
@@ -116,7 +118,8 @@ Derived Derive(const sv::CaseParams& p) {
 
 namespace {
 
-void Line(std::string& out, const char* label, double value, const char* unit, const char* note = "") {
+void Line(std::string& out, const char* label, double value, const char* unit,
+          const char* note = "") {
   char buf[256];
   std::snprintf(buf, sizeof buf, "  %-40s %14.6g %-8s %s\n", label, value, unit, note);
   out += buf;

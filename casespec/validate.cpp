@@ -61,7 +61,8 @@ class Checker {
       if (evaluated_ && hi < kInf) evaluated_->insert(path + ".max");
       return false;
     }
-    if (hi < kInf) return Require(v <= hi, path + ".max", path, Num(v), "must be <= " + Num(hi), why);
+    if (hi < kInf)
+      return Require(v <= hi, path + ".max", path, Num(v), "must be <= " + Num(hi), why);
     return true;
   }
 
@@ -102,10 +103,10 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
   bool depth_ok = true;
   if (collides) {
     if (c.geometry().depth_model() == riser::v1::MONOLAYER) {
-      depth_ok = ck.Require(c.geometry().depth_m() == 0, "geometry.depth_m.unused",
-                            "geometry.depth_m", Num(c.geometry().depth_m()),
-                            "must be 0 (unset) with depth_model MONOLAYER",
-                            "the monolayer reading takes the depth from the particle diameter");
+      depth_ok =
+          ck.Require(c.geometry().depth_m() == 0, "geometry.depth_m.unused", "geometry.depth_m",
+                     Num(c.geometry().depth_m()), "must be 0 (unset) with depth_model MONOLAYER",
+                     "the monolayer reading takes the depth from the particle diameter");
     } else {
       depth_ok = ck.Range("geometry.depth_m", c.geometry().depth_m(), 0, true, 10,
                           "the slab depth turns parcel counts into 3D volume fractions");
@@ -142,12 +143,12 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
     if (riser || single) {
       ck.Range("particles.wall_restitution", c.particles().wall_restitution(), 0, false, 1,
                "a restitution coefficient lies in [0, 1]");
-      ck.Range("particles.wall_tangential_restitution",
-               c.particles().wall_tangential_restitution(), 0, false, 1,
-               "a restitution coefficient lies in [0, 1]");
+      ck.Range("particles.wall_tangential_restitution", c.particles().wall_tangential_restitution(),
+               0, false, 1, "a restitution coefficient lies in [0, 1]");
     }
-    part_ok &= ck.Range("particles.max_packing", c.particles().max_packing(), 0, false, 0.7405,
-                        "0 selects 0.63; no packing of equal spheres exceeds pi/(3 sqrt 2) = 0.7405");
+    part_ok &=
+        ck.Range("particles.max_packing", c.particles().max_packing(), 0, false, 0.7405,
+                 "0 selects 0.63; no packing of equal spheres exceeds pi/(3 sqrt 2) = 0.7405");
   }
 
   // Gas.
@@ -161,8 +162,7 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
              "an absolute temperature is positive");
     ck.Range("gas.les_cv", c.gas().les_cv(), 0, false, 1,
              "0 selects the documented default; C_v of Eq. (11) is a small positive constant");
-    ck.Range("gas.gravity_m_s2", c.gas().gravity_m_s2(), 0, false, 100,
-             "0 selects 9.81 m/s2");
+    ck.Range("gas.gravity_m_s2", c.gas().gravity_m_s2(), 0, false, 100, "0 selects 9.81 m/s2");
     if (riser || channel) {
       gas_ok &= ck.Range("gas.superficial_velocity_m_s", c.gas().superficial_velocity_m_s(), 0,
                          true, 100, "the gas must flow up through the inlet; 100 m/s is past CFB");
@@ -201,12 +201,14 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
       const double d = c.particles().diameter_m();
       const double sx = c.geometry().width_m() / c.grid().nx() / c.grid().subcells_x();
       const double sy = c.geometry().height_m() / c.grid().ny() / c.grid().subcells_y();
-      ck.Require(sx >= d, "grid.subcells_x.fit", "grid.subcells_x", Num(c.grid().subcells_x()),
-                 "sub-cell width dx/subcells_x = " + Num(sx) + " m must be >= the diameter " + Num(d),
-                 "a sub-cell narrower than a particle cannot hold a collision pair");
-      ck.Require(sy >= d, "grid.subcells_y.fit", "grid.subcells_y", Num(c.grid().subcells_y()),
-                 "sub-cell height dy/subcells_y = " + Num(sy) + " m must be >= the diameter " + Num(d),
-                 "a sub-cell narrower than a particle cannot hold a collision pair");
+      ck.Require(
+          sx >= d, "grid.subcells_x.fit", "grid.subcells_x", Num(c.grid().subcells_x()),
+          "sub-cell width dx/subcells_x = " + Num(sx) + " m must be >= the diameter " + Num(d),
+          "a sub-cell narrower than a particle cannot hold a collision pair");
+      ck.Require(
+          sy >= d, "grid.subcells_y.fit", "grid.subcells_y", Num(c.grid().subcells_y()),
+          "sub-cell height dy/subcells_y = " + Num(sy) + " m must be >= the diameter " + Num(d),
+          "a sub-cell narrower than a particle cannot hold a collision pair");
     }
   }
 
@@ -222,8 +224,8 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
     parcels_ok &= ck.Range("parcels.inlet_velocity_m_s", c.parcels().inlet_velocity_m_s(), 0, true,
                            100, "parcels enter upward through the bottom");
     if (parcels_ok) {
-      ck.Require(p.inflow_parcels_per_s <= 1e8, "parcels.inflow_rate.parcels", "parcels.inflow_rate",
-                 Num(c.parcels().inflow_rate()),
+      ck.Require(p.inflow_parcels_per_s <= 1e8, "parcels.inflow_rate.parcels",
+                 "parcels.inflow_rate", Num(c.parcels().inflow_rate()),
                  "must give <= 1e8 parcels/s (here " + Num(p.inflow_parcels_per_s) + ")",
                  "each parcel costs memory and time; raise real_per_parcel instead");
     }
@@ -257,7 +259,8 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
 
   // Time.
   const auto& t = c.time();
-  bool time_ok = ck.Range("time.end_s", t.end_s(), 0, true, 1e5, "the run must advance; 1e5 s bounds");
+  bool time_ok =
+      ck.Range("time.end_s", t.end_s(), 0, true, 1e5, "the run must advance; 1e5 s bounds");
   bool dt_ok = ck.Require(t.step_case() != riser::v1::Time::STEP_NOT_SET, "time.step.set",
                           "time.step", "unset", "must set time.fixed_dt_s or time.adaptive",
                           "the solver needs a time step rule");
@@ -297,10 +300,10 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
   if (box) {
     box_ok = ck.Range("box.eps_s", c.box().eps_s(), 0, true, kInf, "the box must hold solids");
     if (box_ok && part_ok) {
-      box_ok = ck.Require(c.box().eps_s() < p.eps_s_max, "box.eps_s.packing", "box.eps_s",
-                          Num(c.box().eps_s()),
-                          "must be below the packing limit " + Num(p.eps_s_max),
-                          "g0 of Eq. (3) diverges at packing");
+      box_ok =
+          ck.Require(c.box().eps_s() < p.eps_s_max, "box.eps_s.packing", "box.eps_s",
+                     Num(c.box().eps_s()), "must be below the packing limit " + Num(p.eps_s_max),
+                     "g0 of Eq. (3) diverges at packing");
     }
     box_ok &= ck.Range("box.granular_temperature_m2_s2", c.box().granular_temperature_m2_s2(), 0,
                        true, 1e4, "the particles must move for collisions to happen");
@@ -327,14 +330,15 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
                      ", which must be below the packing limit " + Num(p.eps_s_max),
                  "Gs / (rho_s v_in) above packing cannot enter; lower the rate or the weight, "
                  "or raise the inlet velocity or the depth");
-      ck.Require(d.parcels_in_domain <= 5e7, "parcels.capacity", "parcels.inflow_rate",
-                 Num(c.parcels().inflow_rate()),
-                 "gives about " + Num(d.parcels_in_domain) + " parcels in the riser; must be <= 5e7",
-                 "5e7 parcels fill several GB; raise real_per_parcel");
+      ck.Require(
+          d.parcels_in_domain <= 5e7, "parcels.capacity", "parcels.inflow_rate",
+          Num(c.parcels().inflow_rate()),
+          "gives about " + Num(d.parcels_in_domain) + " parcels in the riser; must be <= 5e7",
+          "5e7 parcels fill several GB; raise real_per_parcel");
     }
     if (box && box_ok) {
-      ck.Require(d.parcels_in_domain >= 2 && d.parcels_in_domain <= 5e7, "box.parcels",
-                 "box.eps_s", Num(c.box().eps_s()),
+      ck.Require(d.parcels_in_domain >= 2 && d.parcels_in_domain <= 5e7, "box.parcels", "box.eps_s",
+                 Num(c.box().eps_s()),
                  "gives " + Num(d.parcels_in_domain) + " parcels; must be in [2, 5e7]",
                  "collisions need two parcels; memory bounds the count; change real_per_parcel");
     }

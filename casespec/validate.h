@@ -14,17 +14,18 @@
 namespace riser::casespec {
 
 struct Violation {
-  std::string rule_id;  // stable identifier of the rule, e.g. "particles.diameter_m.range"
-  std::string path;     // field path, e.g. "particles.diameter_m"
-  std::string value;    // the offending value as text
-  std::string rule;     // e.g. "must be > 0"
-  std::string why;      // the reason for the rule
+  std::string rule_id;           // stable identifier of the rule, e.g. "particles.diameter_m.range"
+  std::string path;              // field path, e.g. "particles.diameter_m"
+  std::string value;             // the offending value as text
+  std::string rule;              // e.g. "must be > 0"
+  std::string why;               // the reason for the rule
   std::string ToString() const;  // "path = value: rule (why)"
 };
 
 // All violations of the case (empty when valid). When evaluated is given, the ids of every rule
 // the validator checked for this case are added to it (tests use this to prove that every rule has
 // a failing example).
-std::vector<Violation> Validate(const riser::v1::Case& c, std::set<std::string>* evaluated = nullptr);
+std::vector<Violation> Validate(const riser::v1::Case& c,
+                                std::set<std::string>* evaluated = nullptr);
 
 }  // namespace riser::casespec

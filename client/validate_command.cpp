@@ -53,8 +53,8 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
   }
   const auto violations = casespec::Validate(read.value);
   if (json) {
-    out << "{\"case\": \"" << JsonEscape(case_path) << "\", \"valid\": "
-        << (violations.empty() ? "true" : "false") << ", \"errors\": [";
+    out << "{\"case\": \"" << JsonEscape(case_path)
+        << "\", \"valid\": " << (violations.empty() ? "true" : "false") << ", \"errors\": [";
     for (std::size_t k = 0; k < violations.size(); ++k) {
       const auto& v = violations[k];
       out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(v.rule_id) << "\", \"path\": \""
@@ -85,7 +85,8 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
       << "\n";
   if (!params.probes.empty()) {
     out << "probes:";
-    for (const auto& pr : params.probes) out << " " << pr.name << "(" << pr.x_m << "," << pr.y_m << ")";
+    for (const auto& pr : params.probes)
+      out << " " << pr.name << "(" << pr.x_m << "," << pr.y_m << ")";
     out << "\n";
   }
   out << casespec::FormatDerived(params, casespec::Derive(params));

@@ -27,9 +27,9 @@ struct Probe {
 };
 
 struct ModelSwitches {
-  bool gas_solve = true;            // solve Eq. (6)-(9); off: gas frozen (still or uniform)
-  bool les = true;                  // Eq. (11) subgrid viscosity
-  bool rotation = true;             // Eq. (17) and the rotation terms of Eq. (20)-(21)
+  bool gas_solve = true;  // solve Eq. (6)-(9); off: gas frozen (still or uniform)
+  bool les = true;        // Eq. (11) subgrid viscosity
+  bool rotation = true;   // Eq. (17) and the rotation terms of Eq. (20)-(21)
   CollisionScheme collisions = CollisionScheme::kModifiedNanbu;
   bool radial_distribution = true;  // g0 of Eq. (3); off: g0 = 1
   bool two_way_coupling = true;     // S_p-g of Eq. (10) acts on the gas
@@ -46,41 +46,41 @@ struct CaseParams {
   double width_m = 0;   // riser width (x) [m]
   double height_m = 0;  // riser height (y) [m]
   DepthModel depth_model = DepthModel::kSlab;
-  double depth_m = 0;   // slab depth [m] (kSlab); the particle diameter for kMonolayer
+  double depth_m = 0;  // slab depth [m] (kSlab); the particle diameter for kMonolayer
   int nx = 0;
   int ny = 0;
-  int subcells_x = 1;   // collision sub-cells per cell in x
-  int subcells_y = 1;   // collision sub-cells per cell in y
+  int subcells_x = 1;  // collision sub-cells per cell in x
+  int subcells_y = 1;  // collision sub-cells per cell in y
 
   // Gas.
-  double rho_g = 0;               // density [kg/m^3]
-  double mu_g = 0;                // laminar viscosity [Pa s]
-  double superficial_velocity = 0;// U_g [m/s]
-  double outlet_pressure_pa = 0;  // [Pa]
-  double temperature_k = 0;       // [K]
-  double les_cv = 0;              // C_v of Eq. (11) [-]
-  double gravity = 9.81;          // [m/s^2], acts in -y
+  double rho_g = 0;                 // density [kg/m^3]
+  double mu_g = 0;                  // laminar viscosity [Pa s]
+  double superficial_velocity = 0;  // U_g [m/s]
+  double outlet_pressure_pa = 0;    // [Pa]
+  double temperature_k = 0;         // [K]
+  double les_cv = 0;                // C_v of Eq. (11) [-]
+  double gravity = 9.81;            // [m/s^2], acts in -y
 
   // Particles.
-  double d_p = 0;                 // diameter [m]
-  double rho_s = 0;               // density [kg/m^3]
-  double e_pp = 0;                // particle-particle normal restitution [-]
-  double e_pw = 0;                // particle-wall normal restitution (constant law) [-]
-  double e_pw_t = 0;              // particle-wall tangential restitution (constant law) [-]
-  double beta0 = 0;               // tangential restitution of the three-parameter model [-]
-  double mu_f = 0;                // friction coefficient [-]
-  double eps_s_max = 0.63;        // maximum packing, Eq. (3) [-]
+  double d_p = 0;           // diameter [m]
+  double rho_s = 0;         // density [kg/m^3]
+  double e_pp = 0;          // particle-particle normal restitution [-]
+  double e_pw = 0;          // particle-wall normal restitution (constant law) [-]
+  double e_pw_t = 0;        // particle-wall tangential restitution (constant law) [-]
+  double beta0 = 0;         // tangential restitution of the three-parameter model [-]
+  double mu_f = 0;          // friction coefficient [-]
+  double eps_s_max = 0.63;  // maximum packing, Eq. (3) [-]
 
   // Parcels.
-  double real_per_parcel = 1;     // real particles represented by one parcel
-  double inflow_parcels_per_s = 0;// parcels injected per second (after resolving InflowCounts)
-  double inlet_velocity = 0;      // vertical velocity of injected parcels [m/s]
+  double real_per_parcel = 1;       // real particles represented by one parcel
+  double inflow_parcels_per_s = 0;  // parcels injected per second (after resolving InflowCounts)
+  double inlet_velocity = 0;        // vertical velocity of injected parcels [m/s]
 
   // Time.
   double end_time_s = 0;
   bool adaptive_dt = true;
-  double fixed_dt_s = 0;          // used when !adaptive_dt
-  double cfl = 0.5;               // target convective CFL number (adaptive)
+  double fixed_dt_s = 0;  // used when !adaptive_dt
+  double cfl = 0.5;       // target convective CFL number (adaptive)
   double dt_min_s = 0;
   double dt_max_s = 0;
   double sample_rate_hz = 0;
@@ -89,15 +89,15 @@ struct CaseParams {
   std::vector<Probe> probes;
 
   // Output.
-  double snapshot_interval_s = 0; // 0: no snapshots
+  double snapshot_interval_s = 0;  // 0: no snapshots
   int tracked_parcels = 0;
 
   // Scene initial states.
-  double box_eps_s = 0;           // periodic box: solids fraction [-]
-  double box_theta = 0;           // periodic box: initial granular temperature [m^2/s^2]
-  double release_x_m = 0;         // single parcel: start position
+  double box_eps_s = 0;    // periodic box: solids fraction [-]
+  double box_theta = 0;    // periodic box: initial granular temperature [m^2/s^2]
+  double release_x_m = 0;  // single parcel: start position
   double release_y_m = 0;
-  double release_u = 0;           // single parcel: start velocity [m/s]
+  double release_u = 0;  // single parcel: start velocity [m/s]
   double release_v = 0;
 
   ModelSwitches models;

@@ -11,7 +11,8 @@ namespace riser::solver {
 
 struct GasFields {
   Grid grid;
-  // x-face velocity [m/s]: face (i, j) at x = i dx, y = (j + 1/2) dy, i in [0, nx], index j (nx+1) + i.
+  // x-face velocity [m/s]: face (i, j) at x = i dx, y = (j + 1/2) dy, i in [0, nx], index j (nx+1)
+  // + i.
   std::vector<double> u;
   // y-face velocity [m/s]: face (i, j) at x = (i + 1/2) dx, y = j dy, j in [0, ny], index j nx + i.
   std::vector<double> v;

@@ -7,14 +7,14 @@
 namespace riser::solver {
 
 struct Grid {
-  int nx = 0;           // cells across the width (x)
-  int ny = 0;           // cells along the height (y)
-  double width_m = 0;   // domain extent in x [m]
-  double height_m = 0;  // domain extent in y [m]
+  int nx = 0;               // cells across the width (x)
+  int ny = 0;               // cells along the height (y)
+  double width_m = 0;       // domain extent in x [m]
+  double height_m = 0;      // domain extent in y [m]
   bool periodic_x = false;  // true for the periodic box scene
   bool periodic_y = false;  // true for the periodic box scene
 
-  double dx() const { return width_m / nx; }  // cell width [m]
+  double dx() const { return width_m / nx; }   // cell width [m]
   double dy() const { return height_m / ny; }  // cell height [m]
   std::size_t cells() const { return static_cast<std::size_t>(nx) * ny; }
   std::size_t cell(int i, int j) const {  // row-major index of cell (i, j)

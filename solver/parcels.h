@@ -11,11 +11,11 @@
 namespace riser::solver {
 
 struct Parcels {
-  std::vector<double> x;      // lateral position [m], 0 <= x <= width
-  std::vector<double> y;      // height [m], 0 <= y <= height
-  std::vector<double> u;      // lateral velocity [m/s]
-  std::vector<double> v;      // vertical velocity [m/s]
-  std::vector<double> omega;  // angular velocity about the normal to the plane [rad/s]
+  std::vector<double> x;          // lateral position [m], 0 <= x <= width
+  std::vector<double> y;          // height [m], 0 <= y <= height
+  std::vector<double> u;          // lateral velocity [m/s]
+  std::vector<double> v;          // vertical velocity [m/s]
+  std::vector<double> omega;      // angular velocity about the normal to the plane [rad/s]
   std::vector<std::uint64_t> id;  // unique, never reused within a run; keys the random streams
 
   std::size_t size() const { return x.size(); }
@@ -38,7 +38,8 @@ struct Parcels {
     id.push_back(pid);
   }
 
-  // Removes parcel k by moving the last parcel into its slot (O(1); order changes deterministically).
+  // Removes parcel k by moving the last parcel into its slot (O(1); order changes
+  // deterministically).
   void swap_remove(std::size_t k) {
     const std::size_t last = size() - 1;
     if (k != last) {

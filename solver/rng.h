@@ -12,12 +12,12 @@ namespace riser::solver {
 
 // Distinct streams so that no two sub-models ever share random numbers.
 enum class RngPurpose : std::uint64_t {
-  kInflow = 1,           // inflow positions of new parcels
-  kCollisionPartner = 2, // Nanbu / NTC partner selection
-  kCollisionNormal = 3,  // impact parameter of a collision
-  kInitialState = 4,     // initial positions and Maxwellian velocities (box scene)
-  kNtcSelection = 5,     // NTC candidate pairs per sub-cell
-  kTracking = 6,         // choice of tracked parcels
+  kInflow = 1,            // inflow positions of new parcels
+  kCollisionPartner = 2,  // Nanbu / NTC partner selection
+  kCollisionNormal = 3,   // impact parameter of a collision
+  kInitialState = 4,      // initial positions and Maxwellian velocities (box scene)
+  kNtcSelection = 5,      // NTC candidate pairs per sub-cell
+  kTracking = 6,          // choice of tracked parcels
 };
 
 // Four uniform 64-bit words for (seed, purpose, step, id, draw).

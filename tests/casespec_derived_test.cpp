@@ -26,7 +26,8 @@ TEST(DerivedQuantities, Table1SlabReadingGivesPaperSolidsFlux) {
   EXPECT_NEAR(d.solids_flux_kg_m2_s, 50.0066, 1e-3);
   EXPECT_NEAR(d.inlet_eps_s, 50.0066 / 1700.0, 1e-6);
   // Dilute estimate: transport velocity 4.9 - 0.41812 = 4.48188 m/s; residence 1 / 4.48188 =
-  // 0.22312 s; 1e6 x 0.22312 = 2.2312e5 parcels; mean eps_s = 50.0066 / (1700 x 4.48188) = 0.006563.
+  // 0.22312 s; 1e6 x 0.22312 = 2.2312e5 parcels; mean eps_s = 50.0066 / (1700 x 4.48188) =
+  // 0.006563.
   EXPECT_NEAR(d.terminal_velocity_m_s, 0.41812, 1e-5);
   EXPECT_NEAR(d.parcels_in_domain, 2.2312e5, 10);
   EXPECT_NEAR(d.mean_eps_s, 0.006563, 1e-5);

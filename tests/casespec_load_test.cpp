@@ -106,13 +106,13 @@ TEST(CaseOverride, BadValueGivesColumnAndLeavesCaseUntouched) {
 
 TEST(CaseOverride, MalformedAssignmentsAreRejected) {
   auto c = LoadExample("riser_table1");
-  EXPECT_FALSE(ApplyOverride(c, "gas.density_kg_m3").empty());         // no '='
-  EXPECT_FALSE(ApplyOverride(c, "=3").empty());                        // no path
-  EXPECT_FALSE(ApplyOverride(c, "gas=3").empty());                     // a message, not a scalar
-  EXPECT_FALSE(ApplyOverride(c, "gas.density_kg_m3.x=3").empty());     // scalar has no fields
-  EXPECT_FALSE(ApplyOverride(c, "probes.x_m=3").empty());              // repeated needs an index
-  EXPECT_FALSE(ApplyOverride(c, "gas[0].density_kg_m3=3").empty());    // not repeated
-  EXPECT_FALSE(ApplyOverride(c, "probes[x].x_m=3").empty());           // bad index
+  EXPECT_FALSE(ApplyOverride(c, "gas.density_kg_m3").empty());       // no '='
+  EXPECT_FALSE(ApplyOverride(c, "=3").empty());                      // no path
+  EXPECT_FALSE(ApplyOverride(c, "gas=3").empty());                   // a message, not a scalar
+  EXPECT_FALSE(ApplyOverride(c, "gas.density_kg_m3.x=3").empty());   // scalar has no fields
+  EXPECT_FALSE(ApplyOverride(c, "probes.x_m=3").empty());            // repeated needs an index
+  EXPECT_FALSE(ApplyOverride(c, "gas[0].density_kg_m3=3").empty());  // not repeated
+  EXPECT_FALSE(ApplyOverride(c, "probes[x].x_m=3").empty());         // bad index
 }
 
 TEST(CaseFile, OverridesOnTopOfAFileApplyInOrder) {

@@ -3,8 +3,8 @@
 
 #include <sstream>
 
-#include "client/commands.h"
 #include "casespec_test_util.h"
+#include "client/commands.h"
 
 namespace riser::client {
 namespace {
@@ -23,10 +23,10 @@ TEST(RiserValidate, ValidCasePrintsModelsAndDerivedQuantities) {
 
 TEST(RiserValidate, InvalidCaseListsEveryErrorAndExits2) {
   std::ostringstream out, err;
-  EXPECT_EQ(RunValidate(CasePath("riser_table1"),
-                        {"particles.diameter_m=-0.0001", "particles.restitution=2"}, false, out,
-                        err),
-            kExitBadInput);
+  EXPECT_EQ(
+      RunValidate(CasePath("riser_table1"),
+                  {"particles.diameter_m=-0.0001", "particles.restitution=2"}, false, out, err),
+      kExitBadInput);
   EXPECT_NE(err.str().find("particles.diameter_m = -0.0001: must be > 0"), std::string::npos)
       << err.str();
   EXPECT_NE(err.str().find("particles.restitution = 2: must be <= 1"), std::string::npos);

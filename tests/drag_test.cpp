@@ -17,8 +17,8 @@ double NetForce(double w, double rho_s, double rho_g, double d, double mu, doubl
 
 TEST(Drag, TerminalVelocityBalancesWeightForTable1Particle) {
   // Table 1: d = 0.1 mm, rho_s = 1700, rho_g = 1.2, mu = 1.5e-5. The closed-form root must zero the
-  // force balance; Re_t = rho_g d w / mu ~ 3.5 lies in Dallavalle's intermediate regime, so the speed
-  // is below Stokes' rho_s g d^2 / (18 mu) = 0.618 m/s.
+  // force balance; Re_t = rho_g d w / mu ~ 3.5 lies in Dallavalle's intermediate regime, so the
+  // speed is below Stokes' rho_s g d^2 / (18 mu) = 0.618 m/s.
   const double w = TerminalVelocity(1700, 1.2, 1e-4, 1.5e-5, 9.81);
   const double weight = std::numbers::pi / 6.0 * 1e-12 * (1700 - 1.2) * 9.81;
   EXPECT_LT(std::abs(NetForce(w, 1700, 1.2, 1e-4, 1.5e-5, 9.81)), 1e-12 * weight);
@@ -27,9 +27,9 @@ TEST(Drag, TerminalVelocityBalancesWeightForTable1Particle) {
 }
 
 TEST(Drag, TerminalVelocityApproachesCreepingFlowLimit) {
-  // As Re -> 0, C_d0 -> 4.8^2 / Re = 23.04 / Re, so w -> (rho_s - rho_g) g d^2 / (17.28 mu), which is
-  // 18/17.28 = 1.0417 times Stokes' law. At d = 1 um Re ~ 1e-5 and the 0.63 term changes w by
-  // 2 * 0.63 / 4.8 * sqrt(Re) ~ 1e-3 relative.
+  // As Re -> 0, C_d0 -> 4.8^2 / Re = 23.04 / Re, so w -> (rho_s - rho_g) g d^2 / (17.28 mu), which
+  // is 18/17.28 = 1.0417 times Stokes' law. At d = 1 um Re ~ 1e-5 and the 0.63 term changes w by 2
+  // * 0.63 / 4.8 * sqrt(Re) ~ 1e-3 relative.
   const double d = 1e-6;
   const double w = TerminalVelocity(1700, 1.2, d, 1.5e-5, 9.81);
   const double creeping = (1700 - 1.2) * 9.81 * d * d / (17.28 * 1.5e-5);
