@@ -17,6 +17,7 @@ riser_add_test(sqlite_db_test SOURCES sqlite_db_test.cpp LIBS riser_store)
 include(${CMAKE_CURRENT_LIST_DIR}/gas.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/parcels.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/dsmc.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/analysis.cmake)
 
 if(RISER_WITH_SERVICE)
   riser_add_test(casespec_test
