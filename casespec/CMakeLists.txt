@@ -6,4 +6,4 @@ add_library(riser_casespec
   validate.cpp
 )
 target_include_directories(riser_casespec PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(riser_casespec PUBLIC riser_proto riser_solver PRIVATE riser_warnings)
+target_link_libraries(riser_casespec PUBLIC riser_proto riser_solver PRIVATE OpenSSL::Crypto riser_warnings)

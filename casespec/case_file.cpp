@@ -7,6 +7,7 @@
 #include <cctype>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 namespace riser::casespec {
 namespace {
@@ -199,6 +200,28 @@ std::string CanonicalText(const riser::v1::Case& c) {
   google::protobuf::TextFormat::Printer printer;
   printer.PrintToString(c, &out);
   return out;
+}
+
+}  // namespace riser::casespec
+
+#include <openssl/evp.h>
+
+namespace riser::casespec {
+
+std::string CaseSha256(const riser::v1::Case& c) {
+  const std::string text = CanonicalText(c);
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (EVP_Digest(text.data(), text.size(), digest, &len, EVP_sha256(), nullptr) != 1) {
+    throw std::runtime_error("SHA-256 of the case failed");
+  }
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string hex;
+  for (unsigned int k = 0; k < len; ++k) {
+    hex += kHex[digest[k] >> 4];
+    hex += kHex[digest[k] & 15];
+  }
+  return hex;
 }
 
 }  // namespace riser::casespec

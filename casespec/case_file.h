@@ -44,3 +44,11 @@ ReadResult ReadCaseWithOverrides(const std::string& path,
 std::string CanonicalText(const riser::v1::Case& c);
 
 }  // namespace riser::casespec
+
+namespace riser::casespec {
+
+// SHA-256 of CanonicalText(c), as 64 lower-case hex digits: the identity of a case in the store
+// and in result files (the same case text always hashes the same, whatever its formatting).
+std::string CaseSha256(const riser::v1::Case& c);
+
+}  // namespace riser::casespec

@@ -132,3 +132,31 @@ TEST(CaseFile, CanonicalTextRoundTrips) {
 
 }  // namespace
 }  // namespace riser::casespec
+
+namespace riser::casespec {
+namespace {
+
+TEST(CaseFile, HashIdentifiesTheCaseNotItsFormatting) {
+  // SHA-256 of the canonical text: reformatting (comments, spacing, field order) keeps the hash,
+  // changing a value changes it.
+  const auto a = ParseCaseText("name: \"x\" seed: 3", "a");
+  const auto b = ParseCaseText("# comment\nseed: 3\n\nname:   \"x\"", "b");
+  const auto c = ParseCaseText("name: \"x\" seed: 4", "c");
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  EXPECT_EQ(CaseSha256(a.value), CaseSha256(b.value));
+  EXPECT_NE(CaseSha256(a.value), CaseSha256(c.value));
+  EXPECT_EQ(CaseSha256(a.value).size(), 64u);
+}
+
+TEST(CaseFile, HashMatchesSha256OfTheCanonicalText) {
+  // The canonical text of {name: "abc"} is the 12 bytes `name: "abc"\n`; its SHA-256, computed
+  // independently with `printf 'name: "abc"\n' | sha256sum`, is below.
+  const auto r = ParseCaseText("name: \"abc\"", "x");
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(CanonicalText(r.value), "name: \"abc\"\n");
+  EXPECT_EQ(CaseSha256(r.value),
+            "473c9a0b69a302b56de63eba94ac438aa55308249573fadd0c0ff42da8f03184");
+}
+
+}  // namespace
+}  // namespace riser::casespec
