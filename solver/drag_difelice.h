@@ -31,6 +31,32 @@ inline double DiFeliceExponent(double re) {
   return 3.7 - 0.65 * std::exp(-0.5 * a * a);
 }
 
+// Eq. (13)-(16) written as a linear drag law f_d = K (u_g - v) on one real particle: returns the
+// drag coefficient K [kg/s] of the Di Felice form above for the slip speed |u_g - v| [m/s] and the
+// local void fraction eps_g. C_d0 |w| is evaluated as (0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g d)))^2,
+// identical to Eq. (14) times |w| but finite at zero slip, where K tends to the creeping-flow value
+// (pi/8) 23.04 d mu eps_g^(1 - 3.7) (2.88 pi d mu at eps_g = 1, i.e. 0.96 of Stokes' 3 pi d mu).
+// log_eps_g = ln(eps_g) is passed in so that a caller evaluating K several times at one eps_g
+// computes it once.
+inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double eps_g,
+                                      double log_eps_g, double slip_speed) {
+  constexpr double kPiOver8 = 0.39269908169872415481;
+  const double s = 0.63 * std::sqrt(slip_speed) + 4.8 * std::sqrt(mu / (eps_g * rho_g * d));
+  double voidage = 1.0;  // eps_g^2 (superficial slip squared) times eps_g^(-delta)
+  if (eps_g != 1.0) {
+    const double re_s = eps_g * rho_g * d * slip_speed / mu;
+    // Eq. (16) tends to 3.7 as Re -> 0 (the Gaussian in log10 Re vanishes); avoid log10(0).
+    const double delta = re_s > 1e-300 ? DiFeliceExponent(re_s) : 3.7;
+    voidage = std::exp((2.0 - delta) * log_eps_g);
+  }
+  return kPiOver8 * d * d * rho_g * s * s * voidage;
+}
+
+inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double eps_g,
+                                      double slip_speed) {
+  return DiFeliceDragCoefficient(d, rho_g, mu, eps_g, std::log(eps_g), slip_speed);
+}
+
 // Stokes relaxation time of a particle, tau_p = rho_s d^2 / (18 mu) [s].
 inline double StokesRelaxationTime(double rho_s, double d, double mu) {
   return rho_s * d * d / (18.0 * mu);

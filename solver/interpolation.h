@@ -1,0 +1,157 @@
+// Grid mapping, Eq. (27) of the seed paper: area weighting between a parcel and the four lattice
+// nodes around it, for gathering gas quantities to parcels and for scattering parcel quantities
+// back to the grid.
+//
+// Eq. (27) with l_x, l_y the parcel's offsets from node (i, j) is the bilinear rule
+//   Q = [(dx - l_x)(dy - l_y) Q_ij + l_x (dy - l_y) Q_i+1,j + l_x l_y Q_i+1,j+1
+//        + (dx - l_x) l_y Q_i,j+1] / (dx dy)
+// (the printed a_{i,jj} and a_{ii,jj} are swapped relative to this reading; the weights of the
+// node diagonally opposite to the parcel's corner must be the smallest). A lattice is a set of
+// nodes at x = (k + offset) h, k = 0..n-1, per axis. The staggered fields live on three lattices:
+//   x-faces (u, dp/dx):   x offset 0,   nx + 1 nodes;  y offset 1/2, ny nodes
+//   y-faces (v, dp/dy):   x offset 1/2, nx nodes;      y offset 0,   ny + 1 nodes
+//   cell centres (eps_g, drag, solids): offset 1/2 on both axes.
+// Near a boundary a parcel may lie between the outermost node and the boundary (a half-cell
+// strip); the axis rule then decides what the "four surrounding nodes" are:
+//   kExtrapolate: the two outermost nodes, weights extended linearly (exact for linear fields;
+//                 weights in [-1/2, 3/2], used for gathering only);
+//   kNoSlipGhost: a ghost node beyond the boundary holding minus the outermost value, so the
+//                 gathered value is zero at the boundary (the no-slip tangential gas velocity at a
+//                 wall, as the MAC gas solver's ghost cells impose it);
+//   kFold:        the ghost node's weight is folded into the outermost node (constant beyond the
+//                 last node; weights stay in [0, 1] and sum to 1, so scattering conserves totals);
+//   kPeriodic:    indices wrap.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+
+namespace riser::solver {
+
+enum class EdgeRule { kExtrapolate, kNoSlipGhost, kFold, kPeriodic };
+
+// One axis of a lattice.
+struct LatticeAxis {
+  double h = 1;       // node spacing [m]
+  double offset = 0;  // first node at offset * h [m]
+  int n = 1;          // node count
+  EdgeRule rule = EdgeRule::kExtrapolate;
+};
+
+// Two nodes and their weights along one axis.
+struct AxisWeights {
+  int k0 = 0;
+  int k1 = 0;
+  double w0 = 1;
+  double w1 = 0;
+};
+
+// floor(t) as an int for t already clamped to a small range (std::floor is a libm call without
+// SSE4.1, and this runs four times per parcel and step).
+inline int FloorToInt(double t) {
+  const int k = static_cast<int>(t);
+  return k - (t < static_cast<double>(k) ? 1 : 0);
+}
+
+// Linear weights along one axis for coordinate s [m], by the axis' edge rule.
+inline AxisWeights WeightsOnAxis(double s, const LatticeAxis& a) {
+  if (a.n == 1) return {0, 0, 1.0, 0.0};
+  // Position in node units, clamped so that the int conversion is safe for any input (a NaN
+  // becomes the lower bound; the driver reports non-finite parcels separately).
+  const double t_raw = s / a.h - a.offset;
+  AxisWeights w;
+  if (a.rule == EdgeRule::kPeriodic) {
+    // One wrap suffices for parcels inside [0, n h] (offset <= 1/2); further images by fmod.
+    double t = t_raw;
+    if (t < 0.0 || t >= a.n) {
+      t = std::fmod(t, static_cast<double>(a.n));
+      if (t < 0.0) t += a.n;
+      if (!(t < a.n)) t = 0.0;  // rounding onto n, or a NaN
+    }
+    const int k = FloorToInt(t);
+    const double f = t - k;
+    w.k0 = k >= a.n ? a.n - 1 : k;
+    w.k1 = w.k0 + 1 == a.n ? 0 : w.k0 + 1;
+    w.w0 = 1.0 - f;
+    w.w1 = f;
+    return w;
+  }
+  const double hi = static_cast<double>(a.n) + 1.0;
+  const double t = !(t_raw >= -2.0) ? -2.0 : (t_raw > hi ? hi : t_raw);  // NaN -> -2
+  if (a.rule == EdgeRule::kExtrapolate) {
+    int k = FloorToInt(t);
+    k = k < 0 ? 0 : (k > a.n - 2 ? a.n - 2 : k);
+    const double f = t - k;
+    w.k0 = k;
+    w.k1 = k + 1;
+    w.w0 = 1.0 - f;
+    w.w1 = f;
+    return w;
+  }
+  // kFold and kNoSlipGhost: the stencil may reach one ghost node at k = -1 or k = n.
+  int k = FloorToInt(t);
+  k = k < -1 ? -1 : (k > a.n - 1 ? a.n - 1 : k);
+  const double f_raw = t - k;
+  const double f = f_raw < 0.0 ? 0.0 : (f_raw > 1.0 ? 1.0 : f_raw);
+  w.w0 = 1.0 - f;
+  w.w1 = f;
+  if (k < 0) {
+    w.k0 = 0;
+    w.k1 = 0;
+    if (a.rule == EdgeRule::kNoSlipGhost) w.w0 = -w.w0;
+  } else if (k >= a.n - 1) {
+    w.k0 = a.n - 1;
+    w.k1 = a.n - 1;
+    if (a.rule == EdgeRule::kNoSlipGhost) w.w1 = -w.w1;
+  } else {
+    w.k0 = k;
+    w.k1 = k + 1;
+  }
+  return w;
+}
+
+// A 2D lattice with row-major storage, stride = nodes per row (x fastest).
+struct Lattice {
+  LatticeAxis x;
+  LatticeAxis y;
+  std::size_t stride = 1;  // index distance between rows (may exceed x.n, e.g. periodic x-faces)
+};
+
+// The four nodes and Eq. (27) weights of one parcel on one lattice.
+struct Stencil {
+  std::size_t idx[4];  // (k0, j0), (k1, j0), (k0, j1), (k1, j1)
+  double w[4];         // weights summing to 1 (kNoSlipGhost: to less near the wall)
+};
+
+// Eq. (27): the stencil of a parcel at (px, py) on lattice L.
+inline Stencil StencilAt(double px, double py, const Lattice& L) {
+  const AxisWeights ax = WeightsOnAxis(px, L.x);
+  const AxisWeights ay = WeightsOnAxis(py, L.y);
+  Stencil s;
+  const std::size_t r0 = static_cast<std::size_t>(ay.k0) * L.stride;
+  const std::size_t r1 = static_cast<std::size_t>(ay.k1) * L.stride;
+  s.idx[0] = r0 + ax.k0;
+  s.idx[1] = r0 + ax.k1;
+  s.idx[2] = r1 + ax.k0;
+  s.idx[3] = r1 + ax.k1;
+  s.w[0] = ax.w0 * ay.w0;
+  s.w[1] = ax.w1 * ay.w0;
+  s.w[2] = ax.w0 * ay.w1;
+  s.w[3] = ax.w1 * ay.w1;
+  return s;
+}
+
+// Eq. (27) gather of a nodal field q at a stencil.
+inline double Gather(const Stencil& s, const double* q) {
+  return s.w[0] * q[s.idx[0]] + s.w[1] * q[s.idx[1]] + s.w[2] * q[s.idx[2]] + s.w[3] * q[s.idx[3]];
+}
+
+// Reverse of Eq. (27): adds value * weight to the four nodes, always in the same node order.
+inline void Scatter(const Stencil& s, double value, double* q) {
+  q[s.idx[0]] += s.w[0] * value;
+  q[s.idx[1]] += s.w[1] * value;
+  q[s.idx[2]] += s.w[2] * value;
+  q[s.idx[3]] += s.w[3] * value;
+}
+
+}  // namespace riser::solver

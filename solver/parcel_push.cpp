@@ -1,0 +1,308 @@
+#include "solver/parcel_push.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+#include <string>
+
+#include "solver/drag_difelice.h"
+#include "solver/errors.h"
+#include "solver/inflow.h"
+#include "solver/parcel_boundary.h"
+#include "solver/parcel_motion.h"
+#include "solver/porosity.h"
+#include "solver/rng.h"
+
+namespace riser::solver {
+
+ParcelPushConfig ParcelPushConfig::FromCase(const CaseParams& c) {
+  ParcelPushConfig p;
+  p.d_p = c.d_p;
+  p.rho_s = c.rho_s;
+  p.rho_g = c.rho_g;
+  p.mu_g = c.mu_g;
+  p.gravity = c.gravity;
+  p.real_per_parcel = c.real_per_parcel;
+  p.depth_model = c.depth_model;
+  p.depth_m = c.depth_m;
+  p.eps_s_max = c.eps_s_max;
+  p.rotation = c.models.rotation;
+  p.two_way_coupling = c.models.two_way_coupling;
+  p.deposit_solids = true;
+  p.integration = c.models.drag_integration;
+  p.wall = WallLaw{c.models.wall_restitution, c.e_pw, c.e_pw_t};
+  p.boundary = c.scene == Scene::kPeriodicBox ? ParcelBoundary::kPeriodic : ParcelBoundary::kRiser;
+  p.wall_tangential_rule = EdgeRule::kNoSlipGhost;
+  p.implied_hydrostatic_buoyancy = c.scene == Scene::kPeriodicBox;
+  p.inflow_parcels_per_s = c.scene == Scene::kRiser ? c.inflow_parcels_per_s : 0.0;
+  p.inlet_velocity = c.inlet_velocity;
+  p.seed = c.seed;
+  return p;
+}
+
+ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint64_t next_id)
+    : cfg_(cfg), grid_(grid) {
+  const double dx = grid.dx();
+  const double dy = grid.dy();
+  const int nx = grid.nx;
+  const int ny = grid.ny;
+  const std::size_t sx = static_cast<std::size_t>(nx);
+  if (cfg.boundary == ParcelBoundary::kPeriodic) {
+    lat_u_ = {{dx, 0.0, nx, EdgeRule::kPeriodic}, {dy, 0.5, ny, EdgeRule::kPeriodic}, sx + 1};
+    lat_v_ = {{dx, 0.5, nx, EdgeRule::kPeriodic}, {dy, 0.0, ny, EdgeRule::kPeriodic}, sx};
+    lat_gy_ = lat_v_;
+    lat_c_ = {{dx, 0.5, nx, EdgeRule::kPeriodic}, {dy, 0.5, ny, EdgeRule::kPeriodic}, sx};
+  } else {
+    lat_u_ = {{dx, 0.0, nx + 1, EdgeRule::kExtrapolate}, {dy, 0.5, ny, EdgeRule::kExtrapolate},
+              sx + 1};
+    lat_v_ = {{dx, 0.5, nx, cfg.wall_tangential_rule}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate},
+              sx};
+    lat_gy_ = {{dx, 0.5, nx, EdgeRule::kExtrapolate}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate},
+               sx};
+    lat_c_ = {{dx, 0.5, nx, EdgeRule::kFold}, {dy, 0.5, ny, EdgeRule::kFold}, sx};
+  }
+  particle_mass_ = cfg.rho_s * std::numbers::pi / 6.0 * cfg.d_p * cfg.d_p * cfg.d_p;
+  parcel_mass_ = particle_mass_ * cfg.real_per_parcel;
+  cell_volume_ = dx * dy * (cfg.depth_model == DepthModel::kSlab ? cfg.depth_m : cfg.d_p);
+  eps_g_min_ = 1.0 - cfg.eps_s_max;
+  spin_ = DennisRates(cfg.rho_s, cfg.rho_g, cfg.d_p, cfg.mu_g);
+  state_.next_id = next_id;
+  dpdx_.assign((sx + 1) * static_cast<std::size_t>(ny), 0.0);
+  dpdy_.assign(sx * (static_cast<std::size_t>(ny) + 1), 0.0);
+  solids_count_.assign(grid.cells(), 0.0);
+}
+
+void ParcelPush::ComputePressureGradient(const GasFields& f) {
+  const int nx = grid_.nx;
+  const int ny = grid_.ny;
+  const double dx = grid_.dx();
+  const double dy = grid_.dy();
+  const bool periodic = cfg_.boundary == ParcelBoundary::kPeriodic;
+  const auto p = [&](int i, int j) { return f.p[grid_.cell(i, j)]; };
+  for (int j = 0; j < ny; ++j) {
+    const std::size_t row = static_cast<std::size_t>(j) * (nx + 1);
+    for (int i = 1; i < nx; ++i) dpdx_[row + i] = (p(i, j) - p(i - 1, j)) / dx;
+    if (periodic) {
+      dpdx_[row] = (p(0, j) - p(nx - 1, j)) / dx;
+      dpdx_[row + nx] = dpdx_[row];
+    } else {
+      dpdx_[row] = nx > 1 ? dpdx_[row + 1] : 0.0;
+      dpdx_[row + nx] = nx > 1 ? dpdx_[row + nx - 1] : 0.0;
+    }
+  }
+  const std::size_t sx = static_cast<std::size_t>(nx);
+  for (int j = 1; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) dpdy_[j * sx + i] = (p(i, j) - p(i, j - 1)) / dy;
+  }
+  for (int i = 0; i < nx; ++i) {
+    if (periodic) {
+      dpdy_[i] = (p(i, 0) - p(i, ny - 1)) / dy;
+      dpdy_[ny * sx + i] = dpdy_[i];
+    } else {
+      dpdy_[i] = ny > 1 ? dpdy_[sx + i] : 0.0;
+      dpdy_[ny * sx + i] = ny > 1 ? dpdy_[(ny - 1) * sx + i] : 0.0;
+    }
+  }
+}
+
+void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t step,
+                      double time_s) {
+  ComputePressureGradient(f);
+  const std::size_t n = P.size();
+  x0_.resize(n);
+  y0_.resize(n);
+  jx_.resize(n);
+  jy_.resize(n);
+
+  const double width = grid_.width_m;
+  const double height = grid_.height_m;
+  const bool periodic = cfg_.boundary == ParcelBoundary::kPeriodic;
+  const double inv_rho_s = cfg_.buoyancy ? 1.0 / cfg_.rho_s : 0.0;
+  const double m = particle_mass_;
+  const double inv_m = 1.0 / m;
+  const double inv_dt = 1.0 / dt;
+  const double min_h = cfg_.drag_corrector_min_h;
+  const DennisSpinStep spin_step = MakeSpinStep(spin_, dt);
+  const double gravity_net =
+      cfg_.gravity * (cfg_.implied_hydrostatic_buoyancy ? 1.0 - cfg_.rho_g / cfg_.rho_s : 1.0);
+  const double* ug_faces = f.u.data();
+  const double* vg_faces = f.v.data();
+  const double* eps_cells = f.eps_g.data();
+  const double* dpdx = dpdx_.data();
+  const double* dpdy = dpdy_.data();
+  double* px = P.x.data();
+  double* py = P.y.data();
+  double* pu = P.u.data();
+  double* pv = P.v.data();
+  double* pw = P.omega.data();
+  double* sx0 = x0_.data();
+  double* sy0 = y0_.data();
+  double* sjx = jx_.data();
+  double* sjy = jy_.data();
+  std::uint64_t impacts = 0;
+  std::uint64_t bad = 0;
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+
+#pragma omp parallel for schedule(static) reduction(+ : impacts, bad) if (count > 2048)
+  for (std::ptrdiff_t k = 0; k < count; ++k) {
+    const double x = px[k];
+    const double y = py[k];
+    const double u = pu[k];
+    const double v = pv[k];
+    // Eq. (27) gathers: u and dp/dx from the x-faces, v and dp/dy from the y-faces (the nodes
+    // where the MAC solver holds them), eps_g from the cell centres.
+    const Stencil su = StencilAt(x, y, lat_u_);
+    const Stencil sv = StencilAt(x, y, lat_v_);
+    const Stencil sg = StencilAt(x, y, lat_gy_);
+    const Stencil sc = StencilAt(x, y, lat_c_);
+    const double ug = Gather(su, ug_faces);
+    const double vg = Gather(sv, vg_faces);
+    const double gx = Gather(su, dpdx);
+    const double gy = Gather(sg, dpdy);
+    const double eps_raw = Gather(sc, eps_cells);
+    const double eps = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
+
+    // Eq. (12) per unit mass: buoyancy -grad p / rho_s and gravity.
+    const double ax = -gx * inv_rho_s;
+    const double ay = -gy * inv_rho_s - gravity_net;
+    const double log_eps = std::log(eps);
+    const double wx = ug - u, wy = vg - v;
+    double inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, eps, log_eps,
+                                                     std::sqrt(wx * wx + wy * wy));
+    TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+    if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
+      // Picard corrector: K at the step-averaged slip of the previous pass.
+      for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
+        const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
+        inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, eps, log_eps,
+                                                  std::sqrt(bx * bx + by * by));
+        s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+      }
+    }
+
+    double w = pw[k];
+    if (cfg_.rotation) w = SpinAfter(w, spin_step);
+    if (periodic) {
+      s.x = WrapPeriodic(s.x, width);
+      s.y = WrapPeriodic(s.y, height);
+    } else {
+      const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
+      if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+      impacts += static_cast<std::uint64_t>(hits);
+    }
+    if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
+        !std::isfinite(s.v) || !std::isfinite(w)) {
+      ++bad;
+    }
+    px[k] = s.x;
+    py[k] = s.y;
+    pu[k] = s.u;
+    pv[k] = s.v;
+    pw[k] = w;
+    sx0[k] = x;
+    sy0[k] = y;
+    sjx[k] = s.jx;
+    sjy[k] = s.jy;
+  }
+  state_.counters.wall_impacts += impacts;
+  if (bad > 0) {
+    throw DivergenceError(std::to_string(bad) + " parcel(s) with a non-finite state", step, time_s);
+  }
+  // Serial, in parcel order: the same sum for any thread count.
+  double tx = 0, ty = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    tx += jx_[k];
+    ty += jy_[k];
+  }
+  last_jx_total_ = tx * cfg_.real_per_parcel;
+  last_jy_total_ = ty * cfg_.real_per_parcel;
+}
+
+void ParcelPush::DepositDrag(GasFields& f, double dt) const {
+  std::fill(f.drag_x.begin(), f.drag_x.end(), 0.0);
+  std::fill(f.drag_y.begin(), f.drag_y.end(), 0.0);
+  if (!cfg_.two_way_coupling || !(dt > 0.0)) return;
+  // Step-averaged drag J / dt of each real particle, times the particles in the parcel, per cell
+  // volume: Eq. (10).
+  const double scale = cfg_.real_per_parcel / (cell_volume_ * dt);
+  double* fx = f.drag_x.data();
+  double* fy = f.drag_y.data();
+  const std::size_t n = x0_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const Stencil s = StencilAt(x0_[k], y0_[k], lat_c_);
+    Scatter(s, jx_[k] * scale, fx);
+    Scatter(s, jy_[k] * scale, fy);
+  }
+}
+
+void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
+  if (cfg_.boundary == ParcelBoundary::kPeriodic) return;
+  ParcelCounters& c = state_.counters;
+  const double height = grid_.height_m;
+  // Outflow: serial sweep in parcel order; swap_remove moves the last parcel into the hole, which is
+  // then examined in turn.
+  std::size_t k = 0;
+  while (k < P.size()) {
+    if (P.y[k] > height) {
+      ++c.parcels_out_top;
+      c.mass_out_top_kg += parcel_mass_;
+      P.swap_remove(k);
+    } else if (P.y[k] < 0.0) {
+      ++c.parcels_out_bottom;
+      c.mass_out_bottom_kg += parcel_mass_;
+      P.swap_remove(k);
+    } else {
+      ++k;
+    }
+  }
+  // Inflow: deterministic accumulator (inflow.h); lateral position uniform in (0, W) from the
+  // kInflow stream keyed by (step, id).
+  const double carry0 = state_.inflow_carry;
+  const std::uint64_t n_in = InflowCount(state_.inflow_carry, cfg_.inflow_parcels_per_s, dt);
+  if (n_in == 0) return;
+  const CounterRng rng(cfg_.seed, RngPurpose::kInflow);
+  const double width = grid_.width_m;
+  for (std::uint64_t m = 1; m <= n_in; ++m) {
+    const std::uint64_t id = state_.next_id++;
+    const double x = std::fmin(width * rng.Uniform(step, id, 0), width);
+    const double t_in = InflowTimeInside(m, carry0, cfg_.inflow_parcels_per_s, dt);
+    const double y = std::fmin(std::fmax(cfg_.inlet_velocity * t_in, 0.0), height);
+    P.push_back(x, y, 0.0, cfg_.inlet_velocity, 0.0, id);
+    ++c.parcels_in;
+    c.mass_in_kg += parcel_mass_;
+  }
+}
+
+void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
+  if (!cfg_.deposit_solids) return;
+  std::fill(solids_count_.begin(), solids_count_.end(), 0.0);
+  double* cnt = solids_count_.data();
+  const std::size_t n = P.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    Scatter(StencilAt(P.x[k], P.y[k], lat_c_), cfg_.real_per_parcel, cnt);
+  }
+  const double area = grid_.dx() * grid_.dy();
+  std::uint64_t hits = 0;
+  for (std::size_t c = 0; c < solids_count_.size(); ++c) {
+    const double eps_s =
+        SolidsFractionOfCell(solids_count_[c], area, cfg_.d_p, cfg_.depth_model, cfg_.depth_m);
+    double eps_g = 1.0 - eps_s;
+    if (eps_g < eps_g_min_) {
+      eps_g = eps_g_min_;
+      ++hits;
+    }
+    f.eps_g[c] = eps_g;
+  }
+  state_.counters.eps_bound_hits += hits;
+  state_.counters.eps_bound_hits_last = hits;
+}
+
+void ParcelPush::Step(Parcels& P, GasFields& f, double dt, std::uint64_t step, double time_s) {
+  Move(P, f, dt, step, time_s);
+  DepositDrag(f, dt);
+  Exchange(P, dt, step);
+  DepositSolids(P, f);
+}
+
+}  // namespace riser::solver

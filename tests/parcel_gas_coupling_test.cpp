@@ -1,0 +1,109 @@
+// Two-way coupling with the real gas solver (solver/gas_solver.h): gas plus parcel momentum in a
+// closed periodic box with gravity off.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "solver/case_params.h"
+#include "solver/fields.h"
+#include "solver/gas_solver.h"
+#include "solver/parcel_push.h"
+#include "solver/parcels.h"
+
+namespace riser::solver {
+namespace {
+
+// Total x and y momentum [kg m/s] of the gas on the MAC faces (eps_g = 1 here: rho_g u dx dy D per
+// face, periodic faces counted once) and of the parcels (M v).
+void Momentum(const GasFields& f, const Parcels& P, double rho_g, double depth, double m_parcel,
+              double& gas_x, double& gas_y, double& par_x, double& par_y) {
+  const Grid& g = f.grid;
+  const double vol = g.dx() * g.dy() * depth;
+  gas_x = gas_y = par_x = par_y = 0;
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {
+      gas_x += rho_g * f.u[f.u_index(i, j)] * vol;
+      gas_y += rho_g * f.v[f.v_index(i, j)] * vol;
+    }
+  }
+  for (std::size_t k = 0; k < P.size(); ++k) {
+    par_x += m_parcel * P.u[k];
+    par_y += m_parcel * P.v[k];
+  }
+}
+
+TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
+  // Gas at rest, 20000 parcels (100 particles each) thrown with a mean velocity (0.8, -0.5) m/s
+  // plus noise, gravity off, eps_g held at 1 (solids deposition off, so the projection is plain
+  // div u = 0 and the pressure force on the gas, -grad p, sums to zero over the periodic faces) and
+  // parcel buoyancy off (with eps_g = 1 the gas already takes all of -grad p). Drag is then the
+  // only exchange: what the parcels lose, the gas gains through -S averaged to the faces (the
+  // face average 0.5 (S_i-1 + S_i) sums to sum_c S_c on a periodic grid). The solids loading is
+  // 230 (1.8e-3 kg of particles in 7.7e-6 kg of gas), so within 0.04 s the gas is dragged almost
+  // to the parcels' mean velocity. The gas solver's advective form of convection is not exactly
+  // conservative in general, but with a nearly uniform gas velocity its defect stays at round-off:
+  // measured drift ~1e-14 of the initial momentum; required < 1e-12.
+  CaseParams c;
+  c.scene = Scene::kPeriodicBox;
+  c.width_m = 0.04;
+  c.height_m = 0.04;
+  c.nx = 16;
+  c.ny = 16;
+  c.depth_m = 0.004;
+  c.rho_g = 1.2;
+  c.mu_g = 1.5e-5;
+  c.gravity = 0.0;
+  c.d_p = 1e-4;
+  c.rho_s = 1700;
+  c.real_per_parcel = 100;
+  c.models.les = false;
+  c.models.two_way_coupling = true;
+  c.adaptive_dt = false;
+  c.fixed_dt_s = 2e-4;
+  Grid g;
+  g.nx = c.nx;
+  g.ny = c.ny;
+  g.width_m = c.width_m;
+  g.height_m = c.height_m;
+  g.periodic_x = g.periodic_y = true;
+  GasFields f(g);
+  GasSolver gas(c, f);
+  ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
+  cfg.deposit_solids = false;
+  cfg.buoyancy = false;
+  ParcelPush push(cfg, g);
+  Parcels P;
+  std::mt19937_64 gen(9);
+  std::uniform_real_distribution<double> ux(0, c.width_m), uy(0, c.height_m), un(-0.3, 0.3);
+  for (int k = 0; k < 20000; ++k) P.push_back(ux(gen), uy(gen), 0.8 + un(gen), -0.5 + un(gen), 0, k);
+
+  double gx, gy, px, py;
+  Momentum(f, P, c.rho_g, c.depth_m, push.parcel_mass_kg(), gx, gy, px, py);
+  const double tx0 = gx + px, ty0 = gy + py, scale = std::hypot(px, py);
+  const double dt = c.fixed_dt_s;
+  double worst = 0;
+  for (int s = 0; s < 200; ++s) {
+    gas.Step(dt, s, s * dt);        // uses the drag deposited by the previous parcel step
+    push.Step(P, f, dt, s, s * dt);  // moves the parcels, deposits this step's drag
+    // The gas receives this step's drag only in its next step: count that impulse as in transit.
+    Momentum(f, P, c.rho_g, c.depth_m, push.parcel_mass_kg(), gx, gy, px, py);
+    const double in_transit_x = push.last_drag_impulse_x();
+    const double in_transit_y = push.last_drag_impulse_y();
+    const double ex = (gx + px - in_transit_x) - tx0;
+    const double ey = (gy + py - in_transit_y) - ty0;
+    worst = std::fmax(worst, std::hypot(ex, ey) / scale);
+  }
+  std::printf("gas+parcels: parcel momentum %.6g -> %.6g kg m/s (x), gas 0 -> %.6g (mean u %.4f "
+              "m/s); worst drift of the total %.3g of the initial momentum\n",
+              tx0, px, gx, gx / (c.rho_g * c.width_m * c.height_m * c.depth_m), worst);
+  // The exchange is substantial: the mean gas velocity has risen from 0 towards the parcels' 0.8.
+  const double gas_mass = c.rho_g * c.width_m * c.height_m * c.depth_m;
+  EXPECT_GT(gx / gas_mass, 0.5);
+  EXPECT_LT(gy / gas_mass, -0.3);
+  EXPECT_LT(worst, 1e-12);
+}
+
+}  // namespace
+}  // namespace riser::solver
