@@ -32,10 +32,12 @@ class CounterRng {
     return philox(ctr, key_);
   }
 
-  // Uniform double in the open interval (0, 1): 53 random bits, offset by half an ulp so that
-  // neither 0 nor 1 is ever returned (log(R) and int(R N) stay finite and in range).
+  // Uniform double in the open interval (0, 1): 52 random bits k, returned as (k + 1/2) 2^-52,
+  // so the values lie in [2^-53, 1 - 2^-53], all exactly representable: neither 0 nor 1 is ever
+  // returned (log(R) and int(R N) stay finite and in range). With 53 bits the largest value,
+  // (2^53 - 1/2) 2^-53, would round to exactly 1.
   static double ToUnit(std::uint64_t word) {
-    return (static_cast<double>(word >> 11) + 0.5) * 0x1.0p-53;
+    return (static_cast<double>(word >> 12) + 0.5) * 0x1.0p-52;
   }
 
   // Four uniforms in (0, 1) for one (step, id, draw).

@@ -1,0 +1,95 @@
+#include "solver/cell_sort.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace riser::solver {
+
+CellSort::CellSort(const Grid& grid, int subcells_x, int subcells_y)
+    : grid_(grid),
+      sx_(std::max(1, subcells_x)),
+      sy_(std::max(1, subcells_y)),
+      subcells_per_cell_(sx_ * sy_),
+      cells_(grid.cells()),
+      keys_(grid.cells() * static_cast<std::size_t>(sx_ * sy_)),
+      inv_fine_dx_(sx_ / grid.dx()),
+      inv_fine_dy_(sy_ / grid.dy()),
+      inv_sx_(1.0 / sx_),
+      inv_sy_(1.0 / sy_),
+      offsets_(keys_ + 1, 0) {}
+
+std::uint32_t CellSort::Key(double x, double y) const {
+  // Fine (sub-cell) column and row, clamped in floating point first (this also catches x ==
+  // width after a periodic wrap, and non-finite positions land in a valid cell); the cell is
+  // the fine index times 1/S, computed without integer division.
+  const double fx_max = static_cast<double>(grid_.nx * sx_) - 0.5;
+  const double fy_max = static_cast<double>(grid_.ny * sy_) - 0.5;
+  const int fx = static_cast<int>(std::clamp(x * inv_fine_dx_, 0.0, fx_max));
+  const int fy = static_cast<int>(std::clamp(y * inv_fine_dy_, 0.0, fy_max));
+  const int ci = static_cast<int>((fx + 0.5) * inv_sx_);
+  const int cj = static_cast<int>((fy + 0.5) * inv_sy_);
+  const int li = fx - ci * sx_;
+  const int lj = fy - cj * sy_;
+  return static_cast<std::uint32_t>(grid_.cell(ci, cj) * subcells_per_cell_ + lj * sx_ + li);
+}
+
+void CellSort::Sort(const double* x, const double* y, std::size_t n) {
+  key_.resize(n);
+  order_.resize(n);
+  identity_ = false;
+#ifdef _OPENMP
+  const int threads = omp_get_max_threads();
+#else
+  const int threads = 1;
+#endif
+  hist_.assign(static_cast<std::size_t>(threads) * keys_, 0);
+  // Thread t owns parcels [t n / T, (t + 1) n / T); counting per chunk and scattering chunk by
+  // chunk in thread order reproduces the serial stable counting sort exactly.
+#pragma omp parallel num_threads(threads)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num();
+#else
+    const int t = 0;
+#endif
+    const std::size_t b = n * t / threads;
+    const std::size_t e = n * (t + 1) / threads;
+    std::size_t* h = hist_.data() + static_cast<std::size_t>(t) * keys_;
+    for (std::size_t k = b; k < e; ++k) {
+      const std::uint32_t key = Key(x[k], y[k]);
+      key_[k] = key;
+      ++h[key];
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::size_t running = 0;
+      for (std::size_t key = 0; key < keys_; ++key) {
+        offsets_[key] = running;
+        for (int tt = 0; tt < threads; ++tt) {
+          std::size_t& c = hist_[static_cast<std::size_t>(tt) * keys_ + key];
+          const std::size_t count = c;
+          c = running;  // becomes the write position of thread tt for this key
+          running += count;
+        }
+      }
+      offsets_[keys_] = running;
+    }
+    for (std::size_t k = b; k < e; ++k) order_[h[key_[k]]++] = k;
+  }
+}
+
+void CellSort::ApplyToParcels(Parcels& p, Parcels& scratch) {
+  if (!identity_) {
+    p.permute(order_, scratch);
+    std::iota(order_.begin(), order_.end(), std::size_t{0});
+    identity_ = true;
+  }
+}
+
+}  // namespace riser::solver

@@ -1,0 +1,65 @@
+// Counting sort of parcels into cells and collision sub-cells (step 4 of ARCHITECTURE.md).
+// Each cell (i, j) of the grid is split into subcells_x x subcells_y sub-cells; the sort key of a
+// parcel is cell * S + (row-major sub-cell within the cell), S = subcells_x * subcells_y, so that
+// the sub-cells of a cell are contiguous in the sorted order and a cell is the union of its S
+// sub-cell ranges. The sort is stable (parcels of one key keep their storage order) and computed
+// with per-thread histograms over contiguous chunks, so the permutation is the same for any
+// number of threads.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "solver/grid.h"
+#include "solver/parcels.h"
+
+namespace riser::solver {
+
+class CellSort {
+ public:
+  CellSort() = default;
+  CellSort(const Grid& grid, int subcells_x, int subcells_y);
+
+  // Sorts n parcels at (x, y) by key; positions outside the domain go to the nearest edge cell.
+  void Sort(const double* x, const double* y, std::size_t n);
+  void Sort(const Parcels& p) { Sort(p.x.data(), p.y.data(), p.size()); }
+
+  // Applies the permutation to the parcel arrays (slot s takes parcel order()[s]) and resets
+  // order() to the identity, so that afterwards sorted slot s is parcel s.
+  void ApplyToParcels(Parcels& p, Parcels& scratch);
+
+  // Sorted slot -> parcel index (identity after ApplyToParcels).
+  const std::vector<std::size_t>& order() const { return order_; }
+  bool order_is_identity() const { return identity_; }
+
+  int subcells_per_cell() const { return subcells_per_cell_; }
+  std::size_t cells() const { return cells_; }
+  // Sorted slots [cell_begin(c), cell_end(c)) hold the parcels of cell c.
+  std::size_t cell_begin(std::size_t c) const { return offsets_[c * subcells_per_cell_]; }
+  std::size_t cell_end(std::size_t c) const { return offsets_[(c + 1) * subcells_per_cell_]; }
+  // Sorted slots of sub-cell k (global key c * S + local) are [offsets()[k], offsets()[k + 1]).
+  const std::vector<std::size_t>& offsets() const { return offsets_; }
+
+  // Sort key of a position (exposed for tests).
+  std::uint32_t Key(double x, double y) const;
+
+ private:
+  Grid grid_;
+  int sx_ = 1;                        // sub-cells per cell in x
+  int sy_ = 1;                        // sub-cells per cell in y
+  int subcells_per_cell_ = 1;         // S = sx * sy
+  std::size_t cells_ = 0;             // nx * ny
+  std::size_t keys_ = 0;              // cells * S
+  double inv_fine_dx_ = 0;            // 1 / (dx / sx) [1/m]
+  double inv_fine_dy_ = 0;            // 1 / (dy / sy) [1/m]
+  double inv_sx_ = 1;                 // 1 / sx
+  double inv_sy_ = 1;                 // 1 / sy
+  std::vector<std::uint32_t> key_;    // per parcel (storage order): its sort key
+  std::vector<std::size_t> offsets_;  // keys + 1 prefix offsets into the sorted order
+  std::vector<std::size_t> hist_;     // threads x keys counts, then running write positions
+  std::vector<std::size_t> order_;    // sorted slot -> parcel index
+  bool identity_ = false;             // order_ is the identity
+};
+
+}  // namespace riser::solver

@@ -1,0 +1,312 @@
+#include "solver/collision_dsmc.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+
+#include "solver/collision_schemes.h"
+#include "solver/errors.h"
+#include "solver/porosity.h"
+#include "solver/radial_distribution.h"
+#include "solver/rng.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace riser::solver {
+
+DsmcCollisions::DsmcCollisions(const CaseParams& params, const Grid& grid, DsmcSettings settings)
+    : params_(params),
+      grid_(grid),
+      settings_(settings),
+      sort_(grid, params.subcells_x, params.subcells_y) {
+  model_.e = params.e_pp;
+  model_.mu_f = params.mu_f;
+  model_.beta0 = params.beta0;
+  model_.radius_m = 0.5 * params.d_p;
+  model_.inertia_factor = settings.inertia_factor;
+  model_.rotation = params.models.rotation;
+  const std::size_t n = grid.cells();
+  cells_.parcel_collisions.assign(n, 0);
+  cells_.parcel_collisions_g0_one.assign(n, 0.0);
+  cells_.g0.assign(n, 1.0);
+  cells_.eps_s.assign(n, 0.0);
+  cells_.substeps.assign(n, 0);
+  tally_.resize(n);
+  const double r = 1.0 - 1.0 / settings.g0_max;
+  eps_clamp_ = params.eps_s_max * r * r * r;
+}
+
+void DsmcCollisions::Step(Parcels& parcels, double dt_s, std::uint64_t step) {
+  Sort(parcels);
+  CollideSorted(parcels, dt_s, step);
+}
+
+void DsmcCollisions::Sort(Parcels& parcels) {
+  sort_.Sort(parcels);
+  if (settings_.sort_mode == SortMode::kPermuteParcels) sort_.ApplyToParcels(parcels, scratch_);
+}
+
+namespace {
+
+// Bounds for the guard on one group, about its mean velocity c = v - <v>:
+//   max_i P_i <= rate_dt / (N_p - 1) ((N_p - 2) c1 + sqrt(N_p sum c^2)),
+// from |v_i - v_k| <= |c_i| + |c_k| and Cauchy-Schwarz for sum |c_k|, and for Nanbu's
+//   max_ik N_p P_ik <= N_p rate_dt / (N_p - 1) (c1 + c2).
+// Returns gmax = c1 + c2 and the two bounds per unit rate_dt.
+struct GroupBound {
+  double gmax = 0;
+  double p_max_per_rate = 0;
+  double pair_per_rate = 0;
+};
+
+GroupBound BoundGroup(const double* u, const double* v, std::size_t b, std::size_t e) {
+  GroupBound out;
+  const std::size_t np = e - b;
+  if (np < 2) return out;
+  double su = 0, sv = 0;
+  for (std::size_t i = b; i < e; ++i) {
+    su += u[i];
+    sv += v[i];
+  }
+  const double npd = static_cast<double>(np);
+  const double mu = su / npd;
+  const double mv = sv / npd;
+  double c1sq = 0, c2sq = 0, sum_sq = 0;
+  for (std::size_t i = b; i < e; ++i) {
+    const double cx = u[i] - mu;
+    const double cy = v[i] - mv;
+    const double csq = cx * cx + cy * cy;
+    sum_sq += csq;
+    if (csq > c1sq) {
+      c2sq = c1sq;
+      c1sq = csq;
+    } else if (csq > c2sq) {
+      c2sq = csq;
+    }
+  }
+  const double c1 = std::sqrt(c1sq);
+  const double c2 = std::sqrt(c2sq);
+  out.gmax = c1 + c2;
+  out.p_max_per_rate = ((npd - 2.0) * c1 + std::sqrt(npd * sum_sq)) / (npd - 1.0);
+  out.pair_per_rate = npd * (c1 + c2) / (npd - 1.0);
+  return out;
+}
+
+}  // namespace
+
+DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p, double dt_s,
+                                                      std::uint64_t step, CellParcels& cell) const {
+  CellTally tally;
+  const std::size_t b = sort_.cell_begin(c);
+  const std::size_t e = sort_.cell_end(c);
+  const std::size_t nc = e - b;
+  if (nc < 2) return tally;
+
+  // The cell's parcels as contiguous arrays: in place when the parcels are sorted, else
+  // gathered through the order array (and scattered back at the end).
+  const std::size_t* ord = sort_.order_is_identity() ? nullptr : sort_.order().data();
+  cell.n = nc;
+  if (ord) {
+    cell.bu.resize(nc);
+    cell.bv.resize(nc);
+    cell.bw.resize(nc);
+    cell.bid.resize(nc);
+    for (std::size_t l = 0; l < nc; ++l) {
+      const std::size_t k = ord[b + l];
+      cell.bu[l] = p.u[k];
+      cell.bv[l] = p.v[k];
+      cell.bw[l] = p.omega[k];
+      cell.bid[l] = p.id[k];
+    }
+    cell.u = cell.bu.data();
+    cell.v = cell.bv.data();
+    cell.w = cell.bw.data();
+    cell.id = cell.bid.data();
+  } else {
+    cell.u = p.u.data() + b;
+    cell.v = p.v.data() + b;
+    cell.w = p.omega.data() + b;
+    cell.id = p.id.data() + b;
+  }
+
+  // Collision groups: the sub-cells in sort order, a group closed once it holds two parcels;
+  // a trailing single parcel joins the previous group.
+  const int s_per_cell = sort_.subcells_per_cell();
+  const auto& off = sort_.offsets();
+  cell.group_begin.clear();
+  cell.group_key.clear();
+  std::size_t open_begin = 0;
+  std::uint64_t open_key = 0;
+  bool open = false;
+  for (int s = 0; s < s_per_cell; ++s) {
+    const std::size_t key = c * s_per_cell + s;
+    const std::size_t sb = off[key] - b;
+    const std::size_t se = off[key + 1] - b;
+    if (se == sb) continue;
+    if (!open) {
+      open = true;
+      open_begin = sb;
+      open_key = key;
+    }
+    if (se - open_begin >= 2) {
+      cell.group_begin.push_back(open_begin);
+      cell.group_key.push_back(open_key);
+      open = false;
+    }
+  }
+  if (open && cell.group_begin.empty()) {  // cannot happen with nc >= 2; kept for safety
+    cell.group_begin.push_back(open_begin);
+    cell.group_key.push_back(open_key);
+  }
+  cell.group_begin.push_back(nc);  // a trailing single parcel extends the last group
+  cell.group_gmax.assign(cell.groups(), 0.0);
+
+  // Eq. (2)-(3) for the cell: number density from porosity.h, g0 with eps_s clamped below
+  // packing (counted), and the partner density n_c (N_c - 1) / N_c.
+  const double ncd = static_cast<double>(nc);
+  const double area = grid_.dx() * grid_.dy();
+  const double eps = SolidsFractionOfCell(ncd * params_.real_per_parcel, area, params_.d_p,
+                                          params_.depth_model, params_.depth_m);
+  double g0 = 1.0;
+  if (params_.models.radial_distribution) {
+    tally.clamped = eps > eps_clamp_;
+    g0 = RadialDistributionG0(std::min(eps, eps_clamp_), params_.eps_s_max);
+  }
+  tally.eps_s = eps;
+  tally.g0 = g0;
+  const double n_partner = NumberDensity(eps, params_.d_p) * (ncd - 1.0) / ncd;
+  const double rate = n_partner * std::numbers::pi * params_.d_p * params_.d_p * g0;  // [1/m]
+
+  const CounterRng partner(params_.seed, RngPurpose::kCollisionPartner);
+  const CounterRng normal(params_.seed, RngPurpose::kCollisionNormal);
+  const CounterRng selection(params_.seed, RngPurpose::kNtcSelection);
+  SubstepInput in;
+  in.model = &model_;
+  in.step = step;
+  in.partner = &partner;
+  in.normal = &normal;
+  in.selection = &selection;
+  const bool nanbu = params_.models.collisions == CollisionScheme::kModifiedNanbu;
+  const double bound = settings_.probability_bound;
+
+  // Validity guard: before each sub-step, bound max_i P_i over the remaining time; split it into
+  // n_sub = ceil(bound_P / bound) equal parts (Nanbu also needs N_p P_ik <= 1), take one part,
+  // re-plan. Every sub-step so satisfies max_i P_i <= bound from its own starting state.
+  double dt_rem = dt_s;
+  std::uint64_t sub = 0;
+  for (;;) {
+    double need = 0.0;
+    double p_bound = 0.0;
+    for (std::size_t g = 0; g < cell.groups(); ++g) {
+      const GroupBound gb =
+          BoundGroup(cell.u, cell.v, cell.group_begin[g], cell.group_begin[g + 1]);
+      cell.group_gmax[g] = gb.gmax;
+      p_bound = std::max(p_bound, gb.p_max_per_rate);
+      need = std::max(need, gb.p_max_per_rate / bound);
+      if (nanbu) need = std::max(need, gb.pair_per_rate);
+    }
+    need *= rate * dt_rem;
+    p_bound *= rate * dt_rem;
+    if (!std::isfinite(need)) {
+      tally.failed = true;
+      return tally;
+    }
+    const double n_sub = need > 1.0 ? std::ceil(need) : 1.0;
+    const double dt_sub = n_sub > 1.0 ? dt_rem / n_sub : dt_rem;
+    tally.max_guard_probability = std::max(tally.max_guard_probability, p_bound / n_sub);
+    in.rate_dt = rate * dt_sub;
+    in.substep = sub;
+    const SubstepTally st = nanbu ? NanbuSubstep(cell, in) : NtcSubstep(cell, in);
+    tally.events += st.events;
+    tally.parcel_collisions += st.parcel_collisions;
+    tally.sticking += st.sticking;
+    tally.sliding += st.sliding;
+    tally.ntc_bound_exceeded += st.ntc_bound_exceeded;
+    ++sub;
+    if (n_sub == 1.0) break;
+    dt_rem -= dt_sub;
+    if (sub >= static_cast<std::uint64_t>(settings_.max_substeps)) {
+      tally.failed = true;
+      break;
+    }
+  }
+  tally.substeps = sub;
+
+  if (ord) {
+    for (std::size_t l = 0; l < nc; ++l) {
+      const std::size_t k = ord[b + l];
+      p.u[k] = cell.u[l];
+      p.v[k] = cell.v[l];
+      p.omega[k] = cell.w[l];
+    }
+  }
+  return tally;
+}
+
+void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t step) {
+  const std::size_t n_cells = grid_.cells();
+  ++totals_.steps;
+  const bool active = params_.models.collisions != CollisionScheme::kNone && dt_s > 0.0;
+#ifdef _OPENMP
+  const int threads = omp_get_max_threads();
+#else
+  const int threads = 1;
+#endif
+  if (work_.size() < static_cast<std::size_t>(threads)) work_.resize(threads);
+
+#pragma omp parallel for schedule(dynamic, 16) num_threads(threads)
+  for (std::size_t c = 0; c < n_cells; ++c) {
+#ifdef _OPENMP
+    CellParcels& w = work_[omp_get_thread_num()];
+#else
+    CellParcels& w = work_[0];
+#endif
+    tally_[c] = active ? CollideCell(c, parcels, dt_s, step, w) : CellTally{};
+  }
+
+  // Serial reduction in cell order: the same sums for any thread count.
+  const double area = grid_.dx() * grid_.dy();
+  for (std::size_t c = 0; c < n_cells; ++c) {
+    const CellTally& t = tally_[c];
+    if (t.failed) {
+      std::ostringstream os;
+      os << "DSMC collisions in cell " << c << ": collision probability not finite or more than "
+         << settings_.max_substeps << " sub-steps needed";
+      throw DivergenceError(os.str(), step, 0.0);
+    }
+    const std::size_t nc = sort_.cell_end(c) - sort_.cell_begin(c);
+    double eps = t.eps_s;
+    double g0 = t.g0;
+    if (t.substeps == 0) {  // cell not evaluated (fewer than two parcels, or no collisions)
+      eps = SolidsFractionOfCell(static_cast<double>(nc) * params_.real_per_parcel, area,
+                                 params_.d_p, params_.depth_model, params_.depth_m);
+      g0 = params_.models.radial_distribution
+               ? RadialDistributionG0(std::min(eps, eps_clamp_), params_.eps_s_max)
+               : 1.0;
+    }
+    cells_.eps_s[c] = eps;
+    cells_.g0[c] = g0;
+    cells_.parcel_collisions[c] = static_cast<std::uint32_t>(t.parcel_collisions);
+    cells_.parcel_collisions_g0_one[c] = static_cast<double>(t.parcel_collisions) / g0;
+    cells_.substeps[c] = static_cast<std::uint32_t>(t.substeps);
+    totals_.collision_events += t.events;
+    totals_.parcel_collisions += t.parcel_collisions;
+    totals_.parcel_collisions_g0_one += cells_.parcel_collisions_g0_one[c];
+    totals_.sticking += t.sticking;
+    totals_.sliding += t.sliding;
+    totals_.ntc_bound_exceeded += t.ntc_bound_exceeded;
+    if (t.substeps > 0) ++totals_.active_cell_steps;
+    if (t.substeps > 1) ++totals_.subcycled_cell_steps;
+    totals_.substeps += t.substeps;
+    totals_.max_substeps = std::max<std::uint64_t>(totals_.max_substeps, t.substeps);
+    if (t.clamped) ++totals_.g0_clamped_cell_steps;
+    totals_.max_guard_probability =
+        std::max(totals_.max_guard_probability, t.max_guard_probability);
+  }
+}
+
+}  // namespace riser::solver

@@ -1,0 +1,70 @@
+// Internal interface between the DSMC driver (collision_dsmc.cpp) and the two collision schemes
+// (collision_nanbu.cpp, collision_ntc.cpp): one sub-step of one cell, on the cell's parcels
+// copied to contiguous local arrays and split into collision groups.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "solver/collision_hard_sphere.h"
+#include "solver/rng.h"
+
+namespace riser::solver {
+
+// A Nanbu velocity change, applied after the sub-step (the partners read the old state).
+struct NanbuUpdate {
+  std::size_t slot;  // local index of the parcel
+  double du, dv, dw;
+};
+
+// The parcels of one cell in sorted order, and its collision groups. u, v, w, id point into the
+// parcel arrays when they are sorted (kPermuteParcels), else into the gathered local buffers.
+struct CellParcels {
+  double* u = nullptr;  // velocity [m/s] of local slot 0 .. n-1
+  double* v = nullptr;
+  double* w = nullptr;                // spin [rad/s]
+  const std::uint64_t* id = nullptr;  // parcel ids (key the random numbers)
+  std::size_t n = 0;                  // parcels in the cell
+  std::vector<double> bu, bv, bw;     // gathered copies (kIndexOnly)
+  std::vector<std::uint64_t> bid;
+  std::vector<NanbuUpdate> updates;      // Nanbu: changes of the sub-step
+  std::vector<std::size_t> group_begin;  // groups: local [group_begin[g], group_begin[g+1])
+  std::vector<std::uint64_t> group_key;  // global sub-cell key of a group's first sub-cell
+  std::vector<double> group_gmax;        // bound c1 + c2 on |v_i - v_k| within the group
+  std::size_t groups() const { return group_begin.size() - 1; }
+};
+
+struct SubstepInput {
+  const HardSphereModel* model = nullptr;
+  double rate_dt = 0;         // n_c (N_c - 1) / N_c pi d^2 g0 dt_sub: P_i per unit <|g|> [s/m]
+  std::uint64_t step = 0;     // solver step (RNG counter)
+  std::uint64_t substep = 0;  // sub-step within this cell-step (RNG draw)
+  const CounterRng* partner = nullptr;    // kCollisionPartner (Nanbu)
+  const CounterRng* normal = nullptr;     // kCollisionNormal
+  const CounterRng* selection = nullptr;  // kNtcSelection (NTC)
+};
+
+struct SubstepTally {
+  std::uint64_t events = 0;
+  std::uint64_t parcel_collisions = 0;
+  std::uint64_t sticking = 0;
+  std::uint64_t sliding = 0;
+  std::uint64_t ntc_bound_exceeded = 0;
+};
+
+// Eq. (4)-(5), modified Nanbu: for each parcel i one R, candidate k = int(R N_p) + 1 of its group,
+// collision if R > k / N_p - P_ki; only i changes, computed from the sub-step's starting
+// velocities.
+SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in);
+
+// Bird's no-time-counter scheme on each group: 1/2 N_p rate_dt gmax selections (stochastically
+// rounded), pair accepted with |g| / gmax; both partners change, sequentially.
+SubstepTally NtcSubstep(CellParcels& cell, const SubstepInput& in);
+
+inline void Tally(SubstepTally& t, ContactRegime r) {
+  if (r == ContactRegime::kSticking) ++t.sticking;
+  if (r == ContactRegime::kSliding) ++t.sliding;
+}
+
+}  // namespace riser::solver

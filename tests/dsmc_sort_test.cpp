@@ -1,0 +1,99 @@
+// Counting sort into cells and sub-cells (solver/cell_sort.h).
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "solver/cell_sort.h"
+#include "solver/rng.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace riser::solver {
+namespace {
+
+Grid TestGrid() {
+  Grid g;
+  g.nx = 7;
+  g.ny = 5;
+  g.width_m = 0.07;
+  g.height_m = 0.1;
+  return g;
+}
+
+Parcels RandomParcels(std::size_t n, const Grid& g) {
+  Parcels p;
+  const CounterRng rng(3, RngPurpose::kInitialState);
+  for (std::size_t k = 0; k < n; ++k) {
+    double r[4];
+    rng.Uniform4(0, k, 0, r);
+    p.push_back(r[0] * g.width_m, r[1] * g.height_m, r[2], r[3], 0, 100 + k);
+  }
+  p.x[0] = g.width_m;  // on the far edge: must land in the last column
+  p.y[1] = -1e-12;     // just outside: nearest edge cell
+  return p;
+}
+
+TEST(Dsmc, CellSortIsAStableCountingSortIntoSubcells) {
+  const Grid g = TestGrid();
+  const Parcels p = RandomParcels(5000, g);
+  CellSort s(g, 3, 2);
+  s.Sort(p);
+  ASSERT_EQ(s.offsets().size(), g.cells() * 6 + 1);
+  EXPECT_EQ(s.offsets().back(), p.size());
+  std::vector<int> seen(p.size(), 0);
+  for (std::size_t key = 0; key < g.cells() * 6; ++key) {
+    for (std::size_t slot = s.offsets()[key]; slot < s.offsets()[key + 1]; ++slot) {
+      const std::size_t k = s.order()[slot];
+      ++seen[k];
+      EXPECT_EQ(s.Key(p.x[k], p.y[k]), key);
+      if (slot > s.offsets()[key]) {
+        EXPECT_LT(s.order()[slot - 1], k);  // stable
+      }
+    }
+  }
+  for (int c : seen) EXPECT_EQ(c, 1);
+  // Sub-cell key: cell(i, j) * 6 + local row * 3 + local column.
+  const double fx = g.dx() / 3, fy = g.dy() / 2;
+  EXPECT_EQ(s.Key(4.5 * fx, 3.5 * fy), g.cell(1, 1) * 6 + 1 * 3 + 1);  // fine (4, 3)
+  EXPECT_EQ(s.Key(g.width_m, 0), g.cell(6, 0) * 6 + 2);
+  // A cell is the union of its sub-cells.
+  EXPECT_EQ(s.cell_begin(3), s.offsets()[18]);
+  EXPECT_EQ(s.cell_end(3), s.offsets()[24]);
+}
+
+TEST(Dsmc, CellSortSameOrderOnOneAndTwoThreads) {
+#ifdef _OPENMP
+  const Grid g = TestGrid();
+  const Parcels p = RandomParcels(20001, g);
+  CellSort a(g, 2, 2), b(g, 2, 2);
+  omp_set_num_threads(1);
+  a.Sort(p);
+  omp_set_num_threads(2);
+  b.Sort(p);
+  EXPECT_EQ(a.order(), b.order());
+  EXPECT_EQ(a.offsets(), b.offsets());
+#else
+  GTEST_SKIP() << "built without OpenMP";
+#endif
+}
+
+TEST(Dsmc, PermutingParcelsMatchesTheOrder) {
+  const Grid g = TestGrid();
+  Parcels p = RandomParcels(3000, g);
+  const Parcels orig = p;
+  CellSort s(g, 2, 2);
+  s.Sort(p);
+  const std::vector<std::size_t> ord = s.order();
+  Parcels scratch;
+  s.ApplyToParcels(p, scratch);
+  EXPECT_TRUE(s.order_is_identity());
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    EXPECT_EQ(p.id[k], orig.id[ord[k]]);
+    EXPECT_EQ(p.u[k], orig.u[ord[k]]);
+  }
+}
+
+}  // namespace
+}  // namespace riser::solver
