@@ -1,9 +1,10 @@
 # riser_client: the `riser` CLI's subcommands (a library so tests can call them); main.cpp parses flags.
 add_library(riser_client
   validate_command.cpp
+  analyze_command.cpp
 )
 target_include_directories(riser_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(riser_client PUBLIC riser_casespec PRIVATE riser_warnings)
+target_link_libraries(riser_client PUBLIC riser_casespec riser_analysis PRIVATE riser_warnings)
 
 add_executable(riser main.cpp)
 target_link_libraries(riser PRIVATE riser_client CLI11::CLI11 riser_warnings)

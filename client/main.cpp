@@ -3,6 +3,7 @@
 
 #include <iostream>
 
+#include "client/analyze_command.h"
 #include "client/commands.h"
 
 int main(int argc, char** argv) {
@@ -19,6 +20,25 @@ int main(int argc, char** argv) {
       ->take_all();
   validate->add_flag("--json", json, "machine-readable output");
 
+  std::string signal_path;
+  riser::client::AnalyzeOptions analyze_opts;
+  auto* analyze = app.add_subcommand(
+      "analyze", "Cluster statistics, PSD and wavelet analysis of each column of a CSV signal");
+  analyze
+      ->add_option("SIGNAL", signal_path, "CSV file: a header line of names, one column per probe")
+      ->required();
+  analyze->add_option("--rate", analyze_opts.rate_hz, "sampling rate of the rows, Hz")->required();
+  analyze->add_flag("--json", analyze_opts.json, "machine-readable output");
+  analyze->add_option("--sigma", analyze_opts.sigma,
+                      "cluster threshold: mean + K sigma (default 2)");
+  analyze->add_option("--wavelet", analyze_opts.wavelet,
+                      "Daubechies wavelet db1..db20 (default db4)");
+  analyze->add_option("--levels", analyze_opts.levels, "wavelet levels (default 7)");
+  analyze->add_option("--mode", analyze_opts.mode,
+                      "wavelet boundary mode as PyWavelets' (default periodization)");
+  analyze->add_option("--segment", analyze_opts.segment,
+                      "Welch segment length in samples (default 2 floor(N/9): 8 segments)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -27,6 +47,9 @@ int main(int argc, char** argv) {
   }
   if (*validate) {
     return riser::client::RunValidate(case_path, overrides, json, std::cout, std::cerr);
+  }
+  if (*analyze) {
+    return riser::client::RunAnalyze(signal_path, analyze_opts, std::cout, std::cerr);
   }
   return riser::client::kExitBadInput;
 }
