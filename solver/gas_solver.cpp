@@ -1,0 +1,577 @@
+#include "solver/gas_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "solver/errors.h"
+#include "solver/sgs_yoshizawa.h"
+
+namespace riser::solver {
+
+namespace {
+
+int Wrap(int k, int n) { return ((k % n) + n) % n; }
+
+double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+bool Periodic(const CaseParams& p, bool grid_flag) {
+  return grid_flag || p.scene == Scene::kPeriodicBox;
+}
+
+}  // namespace
+
+GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptions options)
+    : p_(params),
+      f_(fields),
+      opt_(options),
+      nx_(fields.grid.nx),
+      ny_(fields.grid.ny),
+      dx_(fields.grid.dx()),
+      dy_(fields.grid.dy()),
+      periodic_x_(Periodic(params, fields.grid.periodic_x)),
+      periodic_y_(Periodic(params, fields.grid.periodic_y)),
+      delta_(LesFilterWidth(dx_, dy_)),
+      c_v_(params.les_cv > 0 ? params.les_cv : kYoshizawaCv),
+      c_eps_(options.les_c_eps > 0 ? options.les_c_eps : kYoshizawaCeps),
+      velocity_limit_(options.velocity_limit_factor *
+                      std::max(std::abs(params.superficial_velocity), 1.0)),
+      pressure_(fields.grid, periodic_x_, periodic_y_, options.pressure_method,
+                options.pressure_max_iterations),
+      eps_now_(fields.eps_g),
+      eps_before_(fields.eps_g),
+      u_star_(fields.u.size(), 0.0),
+      v_star_(fields.v.size(), 0.0),
+      div_u_(fields.grid.cells(), 0.0),
+      tau_xx_(fields.grid.cells(), 0.0),
+      tau_yy_(fields.grid.cells(), 0.0),
+      tau_xy_(static_cast<std::size_t>(nx_ + 1) * (ny_ + 1), 0.0),
+      rhs_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))),
+      phi_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))) {
+  const Grid& g = fields.grid;
+  if (g.nx < 1 || g.ny < 1 || !(g.width_m > 0) || !(g.height_m > 0)) {
+    throw std::invalid_argument("GasSolver: empty grid");
+  }
+  if ((params.nx > 0 && params.nx != g.nx) || (params.ny > 0 && params.ny != g.ny)) {
+    throw std::invalid_argument("GasSolver: CaseParams nx/ny differ from the fields' grid");
+  }
+  if (!(params.rho_g > 0) || !(params.mu_g >= 0)) {
+    throw std::invalid_argument("GasSolver: rho_g must be > 0 and mu_g >= 0");
+  }
+  if (fields.u.size() != u_star_.size() || fields.p.size() != g.cells() ||
+      fields.v.size() != static_cast<std::size_t>(g.nx) * (g.ny + 1)) {
+    throw std::invalid_argument("GasSolver: field sizes do not match the grid");
+  }
+  // The first guess of CG is the caller's pressure unless it is the untouched zero field.
+  if (std::any_of(f_.p.begin(), f_.p.end(), [](double x) { return x != 0.0; })) {
+    for (std::size_t c = 0; c < f_.p.size(); ++c) {
+      phi_[static_cast<Eigen::Index>(c)] = f_.p[c] - GaugeOffset();
+    }
+  }
+}
+
+// The pressure system is solved for the gauge pressure p - p_out: with p_out ~ 1e5 Pa against
+// pressure differences of 1e-3 Pa across a laminar channel, the absolute pressure would cost seven
+// digits of the solve's precision.
+double GasSolver::GaugeOffset() const { return periodic_y_ ? 0.0 : p_.outlet_pressure_pa; }
+
+// ---------------------------------------------------------------------------------------------
+// Ghost values. Walls: u = 0 on the wall face, v mirrored (v_ghost = -v) so that v = 0 on the
+// wall to second order. Inlet: v prescribed on the face, u mirrored (u = 0 on the boundary).
+// Outlet: zero-gradient u and v. Periodic: wrapped indices.
+
+double GasSolver::U(int i, int j) const {
+  if (j < 0 || j >= ny_) {
+    if (periodic_y_) {
+      j = Wrap(j, ny_);
+    } else if (j < 0) {
+      return -U(i, 0);
+    } else {
+      return U(i, ny_ - 1);
+    }
+  }
+  if (i < 0 || i > nx_) {
+    if (periodic_x_) {
+      i = Wrap(i, nx_);
+    } else {
+      i = i < 0 ? 0 : nx_;
+    }
+  }
+  return f_.u[f_.u_index(i, j)];
+}
+
+double GasSolver::V(int i, int j) const {
+  if (i < 0 || i >= nx_) {
+    if (periodic_x_) {
+      i = Wrap(i, nx_);
+    } else {
+      return -V(i < 0 ? 0 : nx_ - 1, j);
+    }
+  }
+  if (j < 0 || j > ny_) {
+    if (periodic_y_) {
+      j = Wrap(j, ny_);
+    } else {
+      j = j < 0 ? 0 : ny_;
+    }
+  }
+  return f_.v[f_.v_index(i, j)];
+}
+
+double GasSolver::C(const std::vector<double>& a, int i, int j) const {
+  i = periodic_x_ ? Wrap(i, nx_) : std::clamp(i, 0, nx_ - 1);
+  j = periodic_y_ ? Wrap(j, ny_) : std::clamp(j, 0, ny_ - 1);
+  return a[f_.grid.cell(i, j)];
+}
+
+// ---------------------------------------------------------------------------------------------
+
+double GasSolver::MaxConvectiveRate() const {
+  double umax = 0;
+  double vmax = 0;
+  for (double x : f_.u) umax = std::max(umax, std::abs(x));
+  for (double x : f_.v) vmax = std::max(vmax, std::abs(x));
+  if (!periodic_y_) {
+    double eps_min = 1.0;
+    for (int i = 0; i < nx_; ++i) eps_min = std::min(eps_min, f_.eps_g[f_.grid.cell(i, 0)]);
+    if (eps_min > 0) vmax = std::max(vmax, std::abs(p_.superficial_velocity) / eps_min);
+  }
+  return umax / dx_ + vmax / dy_;
+}
+
+double GasSolver::MaxViscousRate() const {
+  double nu = 0;
+  for (std::size_t c = 0; c < f_.eps_g.size(); ++c) {
+    const double mu = p_.mu_g + (p_.models.les ? f_.mu_t[c] : 0.0);
+    nu = std::max(nu, mu / (p_.rho_g * std::max(f_.eps_g[c], 1e-12)));
+  }
+  return nu * (1.0 / (dx_ * dx_) + 1.0 / (dy_ * dy_));
+}
+
+double GasSolver::StableDt() const {
+  double dt = std::numeric_limits<double>::infinity();
+  const double conv = MaxConvectiveRate();
+  const double visc = MaxViscousRate();
+  if (conv > 0) dt = std::min(dt, p_.cfl / conv);
+  if (visc > 0) dt = std::min(dt, p_.cfl * kViscousLimit / visc);
+  if (p_.dt_max_s > 0) dt = std::min(dt, p_.dt_max_s);
+  if (p_.dt_min_s > 0) dt = std::max(dt, p_.dt_min_s);
+  return dt;
+}
+
+double GasSolver::CaseDt() const { return p_.adaptive_dt ? StableDt() : p_.fixed_dt_s; }
+
+void GasSolver::ApplyInlet() {
+  if (periodic_y_) return;
+  for (int i = 0; i < nx_; ++i) {
+    f_.v[f_.v_index(i, 0)] = p_.superficial_velocity / f_.eps_g[f_.grid.cell(i, 0)];
+  }
+}
+
+void GasSolver::InitializeUniformFlow() {
+  std::fill(f_.u.begin(), f_.u.end(), 0.0);
+  for (int j = 0; j <= ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const double eps_f = 0.5 * (C(f_.eps_g, i, j - 1) + C(f_.eps_g, i, j));
+      f_.v[f_.v_index(i, j)] = p_.superficial_velocity / eps_f;
+    }
+  }
+}
+
+void GasSolver::ResetVoidFractionReference() {
+  eps_now_ = f_.eps_g;
+  eps_before_ = f_.eps_g;
+}
+
+// |S|^2 = 2 (S_xx^2 + S_yy^2) + 4 S_xy^2 with S_xx, S_yy at the centre (one-sided differences of
+// the face velocities, second order) and S_xy^2 the mean of its four corner values.
+std::vector<double> GasSolver::StrainRateMagnitude() const {
+  std::vector<double> g2((static_cast<std::size_t>(nx_) + 1) * (ny_ + 1), 0.0);
+  for (int j = 0; j <= ny_; ++j) {
+    for (int i = 0; i <= nx_; ++i) {
+      const double g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
+      g2[static_cast<std::size_t>(j) * (nx_ + 1) + i] = g * g;
+    }
+  }
+  std::vector<double> s(f_.grid.cells(), 0.0);
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const double sxx = (U(i + 1, j) - U(i, j)) / dx_;
+      const double syy = (V(i, j + 1) - V(i, j)) / dy_;
+      auto corner = [&](int a, int b) { return g2[static_cast<std::size_t>(b) * (nx_ + 1) + a]; };
+      const double gxy2 =
+          0.25 * (corner(i, j) + corner(i + 1, j) + corner(i, j + 1) + corner(i + 1, j + 1));
+      s[f_.grid.cell(i, j)] = std::sqrt(2.0 * (sxx * sxx + syy * syy) + gxy2);
+    }
+  }
+  return s;
+}
+
+void GasSolver::UpdateEddyViscosity() {
+  if (!p_.models.les) {
+    std::fill(f_.mu_t.begin(), f_.mu_t.end(), 0.0);
+    return;
+  }
+  const std::vector<double> s = StrainRateMagnitude();
+  for (std::size_t c = 0; c < s.size(); ++c) {
+    f_.mu_t[c] = YoshizawaEddyViscosity(p_.rho_g, delta_, s[c], c_v_, c_eps_);
+  }
+}
+
+// Eq. (8) with mu_g = mu_lam + mu_t (Eq. 9): normal stresses at cell centres, shear stress at the
+// cell corners where du/dy and dv/dx are both central differences (standard MAC placement).
+void GasSolver::ComputeStresses() {
+  auto mu = [&](int i, int j) { return p_.mu_g + (p_.models.les ? C(f_.mu_t, i, j) : 0.0); };
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t c = f_.grid.cell(i, j);
+      const double dudx = (U(i + 1, j) - U(i, j)) / dx_;
+      const double dvdy = (V(i, j + 1) - V(i, j)) / dy_;
+      const double div = dudx + dvdy;
+      const double m = mu(i, j);
+      div_u_[c] = div;
+      tau_xx_[c] = 2.0 * m * dudx - (2.0 / 3.0) * m * div;
+      tau_yy_[c] = 2.0 * m * dvdy - (2.0 / 3.0) * m * div;
+    }
+  }
+  for (int j = 0; j <= ny_; ++j) {
+    for (int i = 0; i <= nx_; ++i) {
+      const double m = 0.25 * (mu(i - 1, j - 1) + mu(i, j - 1) + mu(i - 1, j) + mu(i, j));
+      const double g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
+      tau_xy_[static_cast<std::size_t>(j) * (nx_ + 1) + i] = m * g;
+    }
+  }
+}
+
+// Explicit (forward Euler) predictor of Eq. (7) divided by eps_g rho_g at each face:
+//   du/dt = -[div(eps u u) - u div(eps u)] / eps - grad p / rho_g + (div tau - S_p-g) / (eps rho_g)
+//   + g
+// (u times the continuity equation subtracted from Eq. 7; the pressure is left to the projection).
+// The convective fluxes eps u u are those of Eq. (7) in conservation form, on the faces of each
+// velocity's control volume (eps at cell centres and corners), so that the sum of eps rho times
+// this term over the domain telescopes to the boundary momentum flux up to the O(h^2) residual of
+// the continuity term. Each flux is the Hirt/Griebel donor-cell blend (central for gamma = 0,
+// upwind for gamma = 1); with gamma = the Courant number the upwind part cancels forward Euler's
+// anti-diffusion u^2 dt / 2, which keeps the scheme stable (Griebel et al. 1998, Sec. 3.2), and it
+// vanishes as dt -> 0.
+void GasSolver::Predict(double dt, double gamma) {
+  const double rho = p_.rho_g;
+  const bool drag = p_.models.two_way_coupling;
+  const std::vector<double>& eps = f_.eps_g;
+  auto tau_xy = [&](int i, int j) { return tau_xy_[static_cast<std::size_t>(j) * (nx_ + 1) + i]; };
+  auto eps_corner = [&](int i, int j) {
+    return 0.25 * (C(eps, i - 1, j - 1) + C(eps, i, j - 1) + C(eps, i - 1, j) + C(eps, i, j));
+  };
+  // Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
+  // transport velocity w at a control-volume face of void fraction e.
+  auto flux = [gamma](double e, double w, double phi_a, double phi_b) {
+    return e * (w * 0.5 * (phi_a + phi_b) + gamma * std::abs(w) * 0.5 * (phi_a - phi_b));
+  };
+
+  // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
+  const int i0 = periodic_x_ ? 0 : 1;
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = i0; i < nx_; ++i) {
+      const double uc = U(i, j);
+      const double ur = 0.5 * (uc + U(i + 1, j));
+      const double ul = 0.5 * (U(i - 1, j) + uc);
+      const double er = C(eps, i, j);
+      const double el = C(eps, i - 1, j);
+      const double vt = 0.5 * (V(i - 1, j + 1) + V(i, j + 1));
+      const double vb = 0.5 * (V(i - 1, j) + V(i, j));
+      const double et = eps_corner(i, j + 1);
+      const double eb = eps_corner(i, j);
+      const double momentum =
+          (flux(er, ur, uc, U(i + 1, j)) - flux(el, ul, U(i - 1, j), uc)) / dx_ +
+          (flux(et, vt, uc, U(i, j + 1)) - flux(eb, vb, U(i, j - 1), uc)) / dy_;
+      const double mass = (er * ur - el * ul) / dx_ + (et * vt - eb * vb) / dy_;
+      const double eps_f = 0.5 * (el + er);
+      const double conv = (momentum - uc * mass) / eps_f;
+      const double visc =
+          (C(tau_xx_, i, j) - C(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
+      const double s = drag ? 0.5 * (C(f_.drag_x, i - 1, j) + C(f_.drag_x, i, j)) : 0.0;
+      u_star_[f_.u_index(i, j)] = uc + dt * (-conv + (visc - s) / (eps_f * rho));
+    }
+    if (periodic_x_) {
+      u_star_[f_.u_index(nx_, j)] = u_star_[f_.u_index(0, j)];
+    } else {
+      u_star_[f_.u_index(0, j)] = 0.0;
+      u_star_[f_.u_index(nx_, j)] = 0.0;
+    }
+  }
+
+  // y-momentum on the v faces; face (i, j) sits between cells (i, j-1) and (i, j). With an outlet
+  // the top face j = ny is predicted too (its missing upper cell takes zero-gradient values).
+  const int j0 = periodic_y_ ? 0 : 1;
+  const int j1 = periodic_y_ ? ny_ - 1 : ny_;
+  const double gy = periodic_y_ ? 0.0 : -p_.gravity;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const double vc = V(i, j);
+      const double vt = 0.5 * (vc + V(i, j + 1));
+      const double vb = 0.5 * (V(i, j - 1) + vc);
+      const double et = C(eps, i, j);
+      const double eb = C(eps, i, j - 1);
+      const double ur = 0.5 * (U(i + 1, j - 1) + U(i + 1, j));
+      const double ul = 0.5 * (U(i, j - 1) + U(i, j));
+      const double er = eps_corner(i + 1, j);
+      const double el = eps_corner(i, j);
+      const double momentum =
+          (flux(et, vt, vc, V(i, j + 1)) - flux(eb, vb, V(i, j - 1), vc)) / dy_ +
+          (flux(er, ur, vc, V(i + 1, j)) - flux(el, ul, V(i - 1, j), vc)) / dx_;
+      const double mass = (et * vt - eb * vb) / dy_ + (er * ur - el * ul) / dx_;
+      const double eps_f = 0.5 * (eb + et);
+      const double conv = (momentum - vc * mass) / eps_f;
+      const double visc =
+          (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (C(tau_yy_, i, j) - C(tau_yy_, i, j - 1)) / dy_;
+      const double s = drag ? 0.5 * (C(f_.drag_y, i, j - 1) + C(f_.drag_y, i, j)) : 0.0;
+      v_star_[f_.v_index(i, j)] = vc + dt * (-conv + (visc - s) / (eps_f * rho) + gy);
+    }
+  }
+  for (int i = 0; i < nx_; ++i) {
+    if (periodic_y_) {
+      v_star_[f_.v_index(i, ny_)] = v_star_[f_.v_index(i, 0)];
+    } else {
+      v_star_[f_.v_index(i, 0)] = f_.v[f_.v_index(i, 0)];
+    }
+  }
+}
+
+// Projection (Chorin, full pressure): A p = -(rho/dt) [D(eps u*) + (eps^{n+1} - eps^n)/dt]
+// (gas_pressure.h), then u^{n+1} = u* - (dt/rho) grad p, the outlet face with the half-cell
+// gradient to p_out. The face eps are those of the operator, so the corrected velocity satisfies
+// the discrete continuity to the solver's residual.
+void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool reassembled = pressure_.SetVoidFraction(f_.eps_g);
+  const double rho = p_.rho_g;
+  const std::vector<double>& eps = f_.eps_g;
+  double div_before = 0;
+  double sum = 0;
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t c = f_.grid.cell(i, j);
+      const double el = 0.5 * (C(eps, i - 1, j) + eps[c]);
+      const double er = 0.5 * (eps[c] + C(eps, i + 1, j));
+      const double eb = 0.5 * (C(eps, i, j - 1) + eps[c]);
+      const double et = 0.5 * (eps[c] + C(eps, i, j + 1));
+      const double d = (er * u_star_[f_.u_index(i + 1, j)] - el * u_star_[f_.u_index(i, j)]) / dx_ +
+                       (et * v_star_[f_.v_index(i, j + 1)] - eb * v_star_[f_.v_index(i, j)]) / dy_ +
+                       (eps[c] - eps_before_[c]) / dt;
+      div_before = std::max(div_before, std::abs(d));
+      double b = -rho / dt * d;
+      rhs_[static_cast<Eigen::Index>(c)] = b;
+      sum += b;
+    }
+  }
+  if (pressure_.singular()) rhs_.array() -= sum / static_cast<double>(rhs_.size());
+  // A residual r of the pressure system leaves the continuity residual (dt / rho) r in its cell;
+  // the tolerance asks the largest to stay below tol U_ref / h.
+  double u_ref = std::abs(p_.superficial_velocity);
+  for (double x : u_star_) u_ref = std::max(u_ref, std::abs(x));
+  for (double x : v_star_) u_ref = std::max(u_ref, std::abs(x));
+  const double h = std::min(dx_, dy_);
+  const double to_continuity = dt / rho * h / std::max(u_ref, 1e-300);
+  const double target = opt_.pressure_tolerance / to_continuity;
+  const PressureSolveStats ps = pressure_.Solve(rhs_, phi_, target);
+  const double residual = ps.residual_norm * to_continuity;
+  if (!(residual <= opt_.pressure_tolerance)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "gas pressure solve did not converge: continuity residual " << residual
+       << " of U/h (relative residual " << ps.relative_residual << ") after " << ps.iterations
+       << " iterations (tolerance " << opt_.pressure_tolerance << ")";
+    throw DivergenceError(os.str(), step, time_s);
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+
+  auto pc = [&](int i, int j) { return phi_[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
+  const double k = dt / rho;
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i <= nx_; ++i) {
+      const std::size_t fi = f_.u_index(i, j);
+      if (!periodic_x_ && (i == 0 || i == nx_)) {
+        f_.u[fi] = 0.0;
+      } else {
+        const int ir = i == nx_ ? 0 : i;
+        f_.u[fi] = u_star_[fi] - k * (pc(ir, j) - pc(Wrap(i - 1, nx_), j)) / dx_;
+      }
+    }
+  }
+  for (int j = 0; j <= ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t fi = f_.v_index(i, j);
+      if (periodic_y_) {
+        const int jt = j == ny_ ? 0 : j;
+        f_.v[fi] = v_star_[fi] - k * (pc(i, jt) - pc(i, Wrap(j - 1, ny_))) / dy_;
+      } else if (j == 0) {
+        f_.v[fi] = v_star_[fi];
+      } else if (j == ny_) {
+        f_.v[fi] = v_star_[fi] + k * 2.0 * pc(i, j - 1) / dy_;
+      } else {
+        f_.v[fi] = v_star_[fi] - k * (pc(i, j) - pc(i, j - 1)) / dy_;
+      }
+    }
+  }
+  const double offset = GaugeOffset();
+  for (std::size_t c = 0; c < f_.p.size(); ++c)
+    f_.p[c] = phi_[static_cast<Eigen::Index>(c)] + offset;
+
+  stats_.pressure_iterations = ps.iterations;
+  stats_.pressure_residual = residual;
+  stats_.pressure_relative_residual = ps.relative_residual;
+  stats_.pressure_reassembled = reassembled;
+  stats_.pressure_refactorized = ps.refactorized;
+  stats_.divergence_before = div_before;
+  stats_.pressure_seconds = Seconds(t0, t1);
+}
+
+std::vector<double> GasSolver::Divergence() const {
+  std::vector<double> d(f_.grid.cells(), 0.0);
+  const std::vector<double>& eps = eps_now_;
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t c = f_.grid.cell(i, j);
+      const double el = 0.5 * (C(eps, i - 1, j) + eps[c]);
+      const double er = 0.5 * (eps[c] + C(eps, i + 1, j));
+      const double eb = 0.5 * (C(eps, i, j - 1) + eps[c]);
+      const double et = 0.5 * (eps[c] + C(eps, i, j + 1));
+      d[c] = (er * f_.u[f_.u_index(i + 1, j)] - el * f_.u[f_.u_index(i, j)]) / dx_ +
+             (et * f_.v[f_.v_index(i, j + 1)] - eb * f_.v[f_.v_index(i, j)]) / dy_ +
+             (dt_last_ > 0 ? (eps[c] - eps_before_[c]) / dt_last_ : 0.0);
+    }
+  }
+  return d;
+}
+
+double GasSolver::InflowMassFlux() const {
+  if (periodic_y_) return 0.0;
+  double m = 0;
+  for (int i = 0; i < nx_; ++i) m += eps_now_[f_.grid.cell(i, 0)] * f_.v[f_.v_index(i, 0)];
+  return p_.rho_g * m * dx_;
+}
+
+double GasSolver::OutflowMassFlux() const {
+  if (periodic_y_) return 0.0;
+  double m = 0;
+  for (int i = 0; i < nx_; ++i) {
+    m += eps_now_[f_.grid.cell(i, ny_ - 1)] * f_.v[f_.v_index(i, ny_)];
+  }
+  return p_.rho_g * m * dx_;
+}
+
+void GasSolver::Check(std::uint64_t step, double time_s) const {
+  auto fail = [&](const char* what, double value, int i, int j, const char* extra) {
+    std::ostringstream os;
+    os.precision(6);
+    os << what << " = " << value << " at (" << i << ", " << j << ")" << extra;
+    throw DivergenceError(os.str(), step, time_s);
+  };
+  const double lim = velocity_limit_;
+  std::ostringstream bound;
+  bound << " exceeds the bound " << lim << " m/s (" << opt_.velocity_limit_factor
+        << " x max(U_g, 1 m/s))";
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i <= nx_; ++i) {
+      const double x = f_.u[f_.u_index(i, j)];
+      if (!std::isfinite(x)) fail("non-finite gas velocity u", x, i, j, "");
+      if (std::abs(x) > lim) fail("gas velocity |u|", std::abs(x), i, j, bound.str().c_str());
+    }
+  }
+  for (int j = 0; j <= ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const double x = f_.v[f_.v_index(i, j)];
+      if (!std::isfinite(x)) fail("non-finite gas velocity v", x, i, j, "");
+      if (std::abs(x) > lim) fail("gas velocity |v|", std::abs(x), i, j, bound.str().c_str());
+    }
+  }
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const double x = f_.p[f_.grid.cell(i, j)];
+      if (!std::isfinite(x)) fail("non-finite gas pressure", x, i, j, "");
+    }
+  }
+}
+
+void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  stats_ = GasStepStats{};
+  stats_.step = step;
+  stats_.time_s = time_s;
+  stats_.dt_s = dt;
+  if (!p_.models.gas_solve) return;
+  if (!(dt > 0) || !std::isfinite(dt)) {
+    std::ostringstream os;
+    os << "invalid gas time step dt = " << dt << " s";
+    throw DivergenceError(os.str(), step, time_s);
+  }
+  for (std::size_t c = 0; c < f_.eps_g.size(); ++c) {
+    const double e = f_.eps_g[c];
+    if (!(e > 0.0 && e <= 1.0)) {
+      std::ostringstream os;
+      os << "void fraction eps_g = " << e << " outside (0, 1] in cell " << c;
+      throw DivergenceError(os.str(), step, time_s);
+    }
+  }
+  if (p_.models.two_way_coupling) {
+    for (std::size_t c = 0; c < f_.drag_x.size(); ++c) {
+      if (!std::isfinite(f_.drag_x[c]) || !std::isfinite(f_.drag_y[c])) {
+        std::ostringstream os;
+        os << "non-finite interphase source S_p-g = (" << f_.drag_x[c] << ", " << f_.drag_y[c]
+           << ") N/m^3 in cell (" << c % static_cast<std::size_t>(nx_) << ", "
+           << c / static_cast<std::size_t>(nx_) << ")";
+        throw DivergenceError(os.str(), step, time_s);
+      }
+    }
+  }
+  eps_before_ = eps_now_;
+  eps_now_ = f_.eps_g;
+
+  ApplyInlet();
+  UpdateEddyViscosity();
+  stats_.cfl = dt * MaxConvectiveRate();
+  stats_.viscous_number = dt * MaxViscousRate();
+  const char* why = p_.adaptive_dt ? "dt_min_s forces it" : "adaptive time stepping is off";
+  if (stats_.cfl > kCflLimit) {
+    std::ostringstream os;
+    os.precision(4);
+    os << "time step dt = " << dt << " s gives a convective CFL number of " << stats_.cfl
+       << ", above the stability limit " << kCflLimit << " (" << why
+       << "; the largest stable step is " << dt * kCflLimit / stats_.cfl << " s)";
+    throw DivergenceError(os.str(), step, time_s);
+  }
+  if (stats_.viscous_number > kViscousLimit) {
+    std::ostringstream os;
+    os.precision(4);
+    os << "time step dt = " << dt << " s gives a viscous CFL number nu dt (1/dx^2 + 1/dy^2) of "
+       << stats_.viscous_number << ", above the stability limit " << kViscousLimit << " (" << why
+       << "; the largest stable step is " << dt * kViscousLimit / stats_.viscous_number << " s)";
+    throw DivergenceError(os.str(), step, time_s);
+  }
+
+  double cx = 0;
+  double cy = 0;
+  for (double x : f_.u) cx = std::max(cx, std::abs(x) * dt / dx_);
+  for (double x : f_.v) cy = std::max(cy, std::abs(x) * dt / dy_);
+  stats_.donor_cell_gamma = std::min(1.0, std::max(cx, cy));
+
+  ComputeStresses();
+  Predict(dt, stats_.donor_cell_gamma);
+  Project(dt, step, time_s);
+  dt_last_ = dt;
+  Check(step, time_s);
+
+  double dmax = 0;
+  for (double d : Divergence()) dmax = std::max(dmax, std::abs(d));
+  stats_.divergence_linf = dmax;
+  stats_.inflow_kg_s_m = InflowMassFlux();
+  stats_.outflow_kg_s_m = OutflowMassFlux();
+  stats_.step_seconds = Seconds(t0, std::chrono::steady_clock::now());
+}
+
+}  // namespace riser::solver
