@@ -47,6 +47,7 @@ if(RISER_WITH_SERVICE)
   add_subdirectory(proto)
   add_subdirectory(casespec)
   add_subdirectory(client)
+  add_subdirectory(worker)
 endif()
 
 if(RISER_BUILD_TESTS)

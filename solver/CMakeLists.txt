@@ -10,3 +10,11 @@ endif()
 include(${CMAKE_CURRENT_LIST_DIR}/gas.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/parcels.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/dsmc.cmake)
+
+# The coupled riser step and its sampling (issue 6), on top of the three modules above.
+add_library(riser_coupled
+  riser_sampler.cpp
+  riser_simulation.cpp
+)
+target_include_directories(riser_coupled PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(riser_coupled PUBLIC riser_solver PRIVATE riser_warnings)

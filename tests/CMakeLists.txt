@@ -12,6 +12,7 @@ function(riser_add_test name)
 endfunction()
 
 riser_add_test(drag_test SOURCES drag_test.cpp LIBS riser_solver)
+riser_add_test(rng_test SOURCES rng_test.cpp LIBS riser_solver)
 riser_add_test(statistics_test SOURCES statistics_test.cpp LIBS riser_analysis)
 riser_add_test(sqlite_db_test SOURCES sqlite_db_test.cpp LIBS riser_store)
 riser_add_test(h5_file_test SOURCES h5_file_test.cpp LIBS riser_store)

@@ -1,0 +1,409 @@
+#include "solver/riser_sampler.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "solver/radial_distribution.h"
+
+namespace riser::solver {
+
+void EpsBinned::Add(double eps_s, double value) {
+  const auto it = std::upper_bound(edges.begin(), edges.end(), eps_s);
+  const std::size_t bins = edges.size() - 1;
+  std::size_t k = it == edges.begin() ? 0 : static_cast<std::size_t>(it - edges.begin()) - 1;
+  k = std::min(k, bins - 1);
+  sum[k] += value;
+  count[k] += 1;
+}
+
+std::vector<double> EpsBinned::Centres() const {
+  std::vector<double> c(edges.size() - 1);
+  for (std::size_t k = 0; k + 1 < edges.size(); ++k) c[k] = 0.5 * (edges[k] + edges[k + 1]);
+  return c;
+}
+
+std::vector<double> EpsBinned::Means() const {
+  std::vector<double> m(sum.size(), 0.0);
+  for (std::size_t k = 0; k < sum.size(); ++k) m[k] = count[k] > 0 ? sum[k] / count[k] : 0.0;
+  return m;
+}
+
+void Histogram::Add(double v) {
+  const double pos = (v - lo) / width;
+  const auto bins = static_cast<long>(counts.size());
+  long k = static_cast<long>(std::floor(pos));
+  k = std::clamp(k, 0L, bins - 1);
+  counts[static_cast<std::size_t>(k)] += 1;
+  sum += v;
+  sum2 += v * v;
+  n += 1;
+}
+
+std::vector<double> Histogram::Edges() const {
+  std::vector<double> e(counts.size() + 1);
+  for (std::size_t k = 0; k < e.size(); ++k) e[k] = lo + width * static_cast<double>(k);
+  return e;
+}
+
+double Histogram::Mean() const { return n > 0 ? sum / n : 0.0; }
+
+double Histogram::Sigma() const {
+  // sigma = sqrt(1/(N-1) sum (v_i - v_m)^2), as the paper defines it under Fig. 11.
+  if (n < 2) return 0.0;
+  const double var = (sum2 - sum * sum / n) / (n - 1);
+  return var > 0 ? std::sqrt(var) : 0.0;
+}
+
+void CellCentredGasVelocity(const GasFields& f, std::vector<double>& ux, std::vector<double>& uy) {
+  const Grid& g = f.grid;
+  ux.assign(g.cells(), 0.0);
+  uy.assign(g.cells(), 0.0);
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {
+      const std::size_t c = g.cell(i, j);
+      ux[c] = 0.5 * (f.u[f.u_index(i, j)] + f.u[f.u_index(i + 1, j)]);
+      uy[c] = 0.5 * (f.v[f.v_index(i, j)] + f.v[f.v_index(i, j + 1)]);
+    }
+  }
+}
+
+namespace {
+
+// Bins of eps_s for Figs. 12-13: fine where the riser spends its time, coarse near packing.
+std::vector<double> EpsEdges(double eps_max) {
+  std::vector<double> e = {0,    0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03,
+                           0.04, 0.05,  0.06,  0.08,  0.1,   0.12,   0.15, 0.2,   0.25, 0.3,
+                           0.4,  0.5};
+  e.push_back(eps_max);
+  return e;
+}
+
+EpsBinned MakeBins(double eps_max) {
+  EpsBinned b;
+  b.edges = EpsEdges(eps_max);
+  b.sum.assign(b.edges.size() - 1, 0.0);
+  b.count.assign(b.edges.size() - 1, 0.0);
+  return b;
+}
+
+Histogram MakeHistogram(double lo, double hi, double width) {
+  Histogram h;
+  h.lo = lo;
+  h.width = width;
+  h.counts.assign(static_cast<std::size_t>(std::lround((hi - lo) / width)), 0.0);
+  return h;
+}
+
+}  // namespace
+
+RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
+    : params_(params),
+      grid_(grid),
+      next_sample_(params.averaging_start_s),
+      hist_u_(MakeHistogram(-5.0, 5.0, 0.1)),
+      hist_v_(MakeHistogram(-5.0, 15.0, 0.1)),
+      theta_(MakeBins(params.eps_s_max)),
+      fc_(MakeBins(params.eps_s_max)),
+      fc_g0_one_(MakeBins(params.eps_s_max)),
+      fc_ktgf_(MakeBins(params.eps_s_max)) {
+  for (const auto& p : params.probes) {
+    ProbeSignal s;
+    s.name = p.name;
+    s.x_m = p.x_m;
+    s.y_m = p.y_m;
+    s.cell = CellOf(p.x_m, p.y_m);
+    probes_.push_back(std::move(s));
+  }
+  const std::size_t n = grid.cells();
+  for (auto* v : {&n_, &su_, &sv_, &suu_, &svv_, &sum_eps_, &sum_ug_x_, &sum_ug_y_, &sum_pu_,
+                  &sum_pv_, &sum_n_}) {
+    v->assign(n, 0.0);
+  }
+}
+
+std::size_t RiserSampler::CellOf(double x, double y) const {
+  const int i = std::clamp(static_cast<int>(std::floor(x / grid_.dx())), 0, grid_.nx - 1);
+  const int j = std::clamp(static_cast<int>(std::floor(y / grid_.dy())), 0, grid_.ny - 1);
+  return grid_.cell(i, j);
+}
+
+void RiserSampler::AfterStep(double t_s, double dt_s, const GasFields& fields,
+                             const Parcels& parcels, const DsmcCollisions* dsmc) {
+  // A small tolerance so that sample times that are whole multiples of dt are not missed.
+  const double tol = 1e-9 * std::max(1.0, t_s);
+  if (params_.snapshot_interval_s > 0 && t_s + tol >= next_snapshot_) {
+    TakeSnapshot(t_s, fields, parcels);
+    while (next_snapshot_ <= t_s + tol) next_snapshot_ += params_.snapshot_interval_s;
+  }
+  if (params_.sample_rate_hz > 0 && t_s + tol >= next_sample_) {
+    Sample(t_s, dt_s, fields, parcels, dsmc);
+    const double interval = 1.0 / params_.sample_rate_hz;
+    while (next_sample_ <= t_s + tol) next_sample_ += interval;
+  }
+}
+
+void RiserSampler::TakeSnapshot(double t_s, const GasFields& fields, const Parcels& parcels) {
+  Snapshot s;
+  s.time_s = t_s;
+  s.eps_s.resize(grid_.cells());
+  for (std::size_t c = 0; c < grid_.cells(); ++c) s.eps_s[c] = 1.0 - fields.eps_g[c];
+  CellCentredGasVelocity(fields, s.ug_x, s.ug_y);
+  s.vp_x.assign(grid_.cells(), 0.0);
+  s.vp_y.assign(grid_.cells(), 0.0);
+  std::vector<double> count(grid_.cells(), 0.0);
+  for (std::size_t k = 0; k < parcels.size(); ++k) {
+    const std::size_t c = CellOf(parcels.x[k], parcels.y[k]);
+    count[c] += 1;
+    s.vp_x[c] += parcels.u[k];
+    s.vp_y[c] += parcels.v[k];
+  }
+  for (std::size_t c = 0; c < grid_.cells(); ++c) {
+    if (count[c] > 0) {
+      s.vp_x[c] /= count[c];
+      s.vp_y[c] /= count[c];
+    }
+  }
+  snapshots_.push_back(std::move(s));
+}
+
+void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
+                          const DsmcCollisions* dsmc) {
+  times_.push_back(t_s);
+  const std::size_t cells = grid_.cells();
+  std::fill(n_.begin(), n_.end(), 0.0);
+  std::fill(su_.begin(), su_.end(), 0.0);
+  std::fill(sv_.begin(), sv_.end(), 0.0);
+  std::fill(suu_.begin(), suu_.end(), 0.0);
+  std::fill(svv_.begin(), svv_.end(), 0.0);
+  for (std::size_t k = 0; k < parcels.size(); ++k) {
+    const std::size_t c = CellOf(parcels.x[k], parcels.y[k]);
+    n_[c] += 1;
+    su_[c] += parcels.u[k];
+    sv_[c] += parcels.v[k];
+    suu_[c] += parcels.u[k] * parcels.u[k];
+    svv_[c] += parcels.v[k] * parcels.v[k];
+    hist_u_.Add(parcels.u[k]);
+    hist_v_.Add(parcels.v[k]);
+  }
+  std::vector<double> ugx, ugy;
+  CellCentredGasVelocity(fields, ugx, ugy);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const double eps_s = 1.0 - fields.eps_g[c];
+    sum_eps_[c] += eps_s;
+    sum_ug_x_[c] += ugx[c];
+    sum_ug_y_[c] += ugy[c];
+    sum_pu_[c] += su_[c];
+    sum_pv_[c] += sv_[c];
+    sum_n_[c] += n_[c];
+    if (n_[c] >= 2) {
+      // Eq. (32): theta = sigma_y^2 / 3 + 2 sigma_x^2 / 3 with the (N-1) variances of the cell's
+      // parcels (x lateral, y axial).
+      const double n = n_[c];
+      const double var_x = std::max(0.0, (suu_[c] - su_[c] * su_[c] / n) / (n - 1));
+      const double var_y = std::max(0.0, (svv_[c] - sv_[c] * sv_[c] / n) / (n - 1));
+      const double theta = var_y / 3.0 + 2.0 * var_x / 3.0;
+      theta_.Add(eps_s, theta);
+      if (dsmc != nullptr && dt_s > 0) {
+        const auto& cc = dsmc->cell_counters();
+        const double per_parcel = 1.0 / (n * dt_s);
+        fc_.Add(eps_s, cc.parcel_collisions[c] * per_parcel);
+        fc_g0_one_.Add(eps_s, cc.parcel_collisions_g0_one[c] * per_parcel);
+        // Eq. (33): f_c = 6.77 (eps_s / d) g0 sqrt(theta), per particle.
+        const double g0 = eps_s < params_.eps_s_max
+                              ? RadialDistributionG0(eps_s, params_.eps_s_max)
+                              : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
+        fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
+      }
+    }
+  }
+  for (auto& p : probes_) {
+    const std::size_t c = p.cell;
+    p.eps_s.push_back(1.0 - fields.eps_g[c]);
+    p.vp_x.push_back(n_[c] > 0 ? su_[c] / n_[c] : 0.0);
+    p.vp_y.push_back(n_[c] > 0 ? sv_[c] / n_[c] : 0.0);
+    p.parcels.push_back(n_[c]);
+  }
+  // Tracks: the parcels present at the first sample, chosen evenly over their ids.
+  if (!tracks_chosen_ && params_.tracked_parcels > 0 && parcels.size() > 0) {
+    std::vector<std::uint64_t> ids(parcels.id.begin(), parcels.id.end());
+    std::sort(ids.begin(), ids.end());
+    const std::size_t want = std::min<std::size_t>(params_.tracked_parcels, ids.size());
+    for (std::size_t k = 0; k < want; ++k) {
+      Track tr;
+      tr.id = ids[k * ids.size() / want];
+      tracks_.push_back(std::move(tr));
+    }
+    tracks_chosen_ = true;
+  }
+  if (!tracks_.empty()) {
+    // Map id -> slot for the tracked ids only (sorted ids, binary search).
+    std::vector<std::pair<std::uint64_t, std::size_t>> want;
+    for (std::size_t t = 0; t < tracks_.size(); ++t) want.push_back({tracks_[t].id, t});
+    std::sort(want.begin(), want.end());
+    for (std::size_t k = 0; k < parcels.size(); ++k) {
+      const auto it = std::lower_bound(want.begin(), want.end(),
+                                       std::make_pair(parcels.id[k], std::size_t{0}));
+      if (it != want.end() && it->first == parcels.id[k]) {
+        Track& tr = tracks_[it->second];
+        tr.t.push_back(t_s);
+        tr.x.push_back(parcels.x[k]);
+        tr.y.push_back(parcels.y[k]);
+        tr.vx.push_back(parcels.u[k]);
+        tr.vy.push_back(parcels.v[k]);
+      }
+    }
+  }
+}
+
+namespace {
+std::vector<double> Divide(const std::vector<double>& a, double n) {
+  std::vector<double> out(a.size(), 0.0);
+  if (n <= 0) return out;
+  for (std::size_t k = 0; k < a.size(); ++k) out[k] = a[k] / n;
+  return out;
+}
+std::vector<double> Ratio(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> out(a.size(), 0.0);
+  for (std::size_t k = 0; k < a.size(); ++k) out[k] = b[k] > 0 ? a[k] / b[k] : 0.0;
+  return out;
+}
+}  // namespace
+
+std::vector<double> RiserSampler::MeanEpsS() const {
+  return Divide(sum_eps_, static_cast<double>(times_.size()));
+}
+std::vector<double> RiserSampler::MeanGasVelocityX() const {
+  return Divide(sum_ug_x_, static_cast<double>(times_.size()));
+}
+std::vector<double> RiserSampler::MeanGasVelocityY() const {
+  return Divide(sum_ug_y_, static_cast<double>(times_.size()));
+}
+std::vector<double> RiserSampler::MeanParcelVelocityX() const { return Ratio(sum_pu_, sum_n_); }
+std::vector<double> RiserSampler::MeanParcelVelocityY() const { return Ratio(sum_pv_, sum_n_); }
+std::vector<double> RiserSampler::MeanParcels() const {
+  return Divide(sum_n_, static_cast<double>(times_.size()));
+}
+
+}  // namespace riser::solver
+
+namespace riser::solver {
+
+namespace {
+void SaveBins(StateWriter& w, const std::string& name, const EpsBinned& b) {
+  w.PutDoubles(name + "/sum", b.sum);
+  w.PutDoubles(name + "/count", b.count);
+}
+void LoadBins(const StateReader& r, const std::string& name, EpsBinned& b) {
+  b.sum = r.GetDoubles(name + "/sum");
+  b.count = r.GetDoubles(name + "/count");
+}
+void SaveHist(StateWriter& w, const std::string& name, const Histogram& h) {
+  w.PutDoubles(name + "/counts", h.counts);
+  w.PutDoubles(name + "/moments", {h.sum, h.sum2, h.n});
+}
+void LoadHist(const StateReader& r, const std::string& name, Histogram& h) {
+  h.counts = r.GetDoubles(name + "/counts");
+  const auto m = r.GetDoubles(name + "/moments");
+  h.sum = m.at(0);
+  h.sum2 = m.at(1);
+  h.n = m.at(2);
+}
+}  // namespace
+
+void RiserSampler::Save(StateWriter& w) const {
+  const std::string s = "sampler/";
+  w.PutDoubles(s + "next", {next_sample_, next_snapshot_});
+  w.PutDoubles(s + "times", times_);
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    const std::string p = s + "probe/" + std::to_string(k) + "/";
+    w.PutDoubles(p + "eps_s", probes_[k].eps_s);
+    w.PutDoubles(p + "vp_x", probes_[k].vp_x);
+    w.PutDoubles(p + "vp_y", probes_[k].vp_y);
+    w.PutDoubles(p + "parcels", probes_[k].parcels);
+  }
+  w.PutInt(s + "tracks_chosen", tracks_chosen_ ? 1 : 0);
+  std::vector<std::uint64_t> ids;
+  for (const auto& t : tracks_) ids.push_back(t.id);
+  w.PutU64s(s + "track_ids", ids);
+  for (std::size_t k = 0; k < tracks_.size(); ++k) {
+    const std::string p = s + "track/" + std::to_string(k) + "/";
+    w.PutDoubles(p + "t", tracks_[k].t);
+    w.PutDoubles(p + "x", tracks_[k].x);
+    w.PutDoubles(p + "y", tracks_[k].y);
+    w.PutDoubles(p + "vx", tracks_[k].vx);
+    w.PutDoubles(p + "vy", tracks_[k].vy);
+  }
+  w.PutInt(s + "snapshots", static_cast<std::int64_t>(snapshots_.size()));
+  for (std::size_t k = 0; k < snapshots_.size(); ++k) {
+    const std::string p = s + "snapshot/" + std::to_string(k) + "/";
+    w.PutDouble(p + "time", snapshots_[k].time_s);
+    w.PutDoubles(p + "eps_s", snapshots_[k].eps_s);
+    w.PutDoubles(p + "ug_x", snapshots_[k].ug_x);
+    w.PutDoubles(p + "ug_y", snapshots_[k].ug_y);
+    w.PutDoubles(p + "vp_x", snapshots_[k].vp_x);
+    w.PutDoubles(p + "vp_y", snapshots_[k].vp_y);
+  }
+  w.PutDoubles(s + "sum_eps", sum_eps_);
+  w.PutDoubles(s + "sum_ug_x", sum_ug_x_);
+  w.PutDoubles(s + "sum_ug_y", sum_ug_y_);
+  w.PutDoubles(s + "sum_pu", sum_pu_);
+  w.PutDoubles(s + "sum_pv", sum_pv_);
+  w.PutDoubles(s + "sum_n", sum_n_);
+  SaveHist(w, s + "hist_u", hist_u_);
+  SaveHist(w, s + "hist_v", hist_v_);
+  SaveBins(w, s + "theta", theta_);
+  SaveBins(w, s + "fc", fc_);
+  SaveBins(w, s + "fc_g0_one", fc_g0_one_);
+  SaveBins(w, s + "fc_ktgf", fc_ktgf_);
+}
+
+void RiserSampler::Load(const StateReader& r) {
+  const std::string s = "sampler/";
+  const auto next = r.GetDoubles(s + "next");
+  next_sample_ = next.at(0);
+  next_snapshot_ = next.at(1);
+  times_ = r.GetDoubles(s + "times");
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    const std::string p = s + "probe/" + std::to_string(k) + "/";
+    probes_[k].eps_s = r.GetDoubles(p + "eps_s");
+    probes_[k].vp_x = r.GetDoubles(p + "vp_x");
+    probes_[k].vp_y = r.GetDoubles(p + "vp_y");
+    probes_[k].parcels = r.GetDoubles(p + "parcels");
+  }
+  tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;
+  const auto ids = r.GetU64s(s + "track_ids");
+  tracks_.assign(ids.size(), Track{});
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    const std::string p = s + "track/" + std::to_string(k) + "/";
+    tracks_[k].id = ids[k];
+    tracks_[k].t = r.GetDoubles(p + "t");
+    tracks_[k].x = r.GetDoubles(p + "x");
+    tracks_[k].y = r.GetDoubles(p + "y");
+    tracks_[k].vx = r.GetDoubles(p + "vx");
+    tracks_[k].vy = r.GetDoubles(p + "vy");
+  }
+  snapshots_.assign(static_cast<std::size_t>(r.GetInt(s + "snapshots")), Snapshot{});
+  for (std::size_t k = 0; k < snapshots_.size(); ++k) {
+    const std::string p = s + "snapshot/" + std::to_string(k) + "/";
+    snapshots_[k].time_s = r.GetDouble(p + "time");
+    snapshots_[k].eps_s = r.GetDoubles(p + "eps_s");
+    snapshots_[k].ug_x = r.GetDoubles(p + "ug_x");
+    snapshots_[k].ug_y = r.GetDoubles(p + "ug_y");
+    snapshots_[k].vp_x = r.GetDoubles(p + "vp_x");
+    snapshots_[k].vp_y = r.GetDoubles(p + "vp_y");
+  }
+  sum_eps_ = r.GetDoubles(s + "sum_eps");
+  sum_ug_x_ = r.GetDoubles(s + "sum_ug_x");
+  sum_ug_y_ = r.GetDoubles(s + "sum_ug_y");
+  sum_pu_ = r.GetDoubles(s + "sum_pu");
+  sum_pv_ = r.GetDoubles(s + "sum_pv");
+  sum_n_ = r.GetDoubles(s + "sum_n");
+  LoadHist(r, s + "hist_u", hist_u_);
+  LoadHist(r, s + "hist_v", hist_v_);
+  LoadBins(r, s + "theta", theta_);
+  LoadBins(r, s + "fc", fc_);
+  LoadBins(r, s + "fc_g0_one", fc_g0_one_);
+  LoadBins(r, s + "fc_ktgf", fc_ktgf_);
+}
+
+}  // namespace riser::solver

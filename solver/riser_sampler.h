@@ -1,0 +1,119 @@
+// What a riser run measures (Sec. 4 of the seed paper), sampled at the case's rate after the
+// averaging start: probe signals of eps_s and particle velocity (Figs. 6-7, 9), running means of
+// eps_s and of particle and gas velocities (Figs. 8, 10), particle velocity histograms (Fig. 11),
+// granular temperature (Eq. 32) and collision frequency (with g0, with g0 = 1, Eq. 33) binned by
+// eps_s (Figs. 12-13), tracked parcel trajectories (Fig. 5), and field snapshots (Fig. 4).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "solver/case_params.h"
+#include "solver/collision_dsmc.h"
+#include "solver/fields.h"
+#include "solver/parcels.h"
+#include "solver/state_archive.h"
+
+namespace riser::solver {
+
+struct ProbeSignal {
+  std::string name;
+  double x_m = 0, y_m = 0;
+  std::size_t cell = 0;               // grid cell the probe samples
+  std::vector<double> eps_s;          // instantaneous solids fraction of the cell [-]
+  std::vector<double> vp_x, vp_y;     // mean parcel velocity in the cell (0 if empty) [m/s]
+  std::vector<double> parcels;        // parcels in the cell at the sample
+};
+
+struct Track {
+  std::uint64_t id = 0;
+  std::vector<double> t, x, y, vx, vy;
+};
+
+struct Snapshot {
+  double time_s = 0;
+  std::vector<double> eps_s, ug_x, ug_y, vp_x, vp_y;  // per cell, row-major ny x nx
+};
+
+// Mean of a quantity in bins of eps_s.
+struct EpsBinned {
+  std::vector<double> edges;  // bin edges of eps_s, size bins + 1
+  std::vector<double> sum;    // per bin
+  std::vector<double> count;  // per bin: cell-samples that contributed
+  void Add(double eps_s, double value);
+  std::vector<double> Centres() const;
+  std::vector<double> Means() const;  // 0 where a bin is empty (see count)
+};
+
+struct Histogram {
+  double lo = 0, width = 0;    // first edge and bin width [m/s]
+  std::vector<double> counts;  // values below/above the range go to the first/last bin
+  double sum = 0, sum2 = 0, n = 0;  // for the mean and the (N-1) standard deviation
+  void Add(double v);
+  std::vector<double> Edges() const;
+  double Mean() const;
+  double Sigma() const;
+};
+
+class RiserSampler {
+ public:
+  RiserSampler(const CaseParams& params, const Grid& grid);
+
+  // Called after each step with the state at time t_s; samples when a sample time has passed.
+  // dt_s is the step just taken (the DSMC counters are per step).
+  void AfterStep(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
+                 const DsmcCollisions* dsmc);
+
+  const std::vector<double>& sample_times() const { return times_; }
+  const std::vector<ProbeSignal>& probes() const { return probes_; }
+  const std::vector<Track>& tracks() const { return tracks_; }
+  const std::vector<Snapshot>& snapshots() const { return snapshots_; }
+  std::size_t samples() const { return times_.size(); }
+
+  // Time means over the samples, per cell (row-major ny x nx). Parcel velocities are weighted by
+  // the parcels present (cells never visited read 0; mean_parcels tells which).
+  std::vector<double> MeanEpsS() const;
+  std::vector<double> MeanParcelVelocityX() const;
+  std::vector<double> MeanParcelVelocityY() const;
+  std::vector<double> MeanGasVelocityX() const;
+  std::vector<double> MeanGasVelocityY() const;
+  std::vector<double> MeanParcels() const;
+
+  const Histogram& lateral_velocity() const { return hist_u_; }
+  const Histogram& axial_velocity() const { return hist_v_; }
+  const EpsBinned& granular_temperature() const { return theta_; }  // Eq. (32) [m^2/s^2]
+  const EpsBinned& collision_frequency() const { return fc_; }      // per particle, with g0 [1/s]
+  const EpsBinned& collision_frequency_g0_one() const { return fc_g0_one_; }  // g0 = 1 [1/s]
+  const EpsBinned& collision_frequency_ktgf() const { return fc_ktgf_; }      // Eq. (33) [1/s]
+
+  // Restartable state under the name prefix "sampler/" (everything above, bit for bit).
+  void Save(StateWriter& w) const;
+  void Load(const StateReader& r);
+
+ private:
+  void Sample(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
+              const DsmcCollisions* dsmc);
+  void TakeSnapshot(double t_s, const GasFields& fields, const Parcels& parcels);
+  std::size_t CellOf(double x, double y) const;
+
+  CaseParams params_;
+  Grid grid_;
+  double next_sample_ = 0, next_snapshot_ = 0;
+  std::vector<double> times_;
+  std::vector<ProbeSignal> probes_;
+  std::vector<Track> tracks_;
+  bool tracks_chosen_ = false;
+  std::vector<Snapshot> snapshots_;
+  // Per-cell scratch of the current sample: parcel count and velocity moments.
+  std::vector<double> n_, su_, sv_, suu_, svv_;
+  // Per-cell sums over samples.
+  std::vector<double> sum_eps_, sum_ug_x_, sum_ug_y_, sum_pu_, sum_pv_, sum_n_;
+  Histogram hist_u_, hist_v_;
+  EpsBinned theta_, fc_, fc_g0_one_, fc_ktgf_;
+};
+
+// Cell-centred gas velocity from the staggered faces (mean of the two faces of the cell).
+void CellCentredGasVelocity(const GasFields& f, std::vector<double>& ux, std::vector<double>& uy);
+
+}  // namespace riser::solver

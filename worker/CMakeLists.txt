@@ -1,0 +1,12 @@
+# riser_worker: local runs (--case) and, with the service, the lease loop; main.cpp parses flags.
+add_library(riser_worker
+  local_run.cpp
+  progress.cpp
+  result_writer.cpp
+)
+target_include_directories(riser_worker PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(riser_worker PUBLIC riser_casespec riser_coupled riser_analysis riser_store
+                      PRIVATE riser_warnings)
+
+add_executable(riser-worker main.cpp)
+target_link_libraries(riser-worker PRIVATE riser_worker CLI11::CLI11 riser_warnings)

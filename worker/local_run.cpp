@@ -1,0 +1,155 @@
+#include "worker/local_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "casespec/case_file.h"
+#include "casespec/translate.h"
+#include "casespec/validate.h"
+#include "solver/errors.h"
+#include "solver/riser_sampler.h"
+#include "solver/riser_simulation.h"
+#include "solver/scene_box.h"
+#include "solver/scene_gas_channel.h"
+#include "solver/scene_single_parcel.h"
+#include "store/h5_file.h"
+#include "store/xdmf.h"
+#include "worker/progress.h"
+#include "worker/result_writer.h"
+
+namespace riser::worker {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitBadInput = 2;
+constexpr int kExitFailed = 3;
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int RunLocal(const LocalRunOptions& o) {
+  auto read = casespec::ReadCaseWithOverrides(o.case_path, o.overrides);
+  if (!read.ok()) {
+    for (const auto& e : read.errors) std::cerr << e.ToString() << "\n";
+    return kExitBadInput;
+  }
+  riser::v1::Case c = read.value;
+  if (o.seed) c.set_seed(*o.seed);
+  const auto violations = casespec::Validate(c);
+  if (!violations.empty()) {
+    for (const auto& v : violations) std::cerr << o.case_path << ": " << v.ToString() << "\n";
+    std::cerr << o.case_path << ": " << violations.size() << " error(s); nothing was run\n";
+    return kExitBadInput;
+  }
+  if (o.out_path.empty()) {
+    std::cerr << "--out: a result file path is required\n";
+    return kExitBadInput;
+  }
+  if (o.threads < 1) {
+    std::cerr << "--threads = " << o.threads << ": must be >= 1\n";
+    return kExitBadInput;
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(o.threads);
+#endif
+  const solver::CaseParams p = casespec::ToSolverParams(c);
+  RunIdentity id;
+  id.case_textproto = casespec::CanonicalText(c);
+  id.case_sha256 = casespec::CaseSha256(c);
+  id.seed = p.seed;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    switch (p.scene) {
+      case solver::Scene::kRiser: {
+        solver::RiserSimulation sim(p);
+        solver::RiserSampler sampler(p, sim.fields().grid);
+        ProgressReporter progress(p.name, p.end_time_s);
+        const double eps_t = 1e-12 * p.end_time_s;
+        while (sim.time_s() < p.end_time_s - eps_t) {
+          const double dt = std::min(sim.NextDt(), p.end_time_s - sim.time_s());
+          sim.Step(dt);
+          sampler.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(),
+                            sim.collisions_on() ? &sim.dsmc() : nullptr);
+          if (o.progress) progress.Update(sim.step(), sim.time_s());
+        }
+        if (o.progress) progress.Finish(sim.step(), sim.time_s());
+        id.steps = sim.step();
+        id.wall_time_s = Since(t0);
+        store::H5Writer w(o.out_path);
+        WriteIdentity(w, id);
+        const auto groups = WriteRiser(w, p, sim, sampler);
+        w.Commit();
+        if (!groups.empty()) {
+          store::XdmfLayout layout;
+          layout.nx = p.nx;
+          layout.ny = p.ny;
+          layout.dx_m = p.width_m / p.nx;
+          layout.dy_m = p.height_m / p.ny;
+          layout.h5_file = std::filesystem::path(o.out_path).filename().string();
+          layout.fields = {"eps_s", "ug_x", "ug_y", "vp_x", "vp_y"};
+          for (std::size_t k = 0; k < groups.size(); ++k) {
+            layout.snapshots.push_back({sampler.snapshots()[k].time_s, groups[k]});
+          }
+          store::WriteXdmf(std::filesystem::path(o.out_path).replace_extension(".xmf").string(),
+                           layout);
+        }
+        break;
+      }
+      case solver::Scene::kPeriodicBox: {
+        const double dt = p.adaptive_dt ? p.dt_max_s : p.fixed_dt_s;
+        const int steps = static_cast<int>(std::ceil(p.end_time_s / dt - 1e-9));
+        const int every = std::max(1, static_cast<int>(std::lround(1.0 / (p.sample_rate_hz * dt))));
+        const auto samples = solver::RunBoxCooling(p, dt, steps, every);
+        id.steps = static_cast<std::uint64_t>(steps);
+        id.wall_time_s = Since(t0);
+        store::H5Writer w(o.out_path);
+        WriteIdentity(w, id);
+        WriteBox(w, samples);
+        w.Commit();
+        break;
+      }
+      case solver::Scene::kSingleParcel: {
+        const auto track = solver::RunSingleParcel(p);
+        id.steps = track.empty() ? 0 : track.size() - 1;
+        id.wall_time_s = Since(t0);
+        store::H5Writer w(o.out_path);
+        WriteIdentity(w, id);
+        WriteSingleParcel(w, track);
+        w.Commit();
+        break;
+      }
+      case solver::Scene::kGasChannel: {
+        solver::GasFields fields(solver::GridOfCase(p));
+        const auto r = solver::RunGasChannel(p, fields);
+        id.steps = r.steps;
+        id.wall_time_s = Since(t0);
+        store::H5Writer w(o.out_path);
+        WriteIdentity(w, id);
+        WriteGrid(w, fields.grid);
+        WriteGasChannel(w, r);
+        w.Commit();
+        break;
+      }
+    }
+  } catch (const solver::DivergenceError& e) {
+    std::cerr << o.case_path << ": " << e.what() << "\nno result was written\n";
+    return kExitFailed;
+  } catch (const std::exception& e) {
+    std::cerr << o.case_path << ": run failed: " << e.what() << "\n";
+    return kExitFailed;
+  }
+  std::cerr << "result: " << o.out_path << "\n";
+  return kExitOk;
+}
+
+}  // namespace riser::worker

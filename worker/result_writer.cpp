@@ -1,0 +1,237 @@
+#include "worker/result_writer.h"
+
+#include "analysis/clusters.h"
+#include "analysis/spectrum.h"
+#include "analysis/wavelet.h"
+
+namespace riser::worker {
+
+using store::H5Writer;
+
+void WriteIdentity(H5Writer& w, const RunIdentity& id) {
+  w.SetAttribute("/", "case_textproto", id.case_textproto);
+  w.SetAttribute("/", "case_sha256", id.case_sha256);
+  w.SetAttribute("/", "seed", static_cast<std::int64_t>(id.seed));
+  w.SetAttribute("/", "solver_version", std::string(kSolverVersion));
+  w.SetAttribute("/", "wall_time_s", id.wall_time_s);
+  w.SetAttribute("/", "steps", static_cast<std::int64_t>(id.steps));
+}
+
+void WriteGrid(H5Writer& w, const solver::Grid& g) {
+  std::vector<double> x(g.nx), y(g.ny);
+  for (int i = 0; i < g.nx; ++i) x[i] = g.xc(i);
+  for (int j = 0; j < g.ny; ++j) y[j] = g.yc(j);
+  w.WriteVector("/grid/x", x);
+  w.WriteVector("/grid/y", y);
+}
+
+std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
+                                    const solver::RiserSimulation& sim,
+                                    const solver::RiserSampler& s) {
+  const solver::Grid& g = sim.fields().grid;
+  const auto rows = static_cast<std::size_t>(g.ny), cols = static_cast<std::size_t>(g.nx);
+  WriteGrid(w, g);
+  w.WriteMatrix("/mean/eps_s", rows, cols, s.MeanEpsS());
+  w.WriteMatrix("/mean/vp_x", rows, cols, s.MeanParcelVelocityX());
+  w.WriteMatrix("/mean/vp_y", rows, cols, s.MeanParcelVelocityY());
+  w.WriteMatrix("/mean/ug_x", rows, cols, s.MeanGasVelocityX());
+  w.WriteMatrix("/mean/ug_y", rows, cols, s.MeanGasVelocityY());
+  w.WriteMatrix("/mean/parcels", rows, cols, s.MeanParcels());
+  w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
+
+  w.WriteVector("/probes/time", s.sample_times());
+  const double rate = p.sample_rate_hz;
+  for (const auto& pr : s.probes()) {
+    const std::string base = "/probes/" + pr.name;
+    w.WriteVector(base + "/eps_s", pr.eps_s);
+    w.WriteVector(base + "/vp_x", pr.vp_x);
+    w.WriteVector(base + "/vp_y", pr.vp_y);
+    w.WriteVector(base + "/parcels", pr.parcels);
+    w.SetAttribute(base + "/eps_s", "x", pr.x_m);
+    w.SetAttribute(base + "/eps_s", "y", pr.y_m);
+    if (pr.eps_s.size() < 2) continue;  // nothing to analyse in a record this short
+
+    const auto cl = analysis::DetectClusters(pr.eps_s, rate);
+    const std::string c = "/clusters/" + pr.name;
+    w.CreateGroup(c);
+    w.SetAttribute(c, "count", static_cast<std::int64_t>(cl.count));
+    w.SetAttribute(c, "time_fraction", cl.time_fraction);
+    w.SetAttribute(c, "frequency_hz", cl.frequency_hz);
+    w.SetAttribute(c, "mean_duration_s", cl.mean_duration_s);
+    w.SetAttribute(c, "mean_eps_s_in_cluster", cl.mean_eps_s_in_cluster);
+    w.SetAttribute(c, "threshold", cl.threshold);
+    w.SetAttribute(c, "sigma_multiplier", cl.sigma_multiplier);
+    w.SetAttribute(c, "observation_s", cl.observation_s);
+    std::vector<double> starts, ends;
+    for (const auto& k : cl.clusters) {
+      starts.push_back(k.start_s);
+      ends.push_back(k.end_s);
+    }
+    w.WriteVector(c + "/start_s", starts);
+    w.WriteVector(c + "/end_s", ends);
+
+    const auto sp = analysis::WelchPsd(pr.eps_s, rate);
+    const std::string sg = "/spectra/" + pr.name;
+    w.WriteVector(sg + "/freq_hz", sp.freq_hz);
+    w.WriteVector(sg + "/psd", sp.psd);
+    w.SetAttribute(sg, "dominant_hz", sp.dominant_hz);
+
+    const auto wavelet = analysis::WaveletByName("db4");
+    const int max_level =
+        wavelet ? analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()) : 0;
+    analysis::MraOptions mo;
+    mo.levels = std::min(7, max_level);
+    if (mo.levels < 1) continue;
+    const auto mra = analysis::MultiResolution(pr.eps_s, rate, mo);
+    const std::string wg = "/wavelet/" + pr.name;
+    w.CreateGroup(wg);
+    w.SetAttribute(wg, "wavelet", mra.wavelet);
+    w.SetAttribute(wg, "levels", static_cast<std::int64_t>(mra.levels));
+    w.SetAttribute(wg, "mode", std::string(analysis::WaveletModeName(mra.mode)));
+    for (int j = 1; j <= mra.levels; ++j) {
+      const std::string d = wg + "/detail_" + std::to_string(j);
+      w.WriteVector(d, mra.detail[j - 1]);
+      const std::vector<double> band = {mra.detail_band[j - 1].low_hz,
+                                        mra.detail_band[j - 1].high_hz};
+      w.SetAttributeVector(d, "band_hz", band);
+    }
+    const std::string a = wg + "/approx_" + std::to_string(mra.levels);
+    w.WriteVector(a, mra.approx);
+    const std::vector<double> aband = {mra.approx_band.low_hz, mra.approx_band.high_hz};
+    w.SetAttributeVector(a, "band_hz", aband);
+    const auto est = analysis::WaveletClusterFrequency(mra, rate);
+    w.SetAttribute(wg, "cluster_level", static_cast<std::int64_t>(est.level));
+    w.SetAttribute(wg, "cluster_frequency_hz", est.frequency_hz);
+  }
+
+  w.WriteVector("/granular/eps_s_bin", s.granular_temperature().Centres());
+  w.WriteVector("/granular/eps_s_edges", s.granular_temperature().edges);
+  w.WriteVector("/granular/theta", s.granular_temperature().Means());
+  w.WriteVector("/granular/count", s.granular_temperature().count);
+  w.WriteVector("/collisions/eps_s_bin", s.collision_frequency().Centres());
+  w.WriteVector("/collisions/frequency", s.collision_frequency().Means());
+  w.WriteVector("/collisions/frequency_g0_1", s.collision_frequency_g0_one().Means());
+  w.WriteVector("/collisions/ktgf", s.collision_frequency_ktgf().Means());
+  w.WriteVector("/collisions/count", s.collision_frequency().count);
+
+  for (const auto* h : {&s.lateral_velocity(), &s.axial_velocity()}) {
+    const std::string base =
+        std::string("/histograms/") + (h == &s.lateral_velocity() ? "vp_x" : "vp_y");
+    w.WriteVector(base + "/edges", h->Edges());
+    w.WriteVector(base + "/counts", h->counts);
+    w.SetAttribute(base, "mean", h->Mean());
+    w.SetAttribute(base, "sigma", h->Sigma());
+  }
+
+  for (const auto& tr : s.tracks()) {
+    const std::string base = "/tracks/" + std::to_string(tr.id);
+    w.WriteVector(base + "/t", tr.t);
+    w.WriteVector(base + "/x", tr.x);
+    w.WriteVector(base + "/y", tr.y);
+    w.WriteVector(base + "/vx", tr.vx);
+    w.WriteVector(base + "/vy", tr.vy);
+  }
+
+  std::vector<std::string> groups;
+  for (std::size_t k = 0; k < s.snapshots().size(); ++k) {
+    const auto& sn = s.snapshots()[k];
+    const std::string base = "/snapshots/" + std::to_string(k);
+    w.WriteMatrix(base + "/eps_s", rows, cols, sn.eps_s);
+    w.WriteMatrix(base + "/ug_x", rows, cols, sn.ug_x);
+    w.WriteMatrix(base + "/ug_y", rows, cols, sn.ug_y);
+    w.WriteMatrix(base + "/vp_x", rows, cols, sn.vp_x);
+    w.WriteMatrix(base + "/vp_y", rows, cols, sn.vp_y);
+    w.SetAttribute(base, "time_s", sn.time_s);
+    groups.push_back(base);
+  }
+
+  const auto& c = sim.push().counters();
+  w.CreateGroup("/mass_balance");
+  w.SetAttribute("/mass_balance", "mass_in_kg", c.mass_in_kg);
+  w.SetAttribute("/mass_balance", "mass_out_top_kg", c.mass_out_top_kg);
+  w.SetAttribute("/mass_balance", "mass_out_bottom_kg", c.mass_out_bottom_kg);
+  w.SetAttribute("/mass_balance", "mass_in_domain_kg",
+                 static_cast<double>(sim.parcels().size()) * sim.push().parcel_mass_kg());
+  const double area = p.width_m * (p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p);
+  w.SetAttribute("/mass_balance", "gs_out_kg_m2_s",
+                 sim.time_s() > 0 ? c.mass_out_top_kg / (sim.time_s() * area) : 0.0);
+  w.SetAttribute("/mass_balance", "eps_bound_hits", static_cast<std::int64_t>(c.eps_bound_hits));
+  w.SetAttribute("/mass_balance", "wall_impacts", static_cast<std::int64_t>(c.wall_impacts));
+
+  const auto& t = sim.timings();
+  w.CreateGroup("/timings");
+  w.SetAttribute("/timings", "gas_s", t.gas_s);
+  w.SetAttribute("/timings", "push_s", t.push_s);
+  w.SetAttribute("/timings", "collide_s", t.collide_s);
+  w.SetAttribute("/timings", "deposit_s", t.deposit_s);
+  if (sim.collisions_on()) {
+    const auto& d = sim.dsmc().totals();
+    w.CreateGroup("/collisions");
+    w.SetAttribute("/collisions", "events", static_cast<std::int64_t>(d.collision_events));
+    w.SetAttribute("/collisions", "subcycled_cell_steps",
+                   static_cast<std::int64_t>(d.subcycled_cell_steps));
+    w.SetAttribute("/collisions", "max_guard_probability", d.max_guard_probability);
+  }
+  return groups;
+}
+
+void WriteBox(H5Writer& w, const std::vector<solver::BoxCoolingSample>& samples) {
+  std::vector<double> t, theta, theta_rot, coll, events;
+  for (const auto& s : samples) {
+    t.push_back(s.time_s);
+    theta.push_back(s.theta);
+    theta_rot.push_back(s.theta_rot);
+    coll.push_back(static_cast<double>(s.parcel_collisions));
+    events.push_back(static_cast<double>(s.collision_events));
+  }
+  w.WriteVector("/box/time", t);
+  w.WriteVector("/box/theta", theta);
+  w.WriteVector("/box/theta_rot", theta_rot);
+  w.WriteVector("/box/collisions", coll);
+  w.WriteVector("/box/collision_events", events);
+  if (!samples.empty()) {
+    w.SetAttribute("/box", "subcycled_cell_steps",
+                   static_cast<std::int64_t>(samples.back().subcycled_cell_steps));
+    w.SetAttribute("/box", "max_guard_probability", samples.back().max_guard_probability);
+  }
+}
+
+void WriteSingleParcel(H5Writer& w, const std::vector<solver::TrackPoint>& track) {
+  std::vector<double> t, x, y, vx, vy, om;
+  for (const auto& p : track) {
+    t.push_back(p.t_s);
+    x.push_back(p.x_m);
+    y.push_back(p.y_m);
+    vx.push_back(p.u);
+    vy.push_back(p.v);
+    om.push_back(p.omega);
+  }
+  w.WriteVector("/tracks/0/t", t);
+  w.WriteVector("/tracks/0/x", x);
+  w.WriteVector("/tracks/0/y", y);
+  w.WriteVector("/tracks/0/vx", vx);
+  w.WriteVector("/tracks/0/vy", vy);
+  w.WriteVector("/tracks/0/omega", om);
+}
+
+void WriteGasChannel(H5Writer& w, const solver::GasChannelResult& r) {
+  w.WriteVector("/channel/x", r.x_m);
+  w.WriteVector("/channel/v_outlet", r.v_outlet);
+  w.WriteVector("/channel/y", r.y_m);
+  w.WriteVector("/channel/p_mean", r.p_mean);
+  w.SetAttribute("/channel", "steady", static_cast<std::int64_t>(r.steady ? 1 : 0));
+  w.SetAttribute("/channel", "max_divergence_linf", r.max_divergence_linf);
+  std::vector<double> t, residual, in, out;
+  for (const auto& h : r.history) {
+    t.push_back(h.time_s);
+    residual.push_back(h.residual);
+    in.push_back(h.inflow_kg_s_m);
+    out.push_back(h.outflow_kg_s_m);
+  }
+  w.WriteVector("/channel/history/time", t);
+  w.WriteVector("/channel/history/residual", residual);
+  w.WriteVector("/channel/history/inflow_kg_s_m", in);
+  w.WriteVector("/channel/history/outflow_kg_s_m", out);
+}
+
+}  // namespace riser::worker
