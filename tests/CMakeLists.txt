@@ -26,4 +26,5 @@ if(RISER_WITH_SERVICE)
     SOURCES casespec_load_test.cpp casespec_validate_test.cpp casespec_derived_test.cpp
     LIBS riser_casespec)
   riser_add_test(client_test SOURCES client_validate_test.cpp LIBS riser_client)
+  riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
 endif()
