@@ -2,7 +2,10 @@
 add_library(riser_client
   validate_command.cpp
   analyze_command.cpp
+  report_command.cpp
 )
+target_compile_definitions(riser_client PRIVATE
+  RISER_REPORT_SCRIPT_PATH="${PROJECT_SOURCE_DIR}/client/report/riser_report.py")
 target_include_directories(riser_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(riser_client PUBLIC riser_casespec riser_analysis PRIVATE riser_warnings)
 

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "client/analyze_command.h"
+#include "client/report_command.h"
 #include "client/commands.h"
 
 int main(int argc, char** argv) {
@@ -39,6 +40,13 @@ int main(int argc, char** argv) {
   analyze->add_option("--segment", analyze_opts.segment,
                       "Welch segment length in samples (default 2 floor(N/9): 8 segments)");
 
+  std::string result_path, report_dir;
+  auto* report = app.add_subcommand(
+      "report", "PNG figures like the seed paper's and a page with the cluster metrics of a run");
+  report->add_option("RESULT", result_path, "result file (HDF5) of a run")->required();
+  report->add_option("-o,--out", report_dir, "output folder for the figures and the page")
+      ->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -50,6 +58,9 @@ int main(int argc, char** argv) {
   }
   if (*analyze) {
     return riser::client::RunAnalyze(signal_path, analyze_opts, std::cout, std::cerr);
+  }
+  if (*report) {
+    return riser::client::RunReport(result_path, report_dir, std::cout, std::cerr);
   }
   return riser::client::kExitBadInput;
 }

@@ -21,6 +21,17 @@ include(${CMAKE_CURRENT_LIST_DIR}/parcels.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/dsmc.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/analysis.cmake)
 
+# riser report: the figure script on a synthetic result, and the C++ wrapper.
+add_test(NAME ReportScript.FiguresAndPageFromSyntheticResult
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
+set_tests_properties(ReportScript.FiguresAndPageFromSyntheticResult PROPERTIES TIMEOUT 300
+                     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+riser_add_test(report_command_test
+  SOURCES report_command_test.cpp ${PROJECT_SOURCE_DIR}/client/report_command.cpp LIBS)
+target_include_directories(report_command_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(report_command_test PRIVATE
+  RISER_REPORT_SCRIPT_PATH="${PROJECT_SOURCE_DIR}/client/report/riser_report.py")
+
 if(RISER_WITH_SERVICE)
   riser_add_test(casespec_test
     SOURCES casespec_load_test.cpp casespec_validate_test.cpp casespec_derived_test.cpp

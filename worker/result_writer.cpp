@@ -62,6 +62,8 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     w.SetAttribute(c, "threshold", cl.threshold);
     w.SetAttribute(c, "sigma_multiplier", cl.sigma_multiplier);
     w.SetAttribute(c, "observation_s", cl.observation_s);
+    // start_s and end_s count from the probe record's first sample, at this absolute time.
+    w.SetAttribute(c, "time_origin_s", s.sample_times().front());
     std::vector<double> starts, ends;
     for (const auto& k : cl.clusters) {
       starts.push_back(k.start_s);

@@ -1,0 +1,164 @@
+#include "client/report_command.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#ifndef RISER_REPORT_SCRIPT_PATH
+#define RISER_REPORT_SCRIPT_PATH "client/report/riser_report.py"
+#endif
+
+extern char** environ;
+
+namespace riser::client {
+namespace {
+
+// Same values as client/commands.h (kept local so this file compiles on its own).
+constexpr int kReportOk = 0;
+constexpr int kReportBadInput = 2;
+constexpr int kReportFailed = 3;
+
+constexpr const char* kPython = "/usr/bin/python3";
+
+std::string ScriptPath() {
+  const char* env = std::getenv("RISER_REPORT_SCRIPT");
+  if (env != nullptr && *env != '\0') return env;
+  return RISER_REPORT_SCRIPT_PATH;
+}
+
+// Closes both ends of a pipe that are still open.
+struct Pipe {
+  std::array<int, 2> fd{-1, -1};
+  ~Pipe() {
+    for (int f : fd) {
+      if (f >= 0) close(f);
+    }
+  }
+  bool Open() { return pipe2(fd.data(), O_CLOEXEC) == 0; }
+  void CloseWrite() {
+    if (fd[1] >= 0) close(fd[1]);
+    fd[1] = -1;
+  }
+};
+
+}  // namespace
+
+int RunReport(const std::string& result_path, const std::string& out_dir, std::ostream& out,
+              std::ostream& err) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (result_path.empty()) {
+    err << "riser report: no result file given\n";
+    return kReportBadInput;
+  }
+  if (!fs::exists(result_path, ec)) {
+    err << "riser report: " << result_path << ": no such file\n";
+    return kReportBadInput;
+  }
+  if (fs::is_directory(result_path, ec) || access(result_path.c_str(), R_OK) != 0) {
+    err << "riser report: " << result_path << ": not a readable result file\n";
+    return kReportBadInput;
+  }
+  if (out_dir.empty()) {
+    err << "riser report: no output directory given (-o DIR)\n";
+    return kReportBadInput;
+  }
+  const std::string script = ScriptPath();
+  if (access(script.c_str(), R_OK) != 0) {
+    err << "riser report: the report script " << script
+        << " is missing or unreadable; set RISER_REPORT_SCRIPT to its path\n";
+    return kReportFailed;
+  }
+  if (access(kPython, X_OK) != 0) {
+    err << "riser report: " << kPython
+        << " not found; install python3 with python3-numpy, python3-h5py and "
+           "python3-matplotlib\n";
+    return kReportFailed;
+  }
+
+  Pipe out_pipe, err_pipe;
+  if (!out_pipe.Open() || !err_pipe.Open()) {
+    err << "riser report: pipe: " << std::strerror(errno) << "\n";
+    return kReportFailed;
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, out_pipe.fd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, err_pipe.fd[1], STDERR_FILENO);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+
+  std::vector<std::string> args = {kPython, script, result_path, "-o", out_dir};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, kPython, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  out_pipe.CloseWrite();
+  err_pipe.CloseWrite();
+  if (rc != 0) {
+    err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
+    return kReportFailed;
+  }
+
+  // Forward the child's stdout and stderr as they come.
+  std::array<pollfd, 2> fds{pollfd{out_pipe.fd[0], POLLIN, 0}, pollfd{err_pipe.fd[0], POLLIN, 0}};
+  std::array<std::ostream*, 2> sinks{&out, &err};
+  int open_fds = 2;
+  char buf[4096];
+  while (open_fds > 0) {
+    const int n = poll(fds.data(), fds.size(), -1);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    for (std::size_t k = 0; k < fds.size(); ++k) {
+      if (fds[k].fd < 0 || (fds[k].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
+      const ssize_t got = read(fds[k].fd, buf, sizeof buf);
+      if (got > 0) {
+        sinks[k]->write(buf, got);
+        sinks[k]->flush();
+      } else if (got == 0 || (errno != EINTR && errno != EAGAIN)) {
+        fds[k].fd = -1;  // the Pipe destructor closes it
+        --open_fds;
+      }
+    }
+  }
+
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      err << "riser report: waitpid: " << std::strerror(errno) << "\n";
+      return kReportFailed;
+    }
+  }
+  if (WIFSIGNALED(status)) {
+    err << "riser report: the report script was killed by signal " << WTERMSIG(status) << "\n";
+    return kReportFailed;
+  }
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == kReportOk) {
+    const fs::path page = fs::path(out_dir) / "index.html";
+    out << "riser report: page " << page.string() << " (same content in "
+        << (fs::path(out_dir) / "report.md").string() << ")\n";
+    return kReportOk;
+  }
+  if (code == kReportBadInput) return kReportBadInput;
+  err << "riser report: the report script failed (exit " << code << ")\n";
+  return kReportFailed;
+}
+
+}  // namespace riser::client
