@@ -3,7 +3,8 @@
 // method, with eps_g fixed (the factorisation / preconditioner is reused) or changing every step
 // (as with moving parcels: the operator is rebuilt every step).
 //
-// Run: build-gas/bench/bench_gas --benchmark_counters_tabular=true
+// Run: OMP_NUM_THREADS=1 build-gas/bench/bench_gas --benchmark_counters_tabular=true
+// (riser_solver links OpenMP; Eigen's CG would otherwise spin two threads on a loaded machine).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

@@ -63,7 +63,10 @@ GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptio
   if (!(params.rho_g > 0) || !(params.mu_g >= 0)) {
     throw std::invalid_argument("GasSolver: rho_g must be > 0 and mu_g >= 0");
   }
-  if (fields.u.size() != u_star_.size() || fields.p.size() != g.cells() ||
+  if (fields.u.size() != static_cast<std::size_t>(g.nx + 1) * g.ny ||
+      fields.p.size() != g.cells() || fields.eps_g.size() != g.cells() ||
+      fields.mu_t.size() != g.cells() || fields.drag_x.size() != g.cells() ||
+      fields.drag_y.size() != g.cells() ||
       fields.v.size() != static_cast<std::size_t>(g.nx) * (g.ny + 1)) {
     throw std::invalid_argument("GasSolver: field sizes do not match the grid");
   }

@@ -32,8 +32,9 @@ struct GasSolverOptions {
   // |D(eps u) + d eps/dt| h / U_ref (h = min(dx, dy), U_ref = max(U_g, max |u*|)) [-].
   double pressure_tolerance = 1e-10;
   int pressure_max_iterations = 2000;  // CG only
-  // A step stops the run when any |u| exceeds this factor times max(U_g, 1 m/s): 100 m/s in the
-  // riser is Mach 0.3, where the incompressible model itself no longer holds.
+  // A step stops the run when any |u| exceeds this factor times max(U_g, 1 m/s) (490 m/s in the
+  // riser, 100 m/s in the channel and the box): far past Mach 0.3, where the incompressible model
+  // no longer holds, so a velocity there is a blow-up, not physics.
   double velocity_limit_factor = 100.0;
   double les_c_eps = 0.0;  // C_eps of the Yoshizawa closure; <= 0: kYoshizawaCeps (1.0)
 };

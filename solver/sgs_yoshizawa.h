@@ -7,8 +7,8 @@
 // & Horiuti (J. Phys. Soc. Jpn. 54 (1985) 2834) in local equilibrium (production = dissipation):
 //   mu_t |S|^2 / rho = C_eps k^(3/2) / Delta   with   mu_t = C_v Delta rho k^(1/2)
 //   =>  k_sgs = (C_v / C_eps) Delta^2 |S|^2,  |S| = (2 S_ij S_ij)^(1/2),
-//   =>  mu_t  = C_v^(3/2) C_eps^(-1/2) rho Delta^2 |S|   (a Smagorinsky model, C_s^2 =
-//   C_v^1.5/C_eps^0.5).
+//   =>  mu_t  = C_v^(3/2) C_eps^(-1/2) rho Delta^2 |S|,
+// a Smagorinsky model with C_s^2 = C_v^1.5 / C_eps^0.5.
 // Constants of Yoshizawa & Horiuti: C_v = 0.05, C_eps = 1.0 (C_s = 0.106). OpenFOAM's kEqn /
 // Smagorinsky use the same form with C_k = 0.094, C_e = 1.048 (C_s = 0.168).
 #pragma once

@@ -7,15 +7,19 @@
 #include <cstring>
 #include <memory>
 
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
+
 #include "solver/errors.h"
 #include "solver/scene_gas_channel.h"
 
 namespace riser::solver {
 namespace {
 
-// The validated gas_channel case (cases/gas_channel.textproto): W = 0.01 m, H = 0.2 m,
+// The validated gas_channel case, as in cases/gas_channel.textproto: W = 0.01 m, H = 0.2 m,
 // U = 0.05 m/s, rho = 1.2 kg/m^3, mu = 1.5e-5 Pa s -> Re = rho U W / mu = 40; 16 x 128 cells,
-// p_out = 101325 Pa, adaptive dt with cfl 0.5, LES off (laminar), from rest (the paper).
+// p_out = 101325 Pa, adaptive dt (cfl 0.5, 1e-6 .. 5e-3 s), LES off (laminar), from rest.
 CaseParams ChannelCase() {
   CaseParams p;
   p.name = "gas_channel";
@@ -33,8 +37,8 @@ CaseParams ChannelCase() {
   p.adaptive_dt = true;
   p.cfl = 0.5;
   p.dt_min_s = 1e-6;
-  p.dt_max_s = 0.05;
-  p.end_time_s = 30.0;
+  p.dt_max_s = 5e-3;
+  p.end_time_s = 10.0;
   return p;
 }
 
@@ -90,8 +94,9 @@ TEST_F(GasChannel, PoiseuilleProfile) {
   RecordProperty("u_max_over_u_mean", std::to_string(ratio));
   EXPECT_NEAR(ratio, 1.5, 0.015);                       // the 1%
   EXPECT_NEAR(ratio, 1.5 / (1 + 2 / (n * n)), 1.5e-4);  // the discrete prediction, 0.01%
-  // The outlet mean is the superficial velocity (eps_g = 1): continuity.
-  EXPECT_NEAR(vmean, params_->superficial_velocity, 1e-12);
+  // The outlet mean is the superficial velocity (eps_g = 1): continuity, to the pressure
+  // tolerance (1e-10 of U/h per cell, accumulated over 128 rows).
+  EXPECT_NEAR(vmean, params_->superficial_velocity, 1e-9 * params_->superficial_velocity);
 }
 
 TEST_F(GasChannel, PoiseuillePressureDrop) {
@@ -152,6 +157,32 @@ TEST(Gas, ChannelRunIsBitwiseDeterministic) {
   EXPECT_TRUE(same(a.p, b.p));
   EXPECT_TRUE(same(a.mu_t, b.mu_t));
 }
+
+#if defined(_OPENMP)
+TEST(Gas, SameBitsWithOneAndTwoThreads) {
+  // riser_solver links OpenMP and Eigen's CG parallelises its sparse products by rows (no
+  // reductions across threads), so the thread count must not change a bit. Checked for the
+  // default method and for CG + IncompleteCholesky, 0.2 s of the channel with LES on.
+  CaseParams p = ChannelCase();
+  p.end_time_s = 0.2;
+  p.models.les = true;
+  for (PressureMethod m : {PressureMethod::kCgLaggedLdlt, PressureMethod::kCgIncompleteCholesky}) {
+    GasChannelOptions o;
+    o.steady_tolerance = 0;
+    o.solver.pressure_method = m;
+    GasFields a = FieldsFor(p);
+    GasFields b = FieldsFor(p);
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    RunGasChannel(p, a, o);
+    omp_set_num_threads(2);
+    RunGasChannel(p, b, o);
+    omp_set_num_threads(threads);
+    EXPECT_EQ(std::memcmp(a.v.data(), b.v.data(), a.v.size() * sizeof(double)), 0);
+    EXPECT_EQ(std::memcmp(a.p.data(), b.p.data(), a.p.size() * sizeof(double)), 0);
+  }
+}
+#endif
 
 }  // namespace
 }  // namespace riser::solver
