@@ -23,6 +23,10 @@ struct GasFields {
   // the particles in the cell divided by the cell volume. The gas feels -S (Eq. 7).
   std::vector<double> drag_x;
   std::vector<double> drag_y;
+  // Interphase momentum-exchange coefficient beta at cell centres [kg/(m^3 s)]: the sum of the
+  // parcels' drag coefficients K (f_d = K (u_g - v)) per cell volume, deposited with the same
+  // weights as drag_x/drag_y. The gas solver uses it to treat the drag on the gas point-implicitly.
+  std::vector<double> drag_coeff;
 
   explicit GasFields(const Grid& g = Grid{})
       : grid(g),
@@ -32,7 +36,8 @@ struct GasFields {
         eps_g(g.cells(), 1.0),
         mu_t(g.cells(), 0.0),
         drag_x(g.cells(), 0.0),
-        drag_y(g.cells(), 0.0) {}
+        drag_y(g.cells(), 0.0),
+        drag_coeff(g.cells(), 0.0) {}
 
   std::size_t u_index(int i, int j) const {
     return static_cast<std::size_t>(j) * (grid.nx + 1) + i;

@@ -66,7 +66,7 @@ GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptio
   if (fields.u.size() != static_cast<std::size_t>(g.nx + 1) * g.ny ||
       fields.p.size() != g.cells() || fields.eps_g.size() != g.cells() ||
       fields.mu_t.size() != g.cells() || fields.drag_x.size() != g.cells() ||
-      fields.drag_y.size() != g.cells() ||
+      fields.drag_y.size() != g.cells() || fields.drag_coeff.size() != g.cells() ||
       fields.v.size() != static_cast<std::size_t>(g.nx) * (g.ny + 1)) {
     throw std::invalid_argument("GasSolver: field sizes do not match the grid");
   }
@@ -265,6 +265,7 @@ void GasSolver::ComputeStresses() {
 void GasSolver::Predict(double dt, double gamma) {
   const double rho = p_.rho_g;
   const bool drag = p_.models.two_way_coupling;
+  const bool implicit = drag && opt_.implicit_drag;
   const std::vector<double>& eps = f_.eps_g;
   auto tau_xy = [&](int i, int j) { return tau_xy_[static_cast<std::size_t>(j) * (nx_ + 1) + i]; };
   auto eps_corner = [&](int i, int j) {
@@ -298,7 +299,11 @@ void GasSolver::Predict(double dt, double gamma) {
       const double visc =
           (C(tau_xx_, i, j) - C(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
       const double s = drag ? 0.5 * (C(f_.drag_x, i - 1, j) + C(f_.drag_x, i, j)) : 0.0;
-      u_star_[f_.u_index(i, j)] = uc + dt * (-conv + (visc - s) / (eps_f * rho));
+      const double damp =
+          implicit ? 1.0 / (1.0 + dt * 0.5 * (C(f_.drag_coeff, i - 1, j) + C(f_.drag_coeff, i, j)) /
+                                      (eps_f * rho))
+                   : 1.0;
+      u_star_[f_.u_index(i, j)] = uc + damp * dt * (-conv + (visc - s) / (eps_f * rho));
     }
     if (periodic_x_) {
       u_star_[f_.u_index(nx_, j)] = u_star_[f_.u_index(0, j)];
@@ -333,7 +338,11 @@ void GasSolver::Predict(double dt, double gamma) {
       const double visc =
           (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (C(tau_yy_, i, j) - C(tau_yy_, i, j - 1)) / dy_;
       const double s = drag ? 0.5 * (C(f_.drag_y, i, j - 1) + C(f_.drag_y, i, j)) : 0.0;
-      v_star_[f_.v_index(i, j)] = vc + dt * (-conv + (visc - s) / (eps_f * rho) + gy);
+      const double damp =
+          implicit ? 1.0 / (1.0 + dt * 0.5 * (C(f_.drag_coeff, i, j - 1) + C(f_.drag_coeff, i, j)) /
+                                      (eps_f * rho))
+                   : 1.0;
+      v_star_[f_.v_index(i, j)] = vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
     }
   }
   for (int i = 0; i < nx_; ++i) {

@@ -37,6 +37,13 @@ struct GasSolverOptions {
   // no longer holds, so a velocity there is a blow-up, not physics.
   double velocity_limit_factor = 100.0;
   double les_c_eps = 0.0;  // C_eps of the Yoshizawa closure; <= 0: kYoshizawaCeps (1.0)
+  // Point-implicit interphase drag: the predictor's increment is divided by
+  // 1 + dt beta / (rho_g eps_g), beta = fields.drag_coeff, i.e. the drag on the gas is taken at
+  // the new gas velocity, beta (v_p - u^{n+1}) = -S - beta (u^{n+1} - u^n). Explicit coupling is
+  // unstable once dt exceeds ~2 rho_g eps_g / beta, which dense cells reach at any practical step
+  // (eps_s = 0.1: 2.5e-4 s). The price: the gas impulse differs from the deposited one by
+  // beta (u^{n+1} - u^n) dt, which vanishes in steady flow; off, the exchange is exact.
+  bool implicit_drag = true;
 };
 
 // What one Step did (all from the end of the step).

@@ -113,6 +113,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   x0_.resize(n);
   y0_.resize(n);
   jx_.resize(n);
+  k_.resize(n);
   jy_.resize(n);
 
   const double width = grid_.width_m;
@@ -140,6 +141,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   double* sy0 = y0_.data();
   double* sjx = jx_.data();
   double* sjy = jy_.data();
+  double* sk = k_.data();
   std::uint64_t impacts = 0;
   std::uint64_t bad = 0;
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
@@ -204,6 +206,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
     sy0[k] = y;
     sjx[k] = s.jx;
     sjy[k] = s.jy;
+    sk[k] = inv_tau * m;
   }
   state_.counters.wall_impacts += impacts;
   if (bad > 0) {
@@ -222,17 +225,21 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
 void ParcelPush::DepositDrag(GasFields& f, double dt) const {
   std::fill(f.drag_x.begin(), f.drag_x.end(), 0.0);
   std::fill(f.drag_y.begin(), f.drag_y.end(), 0.0);
+  std::fill(f.drag_coeff.begin(), f.drag_coeff.end(), 0.0);
   if (!cfg_.two_way_coupling || !(dt > 0.0)) return;
   // Step-averaged drag J / dt of each real particle, times the particles in the parcel, per cell
   // volume: Eq. (10).
   const double scale = cfg_.real_per_parcel / (cell_volume_ * dt);
   double* fx = f.drag_x.data();
   double* fy = f.drag_y.data();
+  double* fb = f.drag_coeff.data();
+  const double k_scale = cfg_.real_per_parcel / cell_volume_;
   const std::size_t n = x0_.size();
   for (std::size_t k = 0; k < n; ++k) {
     const Stencil s = StencilAt(x0_[k], y0_[k], lat_c_);
     Scatter(s, jx_[k] * scale, fx);
     Scatter(s, jy_[k] * scale, fy);
+    Scatter(s, k_[k] * k_scale, fb);
   }
 }
 

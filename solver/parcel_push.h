@@ -109,8 +109,9 @@ class ParcelPush {
   void Move(Parcels& parcels, const GasFields& fields, double dt, std::uint64_t step,
             double time_s);
   // Reverse Eq. (27) of the impulses recorded by the last Move: drag_x, drag_y = sum of
-  // w J real_per_parcel / (V_cell dt) [N/m^3]. Zeroes the fields first; all zero without two-way
-  // coupling. Serial, in parcel order.
+  // w J real_per_parcel / (V_cell dt) [N/m^3], and drag_coeff = sum of w K real_per_parcel / V_cell
+  // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. Serial, in parcel
+  // order.
   void DepositDrag(GasFields& fields, double dt) const;
   // Outflow at the top (and through the inlet), then inflow at the bottom (kRiser only).
   void Exchange(Parcels& parcels, double dt, std::uint64_t step);
@@ -155,6 +156,7 @@ class ParcelPush {
   ParcelPushState state_;
   std::vector<double> dpdx_, dpdy_;           // face pressure gradients [Pa/m]
   std::vector<double> x0_, y0_, jx_, jy_;     // per-parcel start position and drag impulse
+  std::vector<double> k_;                     // per-parcel drag coefficient K of the step [kg/s]
   std::vector<double> solids_count_;          // scratch: real particles per cell
   double last_jx_total_ = 0, last_jy_total_ = 0;
 };

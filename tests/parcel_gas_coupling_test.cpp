@@ -7,6 +7,7 @@
 #include <random>
 
 #include "solver/case_params.h"
+#include "solver/errors.h"
 #include "solver/fields.h"
 #include "solver/gas_solver.h"
 #include "solver/parcel_push.h"
@@ -69,7 +70,11 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
   g.height_m = c.height_m;
   g.periodic_x = g.periodic_y = true;
   GasFields f(g);
-  GasSolver gas(c, f);
+  // The exact exchange holds for the explicit gas-side drag; the point-implicit default trades it
+  // for stability in dense cells (GasSolverOptions::implicit_drag; tested below).
+  GasSolverOptions explicit_drag;
+  explicit_drag.implicit_drag = false;
+  GasSolver gas(c, f, explicit_drag);
   ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
   cfg.deposit_solids = false;
   cfg.buoyancy = false;
@@ -103,6 +108,69 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
   EXPECT_GT(gx / gas_mass, 0.5);
   EXPECT_LT(gy / gas_mass, -0.3);
   EXPECT_LT(worst, 1e-12);
+}
+
+// The box above at ten times the solids loading (1000 particles per parcel): beta dt / (rho_g
+// eps_g) = loading x dt / tau_p = 2300 x 2e-4 / 0.063 = 7.3 > 2, beyond the explicit update's
+// stability limit (its amplification factor is |1 - 7.3| = 6.3 per step). Returns the largest gas
+// speed reached, or infinity when the run diverged (DivergenceError).
+double DenseBoxPeakGasSpeed(bool implicit_drag) {
+  CaseParams c;
+  c.scene = Scene::kPeriodicBox;
+  c.width_m = c.height_m = 0.04;
+  c.nx = c.ny = 16;
+  c.depth_m = 0.004;
+  c.rho_g = 1.2;
+  c.mu_g = 1.5e-5;
+  c.gravity = 0.0;
+  c.d_p = 1e-4;
+  c.rho_s = 1700;
+  c.real_per_parcel = 1000;
+  c.models.les = false;
+  c.models.two_way_coupling = true;
+  c.adaptive_dt = false;
+  c.fixed_dt_s = 2e-4;
+  Grid g;
+  g.nx = c.nx;
+  g.ny = c.ny;
+  g.width_m = c.width_m;
+  g.height_m = c.height_m;
+  g.periodic_x = g.periodic_y = true;
+  GasFields f(g);
+  GasSolverOptions opt;
+  opt.implicit_drag = implicit_drag;
+  GasSolver gas(c, f, opt);
+  ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
+  cfg.deposit_solids = false;
+  cfg.buoyancy = false;
+  ParcelPush push(cfg, g);
+  Parcels P;
+  std::mt19937_64 gen(9);
+  std::uniform_real_distribution<double> ux(0, c.width_m), uy(0, c.height_m), un(-0.3, 0.3);
+  for (int k = 0; k < 20000; ++k) P.push_back(ux(gen), uy(gen), 0.8 + un(gen), -0.5 + un(gen), 0, k);
+  double peak = 0;
+  try {
+    for (int s = 0; s < 200; ++s) {
+      gas.Step(c.fixed_dt_s, s, s * c.fixed_dt_s);
+      push.Step(P, f, c.fixed_dt_s, s, s * c.fixed_dt_s);
+      for (double u : f.u) peak = std::fmax(peak, std::fabs(u));
+      for (double v : f.v) peak = std::fmax(peak, std::fabs(v));
+    }
+  } catch (const DivergenceError&) {
+    return INFINITY;
+  }
+  return peak;
+}
+
+TEST(ParcelGasCoupling, ImplicitGasDragStaysBoundedWhereExplicitDiverges) {
+  // The parcels start at |v| <= 1.1 m/s and only lose speed to the gas, so a bounded gas can never
+  // exceed that; the explicit update overshoots by a factor 6.3 per step and runs away.
+  const double implicit_peak = DenseBoxPeakGasSpeed(true);
+  const double explicit_peak = DenseBoxPeakGasSpeed(false);
+  std::printf("peak gas speed: implicit drag %.4g m/s, explicit drag %.4g m/s\n", implicit_peak,
+              explicit_peak);
+  EXPECT_LT(implicit_peak, 1.2);
+  EXPECT_GT(explicit_peak, 10.0);
 }
 
 }  // namespace
