@@ -87,6 +87,26 @@ void GasPressureSystem::Factorize() {
   }
   ldlt_.factorize(a_);
   just_factorized_ = true;
+  eps_factorized_ = eps_assembled_;
+}
+
+PressureSystemState GasPressureSystem::State() const {
+  return {eps_assembled_, eps_factorized_, refactor_next_, just_factorized_};
+}
+
+void GasPressureSystem::Restore(const PressureSystemState& s) {
+  if (method_ == PressureMethod::kCgLaggedLdlt && !s.eps_factorized.empty()) {
+    // The lagged preconditioner is the factorisation of an older operator: rebuild that one first.
+    eps_assembled_ = s.eps_factorized;
+    Assemble(s.eps_factorized);
+    Factorize();
+  }
+  if (!s.eps_assembled.empty()) {
+    eps_assembled_ = s.eps_assembled;
+    Assemble(s.eps_assembled);
+  }
+  refactor_next_ = s.refactor_next;
+  just_factorized_ = s.just_factorized;
 }
 
 // Preconditioned CG with M^-1 = the lagged LDLT solve. Stops on the max-norm of the recursive

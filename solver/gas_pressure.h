@@ -42,6 +42,15 @@ struct PressureSolveStats {
   bool refactorized = false;     // an LDLT factorisation was computed for this solve
 };
 
+// What a restart needs to continue with the same bits: the void fraction the operator was built
+// from, the one the lagged factorisation was made from, and the refactorisation flags.
+struct PressureSystemState {
+  std::vector<double> eps_assembled;
+  std::vector<double> eps_factorized;  // empty before the first factorisation
+  bool refactor_next = true;
+  bool just_factorized = false;
+};
+
 class GasPressureSystem {
  public:
   static constexpr int kLaggedRefactorIterations = 6;
@@ -62,6 +71,10 @@ class GasPressureSystem {
   PressureSolveStats Solve(const Eigen::VectorXd& b, Eigen::VectorXd& p, double target_residual);
 
   bool singular() const { return periodic_y_; }  // no Dirichlet face: b must sum to zero
+
+  PressureSystemState State() const;
+  // Rebuilds the operator and the factorisation exactly as they were when State() was taken.
+  void Restore(const PressureSystemState& s);
   const Eigen::SparseMatrix<double>& matrix() const { return a_; }
   PressureMethod method() const { return method_; }
 
@@ -77,6 +90,7 @@ class GasPressureSystem {
   PressureMethod method_;
   int max_iterations_;
   std::vector<double> eps_assembled_;  // eps_g that A was built from (empty before the first)
+  std::vector<double> eps_factorized_; // eps_g of the A that ldlt_ factorised (empty: none yet)
   Eigen::SparseMatrix<double> a_;      // the operator A, both triangles stored
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve

@@ -587,3 +587,25 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
 }
 
 }  // namespace riser::solver
+
+namespace riser::solver {
+
+GasSolverState GasSolver::State() const {
+  GasSolverState s;
+  s.eps_now = eps_now_;
+  s.eps_before = eps_before_;
+  s.dt_last = dt_last_;
+  s.phi.assign(phi_.data(), phi_.data() + phi_.size());
+  s.pressure = pressure_.State();
+  return s;
+}
+
+void GasSolver::Restore(const GasSolverState& s) {
+  eps_now_ = s.eps_now;
+  eps_before_ = s.eps_before;
+  dt_last_ = s.dt_last;
+  phi_ = Eigen::Map<const Eigen::VectorXd>(s.phi.data(), static_cast<Eigen::Index>(s.phi.size()));
+  pressure_.Restore(s.pressure);
+}
+
+}  // namespace riser::solver

@@ -68,6 +68,15 @@ struct GasStepStats {
   double pressure_share() const { return step_seconds > 0 ? pressure_seconds / step_seconds : 0; }
 };
 
+// What a restart needs besides the fields: the void fractions of the last two steps (the
+// continuity source), the last step size, the pressure warm start and the pressure system.
+struct GasSolverState {
+  std::vector<double> eps_now, eps_before;
+  double dt_last = 0;
+  std::vector<double> phi;  // pressure relative to the gauge offset (the CG initial guess)
+  PressureSystemState pressure;
+};
+
 class GasSolver {
  public:
   // Convective Courant number above which explicit transport is unstable.
@@ -117,6 +126,8 @@ class GasSolver {
   bool periodic_x() const { return periodic_x_; }
   bool periodic_y() const { return periodic_y_; }
   const GasStepStats& last_stats() const { return stats_; }
+  GasSolverState State() const;
+  void Restore(const GasSolverState& s);
   const GasFields& fields() const { return f_; }
 
  private:

@@ -71,9 +71,8 @@ namespace {
 
 // Bins of eps_s for Figs. 12-13: fine where the riser spends its time, coarse near packing.
 std::vector<double> EpsEdges(double eps_max) {
-  std::vector<double> e = {0,    0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03,
-                           0.04, 0.05,  0.06,  0.08,  0.1,   0.12,   0.15, 0.2,   0.25, 0.3,
-                           0.4,  0.5};
+  std::vector<double> e = {0,    0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.04,
+                           0.05, 0.06,  0.08,  0.1,   0.12,  0.15,   0.2,  0.25,  0.3,  0.4,  0.5};
   e.push_back(eps_max);
   return e;
 }
@@ -241,8 +240,8 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
     for (std::size_t t = 0; t < tracks_.size(); ++t) want.push_back({tracks_[t].id, t});
     std::sort(want.begin(), want.end());
     for (std::size_t k = 0; k < parcels.size(); ++k) {
-      const auto it = std::lower_bound(want.begin(), want.end(),
-                                       std::make_pair(parcels.id[k], std::size_t{0}));
+      const auto it =
+          std::lower_bound(want.begin(), want.end(), std::make_pair(parcels.id[k], std::size_t{0}));
       if (it != want.end() && it->first == parcels.id[k]) {
         Track& tr = tracks_[it->second];
         tr.t.push_back(t_s);

@@ -20,10 +20,10 @@ namespace riser::solver {
 struct ProbeSignal {
   std::string name;
   double x_m = 0, y_m = 0;
-  std::size_t cell = 0;               // grid cell the probe samples
-  std::vector<double> eps_s;          // instantaneous solids fraction of the cell [-]
-  std::vector<double> vp_x, vp_y;     // mean parcel velocity in the cell (0 if empty) [m/s]
-  std::vector<double> parcels;        // parcels in the cell at the sample
+  std::size_t cell = 0;            // grid cell the probe samples
+  std::vector<double> eps_s;       // instantaneous solids fraction of the cell [-]
+  std::vector<double> vp_x, vp_y;  // mean parcel velocity in the cell (0 if empty) [m/s]
+  std::vector<double> parcels;     // parcels in the cell at the sample
 };
 
 struct Track {
@@ -47,8 +47,8 @@ struct EpsBinned {
 };
 
 struct Histogram {
-  double lo = 0, width = 0;    // first edge and bin width [m/s]
-  std::vector<double> counts;  // values below/above the range go to the first/last bin
+  double lo = 0, width = 0;         // first edge and bin width [m/s]
+  std::vector<double> counts;       // values below/above the range go to the first/last bin
   double sum = 0, sum2 = 0, n = 0;  // for the mean and the (N-1) standard deviation
   void Add(double v);
   std::vector<double> Edges() const;

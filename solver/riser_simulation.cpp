@@ -34,9 +34,9 @@ RiserSimulation::RiserSimulation(const CaseParams& params)
       clear_gas_(grid_.cells(), 1.0) {
   // Initially gas and particles are at rest and the riser is empty (Sec. 3.6); the hydrostatic
   // pressure of the gas column is the gas solver's to build in its first steps.
-  const auto expected = static_cast<std::size_t>(
-      std::min(5e7, params_.inflow_parcels_per_s * params_.height_m /
-                        std::max(0.1, params_.superficial_velocity)));
+  const auto expected =
+      static_cast<std::size_t>(std::min(5e7, params_.inflow_parcels_per_s * params_.height_m /
+                                                 std::max(0.1, params_.superficial_velocity)));
   parcels_.reserve(expected);
 }
 
@@ -94,6 +94,119 @@ void RiserSimulation::Step(double dt) {
   time_s_ += dt;
   last_dt_ = dt;
   ++step_;
+}
+
+}  // namespace riser::solver
+
+namespace riser::solver {
+
+namespace {
+std::vector<double> Bits(bool b) { return {b ? 1.0 : 0.0}; }
+}  // namespace
+
+void RiserSimulation::Save(StateWriter& w) const {
+  const std::string s = "sim/";
+  w.PutDoubles(s + "clock", {time_s_, last_dt_});
+  w.PutU64s(s + "step", {step_});
+  w.PutDoubles(s + "parcels/x", parcels_.x);
+  w.PutDoubles(s + "parcels/y", parcels_.y);
+  w.PutDoubles(s + "parcels/u", parcels_.u);
+  w.PutDoubles(s + "parcels/v", parcels_.v);
+  w.PutDoubles(s + "parcels/omega", parcels_.omega);
+  w.PutU64s(s + "parcels/id", parcels_.id);
+  w.PutDoubles(s + "fields/u", fields_.u);
+  w.PutDoubles(s + "fields/v", fields_.v);
+  w.PutDoubles(s + "fields/p", fields_.p);
+  w.PutDoubles(s + "fields/eps_g", fields_.eps_g);
+  w.PutDoubles(s + "fields/mu_t", fields_.mu_t);
+  w.PutDoubles(s + "fields/drag_x", fields_.drag_x);
+  w.PutDoubles(s + "fields/drag_y", fields_.drag_y);
+  w.PutDoubles(s + "fields/drag_coeff", fields_.drag_coeff);
+  const GasSolverState g = gas_.State();
+  w.PutDoubles(s + "gas/eps_now", g.eps_now);
+  w.PutDoubles(s + "gas/eps_before", g.eps_before);
+  w.PutDouble(s + "gas/dt_last", g.dt_last);
+  w.PutDoubles(s + "gas/phi", g.phi);
+  w.PutDoubles(s + "gas/pressure/eps_assembled", g.pressure.eps_assembled);
+  w.PutDoubles(s + "gas/pressure/eps_factorized", g.pressure.eps_factorized);
+  w.PutDoubles(s + "gas/pressure/flags",
+               {Bits(g.pressure.refactor_next)[0], Bits(g.pressure.just_factorized)[0]});
+  const ParcelPushState& ps = push_.state();
+  const ParcelCounters& pc = ps.counters;
+  w.PutU64s(s + "push/ids", {ps.next_id, pc.parcels_in, pc.parcels_out_top, pc.parcels_out_bottom,
+                             pc.wall_impacts, pc.eps_bound_hits, pc.eps_bound_hits_last});
+  w.PutDoubles(s + "push/mass",
+               {ps.inflow_carry, pc.mass_in_kg, pc.mass_out_top_kg, pc.mass_out_bottom_kg});
+  const DsmcTotals& d = dsmc_.totals();
+  w.PutU64s(s + "dsmc/counts", {d.steps, d.collision_events, d.parcel_collisions, d.sticking,
+                                d.sliding, d.active_cell_steps, d.subcycled_cell_steps, d.substeps,
+                                d.max_substeps, d.g0_clamped_cell_steps, d.ntc_bound_exceeded});
+  w.PutDoubles(s + "dsmc/values", {d.parcel_collisions_g0_one, d.max_guard_probability});
+}
+
+void RiserSimulation::Load(const StateReader& r) {
+  const std::string s = "sim/";
+  const auto clock = r.GetDoubles(s + "clock");
+  time_s_ = clock.at(0);
+  last_dt_ = clock.at(1);
+  step_ = r.GetU64s(s + "step").at(0);
+  parcels_.x = r.GetDoubles(s + "parcels/x");
+  parcels_.y = r.GetDoubles(s + "parcels/y");
+  parcels_.u = r.GetDoubles(s + "parcels/u");
+  parcels_.v = r.GetDoubles(s + "parcels/v");
+  parcels_.omega = r.GetDoubles(s + "parcels/omega");
+  parcels_.id = r.GetU64s(s + "parcels/id");
+  fields_.u = r.GetDoubles(s + "fields/u");
+  fields_.v = r.GetDoubles(s + "fields/v");
+  fields_.p = r.GetDoubles(s + "fields/p");
+  fields_.eps_g = r.GetDoubles(s + "fields/eps_g");
+  fields_.mu_t = r.GetDoubles(s + "fields/mu_t");
+  fields_.drag_x = r.GetDoubles(s + "fields/drag_x");
+  fields_.drag_y = r.GetDoubles(s + "fields/drag_y");
+  fields_.drag_coeff = r.GetDoubles(s + "fields/drag_coeff");
+  GasSolverState g;
+  g.eps_now = r.GetDoubles(s + "gas/eps_now");
+  g.eps_before = r.GetDoubles(s + "gas/eps_before");
+  g.dt_last = r.GetDouble(s + "gas/dt_last");
+  g.phi = r.GetDoubles(s + "gas/phi");
+  g.pressure.eps_assembled = r.GetDoubles(s + "gas/pressure/eps_assembled");
+  g.pressure.eps_factorized = r.GetDoubles(s + "gas/pressure/eps_factorized");
+  const auto flags = r.GetDoubles(s + "gas/pressure/flags");
+  g.pressure.refactor_next = flags.at(0) != 0;
+  g.pressure.just_factorized = flags.at(1) != 0;
+  gas_.Restore(g);
+  const auto ids = r.GetU64s(s + "push/ids");
+  const auto mass = r.GetDoubles(s + "push/mass");
+  ParcelPushState ps;
+  ps.next_id = ids.at(0);
+  ps.counters.parcels_in = ids.at(1);
+  ps.counters.parcels_out_top = ids.at(2);
+  ps.counters.parcels_out_bottom = ids.at(3);
+  ps.counters.wall_impacts = ids.at(4);
+  ps.counters.eps_bound_hits = ids.at(5);
+  ps.counters.eps_bound_hits_last = ids.at(6);
+  ps.inflow_carry = mass.at(0);
+  ps.counters.mass_in_kg = mass.at(1);
+  ps.counters.mass_out_top_kg = mass.at(2);
+  ps.counters.mass_out_bottom_kg = mass.at(3);
+  push_.set_state(ps);
+  const auto dc = r.GetU64s(s + "dsmc/counts");
+  const auto dv = r.GetDoubles(s + "dsmc/values");
+  DsmcTotals d;
+  d.steps = dc.at(0);
+  d.collision_events = dc.at(1);
+  d.parcel_collisions = dc.at(2);
+  d.sticking = dc.at(3);
+  d.sliding = dc.at(4);
+  d.active_cell_steps = dc.at(5);
+  d.subcycled_cell_steps = dc.at(6);
+  d.substeps = dc.at(7);
+  d.max_substeps = dc.at(8);
+  d.g0_clamped_cell_steps = dc.at(9);
+  d.ntc_bound_exceeded = dc.at(10);
+  d.parcel_collisions_g0_one = dv.at(0);
+  d.max_guard_probability = dv.at(1);
+  dsmc_.set_totals(d);
 }
 
 }  // namespace riser::solver

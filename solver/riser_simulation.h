@@ -12,6 +12,7 @@
 #include "solver/gas_solver.h"
 #include "solver/parcel_push.h"
 #include "solver/parcels.h"
+#include "solver/state_archive.h"
 
 namespace riser::solver {
 
@@ -46,6 +47,11 @@ class RiserSimulation {
   const GasSolver& gas() const { return gas_; }
   const RiserTimings& timings() const { return timings_; }
   bool collisions_on() const { return params_.models.collisions != CollisionScheme::kNone; }
+
+  // The whole restartable state under the prefix "sim/": a simulation built from the same case
+  // and loaded from it continues with the same bits as the one that saved it.
+  void Save(StateWriter& w) const;
+  void Load(const StateReader& r);
 
  private:
   CaseParams params_;

@@ -222,6 +222,7 @@ std::vector<double> H5Reader::ReadVector(const std::string& name) const {
   std::size_t n = 1;
   for (hsize_t d : Shape(name)) n *= d;
   std::vector<double> out(n);
+  if (n == 0) return out;
   Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
     throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
@@ -233,6 +234,7 @@ std::vector<std::int64_t> H5Reader::ReadVectorInt(const std::string& name) const
   std::size_t n = 1;
   for (hsize_t d : Shape(name)) n *= d;
   std::vector<std::int64_t> out(n);
+  if (n == 0) return out;
   Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (H5Dread(ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
     throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");

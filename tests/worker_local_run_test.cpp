@@ -64,6 +64,30 @@ TEST(WorkerLocalRun, OneAndTwoThreadsGiveTheSameBits) {
   EXPECT_EQ(Compare(a, b), 0) << "1 and 2 threads differ";
 }
 
+TEST(WorkerLocalRun, RestartFromCheckpointGivesTheSameBitsAsAnUninterruptedRun) {
+  // Stop at step 700 of ~1500 (mid-sampling, after the first snapshot), restart, and compare the
+  // final result with an uninterrupted run of the same case and seed, dataset by dataset.
+  const auto dir = TempDir("restart");
+  const std::string a = (dir / "a.h5").string(), b = (dir / "b.h5").string();
+  const std::string ckpt = (dir / "b.checkpoint.h5").string();
+  ASSERT_EQ(RunLocal(SmallRiser(a, 1, 4)), 0);
+  LocalRunOptions first = SmallRiser(b, 1, 4);
+  first.stop_at_step = 700;
+  first.checkpoint_path = ckpt;
+  ASSERT_EQ(RunLocal(first), 0);
+  EXPECT_FALSE(std::filesystem::exists(b)) << "a stopped run must not write a result";
+  ASSERT_TRUE(std::filesystem::exists(ckpt));
+  LocalRunOptions second;
+  second.restart_path = ckpt;
+  second.out_path = b;
+  second.progress = false;
+  ASSERT_EQ(RunLocal(second), 0);
+  EXPECT_EQ(Compare(a, b), 0) << "the restarted run differs from the uninterrupted one";
+  // The case comes from the checkpoint: giving one as well is refused.
+  second.case_path = Case("riser_demo");
+  EXPECT_EQ(RunLocal(second), 2);
+}
+
 TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
   const auto dir = TempDir("contract");
   const std::string out = (dir / "run.h5").string();

@@ -1,5 +1,6 @@
 # riser_worker: local runs (--case) and, with the service, the lease loop; main.cpp parses flags.
 add_library(riser_worker
+  checkpoint.cpp
   local_run.cpp
   progress.cpp
   result_writer.cpp

@@ -21,6 +21,7 @@
 #include "solver/scene_single_parcel.h"
 #include "store/h5_file.h"
 #include "store/xdmf.h"
+#include "worker/checkpoint.h"
 #include "worker/progress.h"
 #include "worker/result_writer.h"
 
@@ -38,7 +39,29 @@ double Since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 int RunLocal(const LocalRunOptions& o) {
-  auto read = casespec::ReadCaseWithOverrides(o.case_path, o.overrides);
+  casespec::ReadResult read;
+  std::string source = o.case_path;
+  if (!o.restart_path.empty()) {
+    // The case comes from the checkpoint, exactly as it was run (overrides and seed applied).
+    if (!o.case_path.empty() || !o.overrides.empty() || o.seed) {
+      std::cerr << "--restart: the case, overrides and seed come from the checkpoint; do not give "
+                   "--case, --set or --seed with it\n";
+      return kExitBadInput;
+    }
+    try {
+      store::H5Reader r(o.restart_path);
+      read = casespec::ParseCaseText(r.ReadStringAttribute("/", "case_textproto"), o.restart_path);
+    } catch (const std::exception& e) {
+      std::cerr << "--restart " << o.restart_path << ": " << e.what() << "\n";
+      return kExitBadInput;
+    }
+    source = o.restart_path;
+  } else if (o.case_path.empty()) {
+    std::cerr << "--case: a case file is required (or --restart CHECKPOINT)\n";
+    return kExitBadInput;
+  } else {
+    read = casespec::ReadCaseWithOverrides(o.case_path, o.overrides);
+  }
   if (!read.ok()) {
     for (const auto& e : read.errors) std::cerr << e.ToString() << "\n";
     return kExitBadInput;
@@ -47,8 +70,8 @@ int RunLocal(const LocalRunOptions& o) {
   if (o.seed) c.set_seed(*o.seed);
   const auto violations = casespec::Validate(c);
   if (!violations.empty()) {
-    for (const auto& v : violations) std::cerr << o.case_path << ": " << v.ToString() << "\n";
-    std::cerr << o.case_path << ": " << violations.size() << " error(s); nothing was run\n";
+    for (const auto& v : violations) std::cerr << source << ": " << v.ToString() << "\n";
+    std::cerr << source << ": " << violations.size() << " error(s); nothing was run\n";
     return kExitBadInput;
   }
   if (o.out_path.empty()) {
@@ -73,6 +96,17 @@ int RunLocal(const LocalRunOptions& o) {
       case solver::Scene::kRiser: {
         solver::RiserSimulation sim(p);
         solver::RiserSampler sampler(p, sim.fields().grid);
+        if (!o.restart_path.empty()) {
+          store::H5Reader r(o.restart_path);
+          H5StateReader sr(r);
+          sim.Load(sr);
+          sampler.Load(sr);
+          std::cerr << "restarted from " << o.restart_path << " at step " << sim.step()
+                    << " (t = " << sim.time_s() << " s)\n";
+        }
+        const std::string checkpoint =
+            o.checkpoint_path.empty() ? o.out_path + ".checkpoint.h5" : o.checkpoint_path;
+        auto last_checkpoint = std::chrono::steady_clock::now();
         ProgressReporter progress(p.name, p.end_time_s);
         const double eps_t = 1e-12 * p.end_time_s;
         while (sim.time_s() < p.end_time_s - eps_t) {
@@ -81,6 +115,16 @@ int RunLocal(const LocalRunOptions& o) {
           sampler.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(),
                             sim.collisions_on() ? &sim.dsmc() : nullptr);
           if (o.progress) progress.Update(sim.step(), sim.time_s());
+          if (o.stop_at_step > 0 && sim.step() == o.stop_at_step) {
+            WriteCheckpoint(checkpoint, id.case_textproto, id.case_sha256, sim, sampler);
+            std::cerr << "checkpoint " << checkpoint << " written at step " << sim.step()
+                      << " (t = " << sim.time_s() << " s); stopped as asked\n";
+            return kExitOk;
+          }
+          if (o.checkpoint_every_s > 0 && Since(last_checkpoint) >= o.checkpoint_every_s) {
+            WriteCheckpoint(checkpoint, id.case_textproto, id.case_sha256, sim, sampler);
+            last_checkpoint = std::chrono::steady_clock::now();
+          }
         }
         if (o.progress) progress.Finish(sim.step(), sim.time_s());
         id.steps = sim.step();

@@ -79,8 +79,7 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     w.SetAttribute(sg, "dominant_hz", sp.dominant_hz);
 
     const auto wavelet = analysis::WaveletByName("db4");
-    const int max_level =
-        wavelet ? analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()) : 0;
+    const int max_level = wavelet ? analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()) : 0;
     analysis::MraOptions mo;
     mo.levels = std::min(7, max_level);
     if (mo.levels < 1) continue;
