@@ -1,4 +1,4 @@
-# riser_proto: C++ code generated from riser/v1/*.proto (messages, and gRPC stubs for services).
+# riser_proto: C++ code generated from riser/v1/*.proto (messages, and the gRPC service classes).
 set(RISER_PROTO_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/riser/v1/case.proto
 )
