@@ -1,4 +1,5 @@
 #include "client/analyze_command.h"
+#include "client/json.h"
 
 #include <cmath>
 #include <cstdio>
@@ -24,23 +25,6 @@ std::string Num(double v, int digits = 6) {
 }
 
 std::string JsonNum(double v) { return std::isfinite(v) ? Num(v, 12) : "null"; }
-
-std::string JsonString(const std::string& s) {
-  std::string o = "\"";
-  for (char ch : s) {
-    if (ch == '"' || ch == '\\') {
-      o += '\\';
-      o += ch;
-    } else if (static_cast<unsigned char>(ch) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", ch);
-      o += buf;
-    } else {
-      o += ch;
-    }
-  }
-  return o + "\"";
-}
 
 std::string Band(const analysis::FrequencyBand& b) {
   // Appended piecewise: GCC 12 gives a false -Wrestrict for "[" + std::string.

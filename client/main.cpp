@@ -4,8 +4,8 @@
 #include <iostream>
 
 #include "client/analyze_command.h"
-#include "client/report_command.h"
 #include "client/commands.h"
+#include "client/report_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"riser: LES-DSMC simulation of gas-solid flow in CFB risers"};

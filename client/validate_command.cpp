@@ -6,6 +6,7 @@
 #include "casespec/translate.h"
 #include "casespec/validate.h"
 #include "client/commands.h"
+#include "client/json.h"
 
 namespace riser::client {
 namespace {
@@ -22,23 +23,6 @@ const char* CollisionName(solver::CollisionScheme s) {
       return "NTC";
   }
   return "?";
-}
-
-std::string JsonEscape(const std::string& s) {
-  std::string o;
-  for (char ch : s) {
-    if (ch == '"' || ch == '\\') {
-      o += '\\';
-      o += ch;
-    } else if (static_cast<unsigned char>(ch) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", ch);
-      o += buf;
-    } else {
-      o += ch;
-    }
-  }
-  return o;
 }
 
 }  // namespace

@@ -35,6 +35,55 @@ void Momentum(const GasFields& f, const Parcels& P, double rho_g, double depth, 
   }
 }
 
+// The closed periodic box of the tests below: 40 mm x 40 mm x 4 mm, 16 x 16 cells, air, gravity
+// off, Table 1 particles, real_per_parcel particles per parcel, fixed dt = 2e-4 s.
+CaseParams BoxCase(double real_per_parcel) {
+  CaseParams c;
+  c.scene = Scene::kPeriodicBox;
+  c.width_m = c.height_m = 0.04;
+  c.nx = c.ny = 16;
+  c.depth_m = 0.004;
+  c.rho_g = 1.2;
+  c.mu_g = 1.5e-5;
+  c.gravity = 0.0;
+  c.d_p = 1e-4;
+  c.rho_s = 1700;
+  c.real_per_parcel = real_per_parcel;
+  c.models.les = false;
+  c.models.two_way_coupling = true;
+  c.adaptive_dt = false;
+  c.fixed_dt_s = 2e-4;
+  return c;
+}
+
+Grid PeriodicGrid(const CaseParams& c) {
+  Grid g;
+  g.nx = c.nx;
+  g.ny = c.ny;
+  g.width_m = c.width_m;
+  g.height_m = c.height_m;
+  g.periodic_x = g.periodic_y = true;
+  return g;
+}
+
+// eps_g held at 1 (no solids deposition) and no parcel buoyancy: drag is the only exchange.
+ParcelPushConfig BoxPushConfig(const CaseParams& c) {
+  ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
+  cfg.deposit_solids = false;
+  cfg.buoyancy = false;
+  return cfg;
+}
+
+// 20000 parcels placed uniformly, thrown with (0.8, -0.5) m/s plus uniform noise of +-0.3 m/s.
+Parcels ThrownParcels(const CaseParams& c) {
+  Parcels P;
+  std::mt19937_64 gen(9);
+  std::uniform_real_distribution<double> ux(0, c.width_m), uy(0, c.height_m), un(-0.3, 0.3);
+  for (int k = 0; k < 20000; ++k)
+    P.push_back(ux(gen), uy(gen), 0.8 + un(gen), -0.5 + un(gen), 0, k);
+  return P;
+}
+
 TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
   // Gas at rest, 20000 parcels (100 particles each) thrown with a mean velocity (0.8, -0.5) m/s
   // plus noise, gravity off, eps_g held at 1 (solids deposition off, so the projection is plain
@@ -46,43 +95,16 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
   // to the parcels' mean velocity. The gas solver's advective form of convection is not exactly
   // conservative in general, but with a nearly uniform gas velocity its defect stays at round-off:
   // measured drift ~1e-14 of the initial momentum; required < 1e-12.
-  CaseParams c;
-  c.scene = Scene::kPeriodicBox;
-  c.width_m = 0.04;
-  c.height_m = 0.04;
-  c.nx = 16;
-  c.ny = 16;
-  c.depth_m = 0.004;
-  c.rho_g = 1.2;
-  c.mu_g = 1.5e-5;
-  c.gravity = 0.0;
-  c.d_p = 1e-4;
-  c.rho_s = 1700;
-  c.real_per_parcel = 100;
-  c.models.les = false;
-  c.models.two_way_coupling = true;
-  c.adaptive_dt = false;
-  c.fixed_dt_s = 2e-4;
-  Grid g;
-  g.nx = c.nx;
-  g.ny = c.ny;
-  g.width_m = c.width_m;
-  g.height_m = c.height_m;
-  g.periodic_x = g.periodic_y = true;
+  const CaseParams c = BoxCase(100);
+  const Grid g = PeriodicGrid(c);
   GasFields f(g);
   // The exact exchange holds for the explicit gas-side drag; the point-implicit default trades it
   // for stability in dense cells (GasSolverOptions::implicit_drag; tested below).
   GasSolverOptions explicit_drag;
   explicit_drag.implicit_drag = false;
   GasSolver gas(c, f, explicit_drag);
-  ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
-  cfg.deposit_solids = false;
-  cfg.buoyancy = false;
-  ParcelPush push(cfg, g);
-  Parcels P;
-  std::mt19937_64 gen(9);
-  std::uniform_real_distribution<double> ux(0, c.width_m), uy(0, c.height_m), un(-0.3, 0.3);
-  for (int k = 0; k < 20000; ++k) P.push_back(ux(gen), uy(gen), 0.8 + un(gen), -0.5 + un(gen), 0, k);
+  ParcelPush push(BoxPushConfig(c), g);
+  Parcels P = ThrownParcels(c);
 
   double gx, gy, px, py;
   Momentum(f, P, c.rho_g, c.depth_m, push.parcel_mass_kg(), gx, gy, px, py);
@@ -90,7 +112,7 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
   const double dt = c.fixed_dt_s;
   double worst = 0;
   for (int s = 0; s < 200; ++s) {
-    gas.Step(dt, s, s * dt);        // uses the drag deposited by the previous parcel step
+    gas.Step(dt, s, s * dt);         // uses the drag deposited by the previous parcel step
     push.Step(P, f, dt, s, s * dt);  // moves the parcels, deposits this step's drag
     // The gas receives this step's drag only in its next step: count that impulse as in transit.
     Momentum(f, P, c.rho_g, c.depth_m, push.parcel_mass_kg(), gx, gy, px, py);
@@ -100,9 +122,10 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
     const double ey = (gy + py - in_transit_y) - ty0;
     worst = std::fmax(worst, std::hypot(ex, ey) / scale);
   }
-  std::printf("gas+parcels: parcel momentum %.6g -> %.6g kg m/s (x), gas 0 -> %.6g (mean u %.4f "
-              "m/s); worst drift of the total %.3g of the initial momentum\n",
-              tx0, px, gx, gx / (c.rho_g * c.width_m * c.height_m * c.depth_m), worst);
+  std::printf(
+      "gas+parcels: parcel momentum %.6g -> %.6g kg m/s (x), gas 0 -> %.6g (mean u %.4f "
+      "m/s); worst drift of the total %.3g of the initial momentum\n",
+      tx0, px, gx, gx / (c.rho_g * c.width_m * c.height_m * c.depth_m), worst);
   // The exchange is substantial: the mean gas velocity has risen from 0 towards the parcels' 0.8.
   const double gas_mass = c.rho_g * c.width_m * c.height_m * c.depth_m;
   EXPECT_GT(gx / gas_mass, 0.5);
@@ -115,39 +138,14 @@ TEST(ParcelGasCoupling, GasPlusParcelMomentumConservedInPeriodicBox) {
 // stability limit (its amplification factor is |1 - 7.3| = 6.3 per step). Returns the largest gas
 // speed reached, or infinity when the run diverged (DivergenceError).
 double DenseBoxPeakGasSpeed(bool implicit_drag) {
-  CaseParams c;
-  c.scene = Scene::kPeriodicBox;
-  c.width_m = c.height_m = 0.04;
-  c.nx = c.ny = 16;
-  c.depth_m = 0.004;
-  c.rho_g = 1.2;
-  c.mu_g = 1.5e-5;
-  c.gravity = 0.0;
-  c.d_p = 1e-4;
-  c.rho_s = 1700;
-  c.real_per_parcel = 1000;
-  c.models.les = false;
-  c.models.two_way_coupling = true;
-  c.adaptive_dt = false;
-  c.fixed_dt_s = 2e-4;
-  Grid g;
-  g.nx = c.nx;
-  g.ny = c.ny;
-  g.width_m = c.width_m;
-  g.height_m = c.height_m;
-  g.periodic_x = g.periodic_y = true;
+  const CaseParams c = BoxCase(1000);
+  const Grid g = PeriodicGrid(c);
   GasFields f(g);
   GasSolverOptions opt;
   opt.implicit_drag = implicit_drag;
   GasSolver gas(c, f, opt);
-  ParcelPushConfig cfg = ParcelPushConfig::FromCase(c);
-  cfg.deposit_solids = false;
-  cfg.buoyancy = false;
-  ParcelPush push(cfg, g);
-  Parcels P;
-  std::mt19937_64 gen(9);
-  std::uniform_real_distribution<double> ux(0, c.width_m), uy(0, c.height_m), un(-0.3, 0.3);
-  for (int k = 0; k < 20000; ++k) P.push_back(ux(gen), uy(gen), 0.8 + un(gen), -0.5 + un(gen), 0, k);
+  ParcelPush push(BoxPushConfig(c), g);
+  Parcels P = ThrownParcels(c);
   double peak = 0;
   try {
     for (int s = 0; s < 200; ++s) {
