@@ -48,6 +48,7 @@ if(RISER_WITH_SERVICE)
   add_subdirectory(casespec)
   add_subdirectory(client)
   add_subdirectory(worker)
+  add_subdirectory(server)
 endif()
 
 if(RISER_BUILD_TESTS)
