@@ -69,9 +69,9 @@ void BM_ParcelStep(benchmark::State& state) {
   }
   state.SetItemsProcessed(processed);
   // Inverted rate of (parcels x 1e-9): wall nanoseconds per parcel and step.
-  state.counters["ns_per_parcel"] = benchmark::Counter(
-      static_cast<double>(processed) * 1e-9, benchmark::Counter::kIsRate |
-                                                 benchmark::Counter::kInvert);
+  state.counters["ns_per_parcel"] =
+      benchmark::Counter(static_cast<double>(processed) * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 #ifdef _OPENMP
   state.counters["threads"] = omp_get_max_threads();
 #endif

@@ -19,8 +19,8 @@ namespace {
 using riser::solver::RiserSimulation;
 
 std::unique_ptr<RiserSimulation> LoadedDemo(double real_per_parcel_scale) {
-  auto r = riser::casespec::ReadCaseFile(std::string(RISER_SOURCE_DIR) +
-                                         "/cases/riser_demo.textproto");
+  auto r =
+      riser::casespec::ReadCaseFile(std::string(RISER_SOURCE_DIR) + "/cases/riser_demo.textproto");
   if (!r.ok()) throw std::runtime_error(r.errors[0].ToString());
   auto p = riser::casespec::ToSolverParams(r.value);
   // Same solids flux with more, lighter parcels: weight / scale, inflow x scale.

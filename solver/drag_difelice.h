@@ -33,11 +33,11 @@ inline double DiFeliceExponent(double re) {
 
 // Eq. (13)-(16) written as a linear drag law f_d = K (u_g - v) on one real particle: returns the
 // drag coefficient K [kg/s] of the Di Felice form above for the slip speed |u_g - v| [m/s] and the
-// local void fraction eps_g. C_d0 |w| is evaluated as (0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g d)))^2,
-// identical to Eq. (14) times |w| but finite at zero slip, where K tends to the creeping-flow value
-// (pi/8) 23.04 d mu eps_g^(1 - 3.7) (2.88 pi d mu at eps_g = 1, i.e. 0.96 of Stokes' 3 pi d mu).
-// log_eps_g = ln(eps_g) is passed in so that a caller evaluating K several times at one eps_g
-// computes it once.
+// local void fraction eps_g. C_d0 |w| is evaluated as (0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g
+// d)))^2, identical to Eq. (14) times |w| but finite at zero slip, where K tends to the
+// creeping-flow value (pi/8) 23.04 d mu eps_g^(1 - 3.7) (2.88 pi d mu at eps_g = 1, i.e. 0.96 of
+// Stokes' 3 pi d mu). log_eps_g = ln(eps_g) is passed in so that a caller evaluating K several
+// times at one eps_g computes it once.
 inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double eps_g,
                                       double log_eps_g, double slip_speed) {
   constexpr double kPiOver8 = 0.39269908169872415481;

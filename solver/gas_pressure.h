@@ -89,9 +89,9 @@ class GasPressureSystem {
   bool periodic_y_;
   PressureMethod method_;
   int max_iterations_;
-  std::vector<double> eps_assembled_;  // eps_g that A was built from (empty before the first)
-  std::vector<double> eps_factorized_; // eps_g of the A that ldlt_ factorised (empty: none yet)
-  Eigen::SparseMatrix<double> a_;      // the operator A, both triangles stored
+  std::vector<double> eps_assembled_;   // eps_g that A was built from (empty before the first)
+  std::vector<double> eps_factorized_;  // eps_g of the A that ldlt_ factorised (empty: none yet)
+  Eigen::SparseMatrix<double> a_;       // the operator A, both triangles stored
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve
   bool refactor_next_ = true;     // kCgLaggedLdlt: refactorise before the next solve

@@ -4,8 +4,8 @@
 // a carry and the integer part is injected, so over any interval T the count is rate * T to within
 // one parcel (no shot noise on the solids feed; the randomness that matters, the lateral position,
 // comes from CounterRng). The m-th parcel of a step crosses the inlet at t_m = (m - carry0) / rate
-// after the step start, and enters at height inlet_velocity * (dt - t_m), so that the parcels of one
-// step do not form a layer at y = 0 when rate * dt > 1.
+// after the step start, and enters at height inlet_velocity * (dt - t_m), so that the parcels of
+// one step do not form a layer at y = 0 when rate * dt > 1.
 #pragma once
 
 #include <cmath>

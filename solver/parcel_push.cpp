@@ -54,12 +54,12 @@ ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint6
     lat_gy_ = lat_v_;
     lat_c_ = {{dx, 0.5, nx, EdgeRule::kPeriodic}, {dy, 0.5, ny, EdgeRule::kPeriodic}, sx};
   } else {
-    lat_u_ = {{dx, 0.0, nx + 1, EdgeRule::kExtrapolate}, {dy, 0.5, ny, EdgeRule::kExtrapolate},
-              sx + 1};
-    lat_v_ = {{dx, 0.5, nx, cfg.wall_tangential_rule}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate},
-              sx};
-    lat_gy_ = {{dx, 0.5, nx, EdgeRule::kExtrapolate}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate},
-               sx};
+    lat_u_ = {
+        {dx, 0.0, nx + 1, EdgeRule::kExtrapolate}, {dy, 0.5, ny, EdgeRule::kExtrapolate}, sx + 1};
+    lat_v_ = {
+        {dx, 0.5, nx, cfg.wall_tangential_rule}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate}, sx};
+    lat_gy_ = {
+        {dx, 0.5, nx, EdgeRule::kExtrapolate}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate}, sx};
     lat_c_ = {{dx, 0.5, nx, EdgeRule::kFold}, {dy, 0.5, ny, EdgeRule::kFold}, sx};
   }
   particle_mass_ = cfg.rho_s * std::numbers::pi / 6.0 * cfg.d_p * cfg.d_p * cfg.d_p;
@@ -193,8 +193,8 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
       if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
       impacts += static_cast<std::uint64_t>(hits);
     }
-    if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
-        !std::isfinite(s.v) || !std::isfinite(w)) {
+    if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) || !std::isfinite(s.v) ||
+        !std::isfinite(w)) {
       ++bad;
     }
     px[k] = s.x;
@@ -247,8 +247,8 @@ void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
   if (cfg_.boundary == ParcelBoundary::kPeriodic) return;
   ParcelCounters& c = state_.counters;
   const double height = grid_.height_m;
-  // Outflow: serial sweep in parcel order; swap_remove moves the last parcel into the hole, which is
-  // then examined in turn.
+  // Outflow: serial sweep in parcel order; swap_remove moves the last parcel into the hole, which
+  // is then examined in turn.
   std::size_t k = 0;
   while (k < P.size()) {
     if (P.y[k] > height) {

@@ -1,8 +1,8 @@
 // The parcel step driver (Sec. 3.2, 3.4-3.6 of the seed paper; ARCHITECTURE.md steps 2, 3 and 5):
 // gathers gas velocity, pressure gradient and void fraction to each parcel (Eq. 27), advances
-// translation (Eq. 12-16) and spin (corrected Eq. 17), applies the boundaries (side walls Eq. 30-31,
-// inflow at the bottom, outflow at the top; or periodic wrap), and deposits the drag reaction
-// (Eq. 10) and the solids fraction (Eq. 28-29 or slab) to the grid in a fixed order.
+// translation (Eq. 12-16) and spin (corrected Eq. 17), applies the boundaries (side walls Eq.
+// 30-31, inflow at the bottom, outflow at the top; or periodic wrap), and deposits the drag
+// reaction (Eq. 10) and the solids fraction (Eq. 28-29 or slab) to the grid in a fixed order.
 //
 // Determinism: the per-parcel update is a pure function of the parcel and the frozen gas fields,
 // run in an OpenMP loop when available; everything that touches shared state (deposition, removal,
@@ -33,18 +33,18 @@ enum class ParcelBoundary { kRiser, kPeriodic };
 
 // Everything the parcel step needs, resolved from the case (FromCase) or set by a test.
 struct ParcelPushConfig {
-  double d_p = 1e-4;              // particle diameter [m]
-  double rho_s = 1700;            // particle density [kg/m^3]
-  double rho_g = 1.2;             // gas density [kg/m^3]
-  double mu_g = 1.5e-5;           // gas viscosity used in the drag [Pa s]
-  double gravity = 9.81;          // [m/s^2], acts in -y
-  double real_per_parcel = 1;     // real particles per parcel
+  double d_p = 1e-4;           // particle diameter [m]
+  double rho_s = 1700;         // particle density [kg/m^3]
+  double rho_g = 1.2;          // gas density [kg/m^3]
+  double mu_g = 1.5e-5;        // gas viscosity used in the drag [Pa s]
+  double gravity = 9.81;       // [m/s^2], acts in -y
+  double real_per_parcel = 1;  // real particles per parcel
   DepthModel depth_model = DepthModel::kSlab;
-  double depth_m = 0.01;          // slab depth [m] (kSlab)
-  double eps_s_max = 0.63;        // void fraction bound: eps_g >= 1 - eps_s_max
-  bool rotation = true;           // corrected Eq. (17) spin decay
-  bool two_way_coupling = true;   // deposit the drag reaction into drag_x, drag_y
-  bool deposit_solids = true;     // deposit eps_g (off: eps_g left as given, e.g. frozen gas)
+  double depth_m = 0.01;         // slab depth [m] (kSlab)
+  double eps_s_max = 0.63;       // void fraction bound: eps_g >= 1 - eps_s_max
+  bool rotation = true;          // corrected Eq. (17) spin decay
+  bool two_way_coupling = true;  // deposit the drag reaction into drag_x, drag_y
+  bool deposit_solids = true;    // deposit eps_g (off: eps_g left as given, e.g. frozen gas)
   DragIntegration integration = DragIntegration::kExponential;
   // kExponential: the drag coefficient K of the step is re-evaluated this many times at the
   // step-averaged slip |u_g - (x1 - x0) / dt| of the previous pass (Picard corrector; 0 = frozen
@@ -54,7 +54,7 @@ struct ParcelPushConfig {
   // h (fall-distance error 1.7e-5 at h = 0.01, docs/parcels.md; the riser runs at h ~ 0.002) and
   // the passes would triple the cost of the drag.
   double drag_corrector_min_h = 0.02;
-  WallLaw wall;                   // Eq. (31) or constant restitution
+  WallLaw wall;  // Eq. (31) or constant restitution
   ParcelBoundary boundary = ParcelBoundary::kRiser;
   // Gas-velocity rule in the half-cell strip at the side walls (kRiser): kNoSlipGhost makes the
   // gathered tangential gas velocity vanish at the wall like the MAC no-slip ghost cells do;
@@ -154,10 +154,10 @@ class ParcelPush {
   double eps_g_min_ = 0.37;   // 1 - eps_s_max
   DennisSpinRates spin_;
   ParcelPushState state_;
-  std::vector<double> dpdx_, dpdy_;           // face pressure gradients [Pa/m]
-  std::vector<double> x0_, y0_, jx_, jy_;     // per-parcel start position and drag impulse
-  std::vector<double> k_;                     // per-parcel drag coefficient K of the step [kg/s]
-  std::vector<double> solids_count_;          // scratch: real particles per cell
+  std::vector<double> dpdx_, dpdy_;        // face pressure gradients [Pa/m]
+  std::vector<double> x0_, y0_, jx_, jy_;  // per-parcel start position and drag impulse
+  std::vector<double> k_;                  // per-parcel drag coefficient K of the step [kg/s]
+  std::vector<double> solids_count_;       // scratch: real particles per cell
   double last_jx_total_ = 0, last_jy_total_ = 0;
 };
 

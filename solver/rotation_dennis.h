@@ -16,7 +16,8 @@
 //   s(t) = s0 e^(-k t) / (1 + (q / k) s0 (1 - e^(-k t))),
 // which is what SpinAfter integrates (exact for any dt, so unconditionally stable).
 // Note: at Re_w -> 0 Dennis' fit gives 32.1 / Re_w, 0.64 of the Stokes torque pi mu d^3 omega
-// (C_R = 16 pi / Re_w); the fit is meant for Re_w of order 10 to 1000. Kept because the paper cites it.
+// (C_R = 16 pi / Re_w); the fit is meant for Re_w of order 10 to 1000. Kept because the paper cites
+// it.
 #pragma once
 
 #include <cmath>
@@ -43,9 +44,9 @@ inline DennisSpinRates DennisRates(double rho_s, double rho_g, double d, double 
 
 // The parts of the exact solution that depend on dt only, shared by all parcels of a step.
 struct DennisSpinStep {
-  double decay = 1;            // e^(-k dt) [-]
+  double decay = 1;               // e^(-k dt) [-]
   double one_minus_e_over_k = 0;  // (1 - e^(-k dt)) / k [s]
-  double q_per_sqrt_s = 0;     // q [1/sqrt(s)]
+  double q_per_sqrt_s = 0;        // q [1/sqrt(s)]
 };
 
 inline DennisSpinStep MakeSpinStep(const DennisSpinRates& r, double dt) {

@@ -153,9 +153,9 @@ void H5Writer::SetAttribute(const std::string& object, const std::string& attr, 
   Handle obj(OpenObject(object), CloseObject);
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT,
-                      H5P_DEFAULT),
-           H5Aclose);
+  Handle a(
+      H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
   if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_DOUBLE, &value) < 0) {
     throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
   }

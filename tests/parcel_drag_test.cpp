@@ -57,17 +57,18 @@ TEST(ParcelDrag, DiFeliceReducesToSingleSphereDragAtUnitVoidFraction) {
 }
 
 TEST(ParcelDrag, Table1ParticleFromRestReachesTerminalVelocity) {
-  // Eq. (14)-(16) at eps_g = 1 with the buoyancy of the hydrostatic still air: the closed form gives
-  // w_t = 0.41812 m/s (Re_t = 3.345); Stokes' law would give 0.618 m/s. tau_p = 0.0630 s, so after
-  // 1 s (16 tau_p) the transient e^(-t/tau) is far below 0.5%; the integrator's fixed point is
-  // exact, so the agreement is much closer than the required 0.5%.
+  // Eq. (14)-(16) at eps_g = 1 with the buoyancy of the hydrostatic still air: the closed form
+  // gives w_t = 0.41812 m/s (Re_t = 3.345); Stokes' law would give 0.618 m/s. tau_p = 0.0630 s, so
+  // after 1 s (16 tau_p) the transient e^(-t/tau) is far below 0.5%; the integrator's fixed point
+  // is exact, so the agreement is much closer than the required 0.5%.
   const CaseParams c = SettlingCase();
   const auto track = RunSingleParcel(c);
   ASSERT_GT(track.size(), 100u);
   const double wt = TerminalVelocity(kRhoS, kRhoG, kD, kMu, kG);
   const double v_end = -track.back().v;
-  std::printf("terminal velocity: simulated %.9f m/s, Eq. (14)-(16) closed form %.9f m/s (dt %.4g s)\n",
-              v_end, wt, SingleParcelTimeStep(c));
+  std::printf(
+      "terminal velocity: simulated %.9f m/s, Eq. (14)-(16) closed form %.9f m/s (dt %.4g s)\n",
+      v_end, wt, SingleParcelTimeStep(c));
   EXPECT_NEAR(wt, 0.41812, 1e-5);
   EXPECT_NEAR(v_end / wt, 1.0, 0.005);
   EXPECT_NEAR(v_end / wt, 1.0, 1e-9);
@@ -127,9 +128,10 @@ TEST(ParcelStability, ExplicitEulerDivergesBeyondTwiceTheDragTime) {
   // 1 - dt f'(w*) / m each step and diverges once dt > 2 m / f'(w*), with
   //   f(w) = c w (0.63 sqrt(w) + b)^2,  f'(w) = c (0.63 sqrt(w) + b)(1.26 sqrt(w) + b),
   //   c = (pi/8) d^2 rho_g,  b = 4.8 sqrt(mu / (rho_g d)).
-  // (a) Creeping flow (gas at 1e-9 m/s, Re ~ 1e-8): f'(0) = c b^2 = 2.88 pi d mu, so the boundary is
-  //     dt = 2 rho_s d^2 / (17.28 mu) = (2 x 18 / 17.28) tau_p = 2.0833 tau_p (Dallavalle's creeping
-  //     limit 23.04/Re is 4% below Stokes' 24/Re, hence slightly above 2 tau_p).
+  // (a) Creeping flow (gas at 1e-9 m/s, Re ~ 1e-8): f'(0) = c b^2 = 2.88 pi d mu, so the boundary
+  // is
+  //     dt = 2 rho_s d^2 / (17.28 mu) = (2 x 18 / 17.28) tau_p = 2.0833 tau_p (Dallavalle's
+  //     creeping limit 23.04/Re is 4% below Stokes' 24/Re, hence slightly above 2 tau_p).
   // (b) Table 1 particle settling at w_t = 0.4181 m/s (Re_t = 3.34): f'(w_t) is 1.83 times f'(0)
   //     and the boundary drops to 1.1351 tau_p.
   const double c = std::numbers::pi / 8.0 * kD * kD * kRhoG;
@@ -162,9 +164,10 @@ TEST(ParcelStability, ExplicitEulerDivergesBeyondTwiceTheDragTime) {
   const double found_b = Boundary(0.5, 2.0, [](double h) {
     return EulerSettlingGrowth(h, DragIntegration::kExplicitEuler, kSteps) > 1.0;
   });
-  std::printf("explicit Euler boundary: creeping flow dt = %.5f tau_p (predicted %.5f); "
-              "Table 1 settling dt = %.5f tau_p (predicted %.5f)\n",
-              found_a, predicted_a, found_b, predicted_b);
+  std::printf(
+      "explicit Euler boundary: creeping flow dt = %.5f tau_p (predicted %.5f); "
+      "Table 1 settling dt = %.5f tau_p (predicted %.5f)\n",
+      found_a, predicted_a, found_b, predicted_b);
   EXPECT_NEAR(found_a, predicted_a, 1e-3);
   EXPECT_NEAR(found_b, predicted_b, 1e-3);
 }
@@ -192,8 +195,9 @@ TEST(ParcelStability, ExponentialIntegratorStableAndAccurateAtTenTauP) {
   const auto tc = RunSingleParcel(coarse);
   const double drop_f = 9.5 - tf.back().y_m;
   const double drop_c = 9.5 - tc.back().y_m;
-  std::printf("dt = 10 tau_p: fall %.6f m vs %.6f m (dt = tau_p/1000), error %.3g; v %.9f vs %.9f\n",
-              drop_c, drop_f, drop_c / drop_f - 1.0, tc.back().v, tf.back().v);
+  std::printf(
+      "dt = 10 tau_p: fall %.6f m vs %.6f m (dt = tau_p/1000), error %.3g; v %.9f vs %.9f\n",
+      drop_c, drop_f, drop_c / drop_f - 1.0, tc.back().v, tf.back().v);
   EXPECT_NEAR(drop_c / drop_f, 1.0, 0.01);
   EXPECT_NEAR(tc.back().v / tf.back().v, 1.0, 1e-6);
 

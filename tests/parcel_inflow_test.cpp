@@ -70,12 +70,13 @@ TEST(ParcelInflow, ParcelsPerSecondMatchTheCaseAndMassBalances) {
   }
   const ParcelCounters& c = push.counters();
   const double expected = cfg.inflow_parcels_per_s * steps * dt;
-  std::printf("inflow: %llu parcels in %.4f s, expected %.1f (rate %.6g /s vs %.6g /s); "
-              "out top %llu, bottom %llu, inside %zu\n",
-              static_cast<unsigned long long>(c.parcels_in), steps * dt, expected,
-              c.parcels_in / (steps * dt), cfg.inflow_parcels_per_s,
-              static_cast<unsigned long long>(c.parcels_out_top),
-              static_cast<unsigned long long>(c.parcels_out_bottom), P.size());
+  std::printf(
+      "inflow: %llu parcels in %.4f s, expected %.1f (rate %.6g /s vs %.6g /s); "
+      "out top %llu, bottom %llu, inside %zu\n",
+      static_cast<unsigned long long>(c.parcels_in), steps * dt, expected,
+      c.parcels_in / (steps * dt), cfg.inflow_parcels_per_s,
+      static_cast<unsigned long long>(c.parcels_out_top),
+      static_cast<unsigned long long>(c.parcels_out_bottom), P.size());
   EXPECT_NEAR(static_cast<double>(c.parcels_in), expected, 1.0 + 1e-6);
   EXPECT_NEAR(c.parcels_in / expected, 1.0, 0.01);
   EXPECT_EQ(push.state().next_id, 1000 + c.parcels_in);
@@ -99,8 +100,8 @@ TEST(ParcelInflow, ParcelsFallingThroughTheInletAreCounted) {
   ParcelPush push(cfg, g);
   GasFields f(g);
   Parcels P;
-  P.push_back(0.04, 1e-4, 0.0, -1.0, 0.0, 0);  // leaves through y = 0
-  P.push_back(0.04, 0.9999, 0.0, 1.0, 0.0, 1); // leaves through y = H
+  P.push_back(0.04, 1e-4, 0.0, -1.0, 0.0, 0);   // leaves through y = 0
+  P.push_back(0.04, 0.9999, 0.0, 1.0, 0.0, 1);  // leaves through y = H
   P.push_back(0.04, 0.5, 0.0, 0.0, 0.0, 2);
   push.Step(P, f, 1e-3, 0, 0.0);
   EXPECT_EQ(P.size(), 1u);

@@ -189,7 +189,8 @@ TEST(ParcelDeposition, ConservesTheDepositedTotalsExactly) {
 TEST(ParcelDeposition, VoidFractionIsBoundedNearPackingAndCounted) {
   // 6e4 parcels x 100 particles of 0.1 mm (5.236e-13 m^3 each) at one cell centre put 3.14e-6 m^3
   // into one 1 cm x 2.5 cm x 1 cm slab cell (2.5e-6 m^3): eps_s = 1.26 > eps_s_max = 0.63, so eps_g
-  // is raised to the bound 1 - eps_s_max = 0.37 and the event is counted once; neighbours untouched.
+  // is raised to the bound 1 - eps_s_max = 0.37 and the event is counted once; neighbours
+  // untouched.
   const Grid g = RiserGrid();
   ParcelPush push(Config(ParcelBoundary::kRiser), g);
   GasFields f(g);

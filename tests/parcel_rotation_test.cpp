@@ -21,8 +21,8 @@ double SpinRate(double w) {
   if (w == 0.0) return 0.0;
   const double m = kRhoS * std::numbers::pi / 6.0 * kD * kD * kD;
   const double re = kRhoG * kD * kD * std::abs(w) / (4.0 * kMu);
-  const double torque = kRhoG * std::pow(kD, 5) / 64.0 * DennisRotationalDragCoefficient(re) *
-                        std::abs(w) * w;
+  const double torque =
+      kRhoG * std::pow(kD, 5) / 64.0 * DennisRotationalDragCoefficient(re) * std::abs(w) * w;
   return -torque / (m * kD * kD / 10.0);
 }
 
@@ -76,9 +76,10 @@ TEST(ParcelRotation, SpinDecaysAsDennisLawPredicts) {
     }
     const double s0 = std::sqrt(w0), e = std::exp(-r.k_per_s * t);
     const double closed = std::pow(s0 * e / (1 + r.q_per_sqrt_s / r.k_per_s * s0 * (1 - e)), 2);
-    std::printf("dt %g: omega(%.2f s) = %.6g rad/s, closed form %.6g, RK4 %.6g (pure linear decay "
-                "e^(-2kt) would give %.6g)\n",
-                dt, t, P.omega[0], closed, Rk4(w0, t, 20000), w0 * std::exp(-2 * r.k_per_s * t));
+    std::printf(
+        "dt %g: omega(%.2f s) = %.6g rad/s, closed form %.6g, RK4 %.6g (pure linear decay "
+        "e^(-2kt) would give %.6g)\n",
+        dt, t, P.omega[0], closed, Rk4(w0, t, 20000), w0 * std::exp(-2 * r.k_per_s * t));
     EXPECT_NEAR(P.omega[0] / closed, 1.0, 1e-12);
   }
 }

@@ -38,8 +38,8 @@ LocalRunOptions SmallRiser(const std::string& out, int threads, std::uint64_t se
 }
 
 int Compare(const std::string& a, const std::string& b) {
-  const std::string cmd = "/usr/bin/python3 " + std::string(RISER_SOURCE_DIR) +
-                          "/tests/compare_h5.py " + a + " " + b;
+  const std::string cmd =
+      "/usr/bin/python3 " + std::string(RISER_SOURCE_DIR) + "/tests/compare_h5.py " + a + " " + b;
   return std::system(cmd.c_str());
 }
 
@@ -93,12 +93,12 @@ TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
   const std::string out = (dir / "run.h5").string();
   ASSERT_EQ(RunLocal(SmallRiser(out, 1, 1)), 0);
   store::H5Reader r(out);
-  for (const char* name : {"/grid/x", "/grid/y", "/mean/eps_s", "/mean/vp_x", "/mean/vp_y",
-                           "/mean/ug_x", "/mean/ug_y", "/probes/time", "/probes/wall_y10/eps_s",
-                           "/spectra/wall_y10/psd", "/spectra/wall_y10/freq_hz",
-                           "/granular/eps_s_bin", "/granular/theta", "/collisions/eps_s_bin",
-                           "/collisions/frequency", "/collisions/frequency_g0_1",
-                           "/collisions/ktgf", "/snapshots/0/eps_s", "/snapshots/0/vp_y"}) {
+  for (const char* name :
+       {"/grid/x", "/grid/y", "/mean/eps_s", "/mean/vp_x", "/mean/vp_y", "/mean/ug_x", "/mean/ug_y",
+        "/probes/time", "/probes/wall_y10/eps_s", "/spectra/wall_y10/psd",
+        "/spectra/wall_y10/freq_hz", "/granular/eps_s_bin", "/granular/theta",
+        "/collisions/eps_s_bin", "/collisions/frequency", "/collisions/frequency_g0_1",
+        "/collisions/ktgf", "/snapshots/0/eps_s", "/snapshots/0/vp_y"}) {
     EXPECT_TRUE(r.Exists(name)) << name;
   }
   EXPECT_EQ(r.Shape("/mean/eps_s"), (std::vector<hsize_t>{60, 16}));
@@ -143,7 +143,7 @@ TEST(WorkerLocalRun, BoxSingleParcelAndChannelScenesWriteTheirResults) {
     const auto theta = r.ReadVector("/box/theta");
     ASSERT_GE(theta.size(), 2u);
     EXPECT_NEAR(theta.front(), 0.01, 1e-12);  // the case's initial granular temperature
-    EXPECT_LT(theta.back(), theta.front());  // inelastic collisions cool the box
+    EXPECT_LT(theta.back(), theta.front());   // inelastic collisions cool the box
     EXPECT_GT(r.ReadVector("/box/collisions").back(), 0);
   }
   LocalRunOptions single;
