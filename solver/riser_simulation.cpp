@@ -100,10 +100,6 @@ void RiserSimulation::Step(double dt) {
 
 namespace riser::solver {
 
-namespace {
-std::vector<double> Bits(bool b) { return {b ? 1.0 : 0.0}; }
-}  // namespace
-
 void RiserSimulation::Save(StateWriter& w) const {
   const std::string s = "sim/";
   w.PutDoubles(s + "clock", {time_s_, last_dt_});
@@ -130,7 +126,7 @@ void RiserSimulation::Save(StateWriter& w) const {
   w.PutDoubles(s + "gas/pressure/eps_assembled", g.pressure.eps_assembled);
   w.PutDoubles(s + "gas/pressure/eps_factorized", g.pressure.eps_factorized);
   w.PutDoubles(s + "gas/pressure/flags",
-               {Bits(g.pressure.refactor_next)[0], Bits(g.pressure.just_factorized)[0]});
+               {g.pressure.refactor_next ? 1.0 : 0.0, g.pressure.just_factorized ? 1.0 : 0.0});
   const ParcelPushState& ps = push_.state();
   const ParcelCounters& pc = ps.counters;
   w.PutU64s(s + "push/ids", {ps.next_id, pc.parcels_in, pc.parcels_out_top, pc.parcels_out_bottom,

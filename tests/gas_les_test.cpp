@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "gas_test_util.h"
 #include "solver/gas_solver.h"
 #include "solver/sgs_yoshizawa.h"
 
@@ -20,16 +21,7 @@ CaseParams LesCase() {
   return p;
 }
 
-Grid MakeGrid(int nx, int ny, double w, double h, bool px, bool py) {
-  Grid g;
-  g.nx = nx;
-  g.ny = ny;
-  g.width_m = w;
-  g.height_m = h;
-  g.periodic_x = px;
-  g.periodic_y = py;
-  return g;
-}
+using testing::MakeGrid;
 
 // Simple shear u = G y, v = 0, periodic in x, inlet/outlet in y. On rows j <= ny - 2 every corner
 // sees du/dy = G (row 0 too: the inlet ghost u_-1 = -u_0 is exactly u = G y at y = -dy/2), so

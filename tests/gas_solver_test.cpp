@@ -6,6 +6,7 @@
 #include <numbers>
 #include <string>
 
+#include "gas_test_util.h"
 #include "solver/errors.h"
 #include "solver/gas_solver.h"
 #include "solver/scene_gas_channel.h"
@@ -13,16 +14,7 @@
 namespace riser::solver {
 namespace {
 
-Grid MakeGrid(int nx, int ny, double w, double h, bool px, bool py) {
-  Grid g;
-  g.nx = nx;
-  g.ny = ny;
-  g.width_m = w;
-  g.height_m = h;
-  g.periodic_x = px;
-  g.periodic_y = py;
-  return g;
-}
+using testing::MakeGrid;
 
 // ---------------------------------------------------------------------------------------------
 // Plane Poiseuille flow driven by a uniform body force: walls in x, periodic in y (gravity is then
