@@ -39,4 +39,7 @@ if(RISER_WITH_SERVICE)
   riser_add_test(client_test SOURCES client_validate_test.cpp LIBS riser_client)
   riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
   riser_add_test(server_test SOURCES server_test.cpp LIBS riser_server)
+  # The service (issue 7): queue and server tests; end-to-end tests with real processes.
+  include(${CMAKE_CURRENT_LIST_DIR}/service.cmake)
+  include(${CMAKE_CURRENT_LIST_DIR}/e2e.cmake)
 endif()

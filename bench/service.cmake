@@ -1,0 +1,1 @@
+# Service benchmarks (issue 7): metric queries and submissions on loopback.

@@ -1,0 +1,1 @@
+# Service tests (issue 7): queue database and in-process server.
