@@ -80,7 +80,9 @@ void RiserSimulation::Step(double dt) {
   push_.Exchange(parcels_, dt, step_);
   const auto t4 = clock::now();
   // 4. Cell sort and DSMC collisions (velocities only).
-  if (collisions_on()) dsmc_.Step(parcels_, dt, step_);
+  if (collisions_on()) dsmc_.Sort(parcels_);
+  const auto t4s = clock::now();
+  if (collisions_on()) dsmc_.CollideSorted(parcels_, dt, step_);
   const auto t5 = clock::now();
   // 5. Solids fraction at the new positions, for the next gas step.
   push_.DepositSolids(parcels_, fields_);
@@ -89,7 +91,8 @@ void RiserSimulation::Step(double dt) {
   timings_.gas_s += Seconds(t0, t1);
   timings_.push_s += Seconds(t1, t2) + Seconds(t3, t4);
   timings_.deposit_s += Seconds(t2, t3) + Seconds(t5, t6);
-  timings_.collide_s += Seconds(t4, t5);
+  timings_.sort_s += Seconds(t4, t4s);
+  timings_.collide_s += Seconds(t4s, t5);
   ++timings_.steps;
   time_s_ += dt;
   last_dt_ = dt;

@@ -20,7 +20,8 @@ namespace riser::solver {
 struct RiserTimings {
   double gas_s = 0;      // gas predictor, projection, LES
   double push_s = 0;     // interpolation, drag, rotation, move, walls, inflow/outflow
-  double collide_s = 0;  // DSMC sort and collisions
+  double sort_s = 0;     // DSMC counting sort of the parcels into cells and sub-cells
+  double collide_s = 0;  // DSMC collisions
   double deposit_s = 0;  // drag reaction and solids fraction to the grid
   std::uint64_t steps = 0;
 };

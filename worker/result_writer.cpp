@@ -153,6 +153,16 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.SetAttribute("/mass_balance", "mass_out_bottom_kg", c.mass_out_bottom_kg);
   w.SetAttribute("/mass_balance", "mass_in_domain_kg",
                  static_cast<double>(sim.parcels().size()) * sim.push().parcel_mass_kg());
+  if (p.depth_model == solver::DepthModel::kSlab) {
+    // The same mass from the deposited solids fraction field, a check on the deposition: in the
+    // slab reading eps_s is linear in the particles of a cell, so sum_c rho_s eps_s dx dy depth is
+    // the mass the field holds. (The monolayer reading, Eq. 28-29, is not linear: not written.)
+    const auto& g = sim.fields().grid;
+    double eps_sum = 0;
+    for (const double eg : sim.fields().eps_g) eps_sum += 1.0 - eg;
+    w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg",
+                   eps_sum * g.dx() * g.dy() * p.depth_m * p.rho_s);
+  }
   const double area = p.width_m * (p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p);
   w.SetAttribute("/mass_balance", "gs_out_kg_m2_s",
                  sim.time_s() > 0 ? c.mass_out_top_kg / (sim.time_s() * area) : 0.0);
@@ -163,6 +173,7 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.CreateGroup("/timings");
   w.SetAttribute("/timings", "gas_s", t.gas_s);
   w.SetAttribute("/timings", "push_s", t.push_s);
+  w.SetAttribute("/timings", "sort_s", t.sort_s);
   w.SetAttribute("/timings", "collide_s", t.collide_s);
   w.SetAttribute("/timings", "deposit_s", t.deposit_s);
   if (sim.collisions_on()) {
