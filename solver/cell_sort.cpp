@@ -42,8 +42,11 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   key_.resize(n);
   order_.resize(n);
   identity_ = false;
+  // Below ~16k parcels the sort takes microseconds and a parallel region costs more than it saves
+  // (and far more when the cores are oversubscribed, where OpenMP's barriers spin): one thread.
+  // The permutation is the same for any thread count, so this changes no result.
 #ifdef _OPENMP
-  const int threads = omp_get_max_threads();
+  const int threads = n < kParallelSortMinParcels ? 1 : omp_get_max_threads();
 #else
   const int threads = 1;
 #endif

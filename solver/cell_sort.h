@@ -18,6 +18,9 @@ namespace riser::solver {
 
 class CellSort {
  public:
+  // Parcel count from which Sort runs its histogram pass on all OpenMP threads.
+  static constexpr std::size_t kParallelSortMinParcels = 16384;
+
   CellSort() = default;
   CellSort(const Grid& grid, int subcells_x, int subcells_y);
 

@@ -69,6 +69,9 @@ struct DsmcTotals {
 
 class DsmcCollisions {
  public:
+  // Parcel count from which CollideSorted spreads the cells over the OpenMP threads.
+  static constexpr std::size_t kParallelCollideMinParcels = 8192;
+
   DsmcCollisions(const CaseParams& params, const Grid& grid, DsmcSettings settings = {});
 
   // Step 4 of a solver step: Sort then CollideSorted. step keys the random numbers.

@@ -39,6 +39,22 @@ if(RISER_WITH_SERVICE)
   riser_add_test(client_test SOURCES client_validate_test.cpp LIBS riser_client)
   riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
   riser_add_test(server_test SOURCES server_test.cpp LIBS riser_server)
+  # The demo riser as a user runs it (shortened to 2.5 s): one riser-worker run as a ctest fixture,
+  # then the physics checks on its result. Labelled "long": the sanitizer pass skips it.
+  set(RISER_DEMO_RESULT ${CMAKE_CURRENT_BINARY_DIR}/riser_demo_run/demo.h5)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/riser_demo_run)
+  add_test(NAME RiserDemo.Run
+           COMMAND $<TARGET_FILE:riser-worker> --case ${PROJECT_SOURCE_DIR}/cases/riser_demo.textproto
+                   --set time.end_s=2.5 --set time.averaging_start_s=1.0 --threads 1 --quiet
+                   --out ${RISER_DEMO_RESULT})
+  set_tests_properties(RiserDemo.Run PROPERTIES FIXTURES_SETUP riser_demo LABELS long TIMEOUT 1200)
+  add_executable(riser_demo_test riser_demo_test.cpp)
+  target_link_libraries(riser_demo_test PRIVATE riser_store GTest::gtest GTest::gtest_main
+                        riser_warnings)
+  target_include_directories(riser_demo_test PRIVATE ${PROJECT_SOURCE_DIR})
+  gtest_discover_tests(riser_demo_test DISCOVERY_TIMEOUT 60
+                       PROPERTIES FIXTURES_REQUIRED riser_demo LABELS long
+                                  ENVIRONMENT "RISER_DEMO_RESULT=${RISER_DEMO_RESULT}")
   # The service (issue 7): queue and server tests; end-to-end tests with real processes.
   include(${CMAKE_CURRENT_LIST_DIR}/service.cmake)
   include(${CMAKE_CURRENT_LIST_DIR}/e2e.cmake)

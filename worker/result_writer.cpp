@@ -157,11 +157,11 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     // The same mass from the deposited solids fraction field, a check on the deposition: in the
     // slab reading eps_s is linear in the particles of a cell, so sum_c rho_s eps_s dx dy depth is
     // the mass the field holds. (The monolayer reading, Eq. 28-29, is not linear: not written.)
-    const auto& g = sim.fields().grid;
+    const auto& cells = sim.fields().grid;
     double eps_sum = 0;
     for (const double eg : sim.fields().eps_g) eps_sum += 1.0 - eg;
     w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg",
-                   eps_sum * g.dx() * g.dy() * p.depth_m * p.rho_s);
+                   eps_sum * cells.dx() * cells.dy() * p.depth_m * p.rho_s);
   }
   const double area = p.width_m * (p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p);
   w.SetAttribute("/mass_balance", "gs_out_kg_m2_s",
