@@ -2,6 +2,7 @@
 add_library(riser_casespec
   case_file.cpp
   derived.cpp
+  run_seed.cpp
   translate.cpp
   validate.cpp
 )

@@ -1,0 +1,814 @@
+// riser-server in process on a loopback port picked by the OS, with real gRPC stubs: the whole
+// client and worker protocol, auth, bad input, and load.
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "server/ensemble_plan.h"
+#include "server/file_io.h"
+#include "service_test_util.h"
+#include "store/ensemble_h5.h"
+#include "store/h5_file.h"
+
+namespace riser::server {
+namespace {
+
+namespace v1 = riser::v1;
+using grpc::StatusCode;
+using test_util::CaseText;
+using test_util::Ctx;
+using test_util::kClientToken;
+using test_util::kWorkerToken;
+using test_util::ServerFixture;
+
+ServerOptions SmallLimits() {
+  ServerOptions o;
+  o.max_message_bytes = 256 << 10;
+  o.max_result_bytes = 1 << 20;
+  o.reaper_interval_ms = 50;
+  return o;
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  explicit ServiceTest(ServerOptions o = SmallLimits()) : f_(o) {}
+
+  v1::SubmitEnsembleResponse Submit(std::uint32_t seeds, const std::string& label = "t") {
+    v1::SubmitEnsembleRequest req;
+    req.set_case_textproto(CaseText("riser_demo"));
+    req.set_seed_count(seeds);
+    req.set_label(label);
+    v1::SubmitEnsembleResponse resp;
+    const auto st = f_.stub().SubmitEnsemble(Ctx(kClientToken).get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp;
+  }
+
+  v1::Lease Lease(const std::string& worker = "w1", std::uint32_t wait_ms = 0) {
+    v1::LeaseRunRequest req;
+    req.set_worker_id(worker);
+    req.set_threads(1);
+    req.set_wait_ms(wait_ms);
+    v1::LeaseRunResponse resp;
+    const auto st = f_.stub().LeaseRun(Ctx(kWorkerToken).get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    EXPECT_TRUE(resp.has_run());
+    return resp.lease();
+  }
+
+  // Uploads `bytes` in chunks of `chunk` bytes with the given metrics.
+  grpc::Status Upload(const v1::Lease& lease, const std::string& bytes,
+                      const std::vector<std::tuple<std::string, std::string, double>>& metrics,
+                      v1::UploadResultResponse* resp, std::size_t chunk = 64 << 10,
+                      std::uint64_t declared = 0) {
+    auto ctx = Ctx(kWorkerToken);
+    auto writer = f_.stub().UploadResult(ctx.get(), resp);
+    v1::UploadResultRequest h;
+    h.mutable_header()->set_run_id(lease.run_id());
+    h.mutable_header()->set_lease_token(lease.lease_token());
+    h.mutable_header()->set_total_bytes(declared ? declared : bytes.size());
+    h.mutable_header()->set_sha256(Sha256Hex(bytes));
+    h.mutable_header()->set_wall_time_s(1.5);
+    for (const auto& [probe, metric, value] : metrics) {
+      auto* m = h.mutable_header()->add_metrics();
+      m->set_probe(probe);
+      m->set_metric(metric);
+      m->set_value(value);
+    }
+    if (writer->Write(h)) {
+      for (std::size_t off = 0; off < bytes.size(); off += chunk) {
+        v1::UploadResultRequest d;
+        d.set_data(bytes.substr(off, chunk));
+        if (!writer->Write(d)) break;
+      }
+    }
+    writer->WritesDone();
+    return writer->Finish();
+  }
+
+  std::string Download(const v1::DownloadResultRequest& req, grpc::Status* st,
+                       std::string* sha = nullptr) {
+    auto ctx = Ctx(kClientToken);
+    auto reader = f_.stub().DownloadResult(ctx.get(), req);
+    std::string out;
+    v1::FileChunk c;
+    while (reader->Read(&c)) {
+      EXPECT_EQ(c.offset(), out.size());
+      out += c.data();
+      if (sha) *sha = c.sha256();
+    }
+    *st = reader->Finish();
+    return out;
+  }
+
+  std::string ResultFile(double level) {
+    return test_util::WriteSmallResult(f_.tmp() + "/r" + std::to_string(level) + ".h5", level);
+  }
+
+  ServerFixture f_;
+};
+
+TEST_F(ServiceTest, SubmitLeaseHeartbeatUploadThenQueryStatsAndDownload) {
+  const auto sub = Submit(2);
+  ASSERT_EQ(sub.run_ids_size(), 2);
+  EXPECT_EQ(sub.ensemble_id().rfind("ens-", 0), 0u);
+  EXPECT_EQ(sub.case_sha256().size(), 64u);
+
+  std::vector<std::string> files;
+  const double levels[] = {1.0, 3.0};
+  const double steps[] = {10.0, 14.0};
+  for (int k = 0; k < 2; ++k) {
+    const auto lease = Lease("w" + std::to_string(k));
+    EXPECT_EQ(lease.run_id(), sub.run_ids(k));
+    EXPECT_EQ(lease.heartbeat_interval_ms(), 10000u);  // a third of the 30 s lease
+    EXPECT_NE(lease.case_textproto().find("seed: " + std::to_string(lease.seed())),
+              std::string::npos);
+    v1::HeartbeatRequest hb;
+    hb.set_run_id(lease.run_id());
+    hb.set_lease_token(lease.lease_token());
+    hb.mutable_progress()->set_step(7);
+    hb.mutable_progress()->set_sim_time_s(0.25);
+    v1::HeartbeatResponse hbr;
+    ASSERT_TRUE(f_.stub().Heartbeat(Ctx(kWorkerToken).get(), hb, &hbr).ok());
+    EXPECT_FALSE(hbr.cancel());
+    v1::Run run;
+    v1::GetRunRequest gr;
+    gr.set_run_id(lease.run_id());
+    ASSERT_TRUE(f_.stub().GetRun(Ctx(kClientToken).get(), gr, &run).ok());
+    EXPECT_EQ(run.state(), v1::RUNNING);
+    EXPECT_EQ(run.progress().step(), 7u);
+
+    files.push_back(ResultFile(levels[k]));
+    v1::UploadResultResponse up;
+    const auto st =
+        Upload(lease, files.back(),
+               {{"wall_y10", "frequency_hz", 2.0 + k}, {"", "steps", steps[k]}}, &up, 5000);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_FALSE(up.duplicate());
+    EXPECT_EQ(up.run().state(), v1::SUCCEEDED);
+    EXPECT_EQ(up.run().result_bytes(), files.back().size());
+  }
+
+  v1::QueryMetricsRequest q;
+  q.set_ensemble_id(sub.ensemble_id());
+  q.set_metric("frequency_hz");
+  v1::QueryMetricsResponse rows;
+  ASSERT_TRUE(f_.stub().QueryMetrics(Ctx(kClientToken).get(), q, &rows).ok());
+  ASSERT_EQ(rows.rows_size(), 2);
+  EXPECT_EQ(rows.rows(0).probe(), "wall_y10");
+  EXPECT_DOUBLE_EQ(rows.rows(0).value(), 2.0);
+  EXPECT_EQ(rows.rows(0).run_id(), sub.run_ids(0));
+
+  v1::GetEnsembleStatsRequest sr;
+  sr.set_ensemble_id(sub.ensemble_id());
+  sr.set_metric("steps");
+  v1::EnsembleStats stats;
+  ASSERT_TRUE(f_.stub().GetEnsembleStats(Ctx(kClientToken).get(), sr, &stats).ok());
+  ASSERT_EQ(stats.stats_size(), 1);
+  // steps 10 and 14: mean 12, s = sqrt(8) = 2.8284271, half-width = t(0.975, 1) s / sqrt(2) =
+  // 12.706205 * 2 = 25.41241.
+  EXPECT_EQ(stats.stats(0).n(), 2u);
+  EXPECT_DOUBLE_EQ(stats.stats(0).mean(), 12.0);
+  EXPECT_NEAR(stats.stats(0).stddev(), std::sqrt(8.0), 1e-12);
+  EXPECT_NEAR(stats.stats(0).ci95_high(), 12.0 + 25.41241, 1e-4);
+  EXPECT_TRUE(stats.ensemble().done());
+  EXPECT_TRUE(stats.ensemble().has_average());
+  EXPECT_EQ(stats.ensemble().succeeded(), 2u);
+
+  // The run's result comes back byte for byte.
+  v1::DownloadResultRequest dr;
+  dr.set_run_id(sub.run_ids(1));
+  grpc::Status st;
+  std::string sha;
+  EXPECT_EQ(Download(dr, &st, &sha), files[1]);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(sha, Sha256Hex(files[1]));
+
+  // The ensemble average: cell i holds level + i, so the mean over levels 1 and 3 is 2 + i, the
+  // standard deviation sqrt(2), and the band 2 + i -+ 12.706205.
+  v1::DownloadResultRequest de;
+  de.set_ensemble_id(sub.ensemble_id());
+  const std::string avg = Download(de, &st);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const std::string path = f_.tmp() + "/avg.h5";
+  std::ofstream(path, std::ios::binary) << avg;
+  store::H5Reader r(path);
+  EXPECT_EQ(r.ReadIntAttribute("/", "n"), 2);
+  EXPECT_EQ(r.ReadStringAttribute("/", "run_ids"), sub.run_ids(0) + "," + sub.run_ids(1));
+  EXPECT_EQ(r.ReadStringAttribute("/", "case_sha256"), sub.case_sha256());
+  EXPECT_EQ(r.ReadVector("/grid/x").size(), 4u);
+  EXPECT_EQ(r.Shape("/mean/ug_y"), (std::vector<hsize_t>{3, 4}));
+  const auto mean = r.ReadVector("/mean/eps_s");
+  const auto sd = r.ReadVector("/std/vp_x");
+  const auto lo = r.ReadVector("/ci95_low/ug_x");
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_DOUBLE_EQ(mean[i], 2.0 + i);
+    EXPECT_NEAR(sd[i], std::sqrt(2.0), 1e-12);
+    EXPECT_NEAR(lo[i], 2.0 + i - 12.706205, 1e-5);
+  }
+}
+
+TEST_F(ServiceTest, TokensAreCheckedAndRolesEnforced) {
+  v1::SubmitEnsembleRequest sub;
+  sub.set_case_textproto(CaseText("riser_demo"));
+  v1::SubmitEnsembleResponse sresp;
+  EXPECT_EQ(f_.stub().SubmitEnsemble(Ctx("").get(), sub, &sresp).error_code(),
+            StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(
+      f_.stub().SubmitEnsemble(Ctx("not-a-token-of-this-server").get(), sub, &sresp).error_code(),
+      StatusCode::UNAUTHENTICATED);
+  const auto denied = f_.stub().SubmitEnsemble(Ctx(kWorkerToken).get(), sub, &sresp);
+  EXPECT_EQ(denied.error_code(), StatusCode::PERMISSION_DENIED);
+  EXPECT_NE(denied.error_message().find("client token"), std::string::npos);
+  {
+    auto ctx = Ctx("");
+    ctx->AddMetadata("authorization", "Basic " + kClientToken);
+    EXPECT_EQ(f_.stub().SubmitEnsemble(ctx.get(), sub, &sresp).error_code(),
+              StatusCode::UNAUTHENTICATED);
+  }
+  v1::LeaseRunRequest lr;
+  lr.set_worker_id("w");
+  v1::LeaseRunResponse lresp;
+  EXPECT_EQ(f_.stub().LeaseRun(Ctx(kClientToken).get(), lr, &lresp).error_code(),
+            StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(f_.stub().LeaseRun(Ctx("").get(), lr, &lresp).error_code(),
+            StatusCode::UNAUTHENTICATED);
+  v1::QueryMetricsRequest q;
+  v1::QueryMetricsResponse qr;
+  EXPECT_EQ(f_.stub().QueryMetrics(Ctx(kWorkerToken).get(), q, &qr).error_code(),
+            StatusCode::PERMISSION_DENIED);
+  EXPECT_TRUE(f_.stub().QueryMetrics(Ctx(kClientToken).get(), q, &qr).ok());
+  // Refusals happen before anything is queued.
+  v1::ListRunsRequest l;
+  v1::ListRunsResponse runs;
+  ASSERT_TRUE(f_.stub().ListRuns(Ctx(kClientToken).get(), l, &runs).ok());
+  EXPECT_EQ(runs.runs_size(), 0);
+}
+
+TEST_F(ServiceTest, InvalidCaseListsEveryViolationPerSweepPointAndQueuesNothing) {
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.add_overrides("particles.restitution=2");
+  auto* ax = req.add_sweep();
+  ax->set_path("particles.diameter_m");
+  ax->add_values("0.0002");
+  ax->add_values("-0.0001");
+  req.set_seed_count(2);
+  v1::SubmitEnsembleResponse resp;
+  const auto st = f_.stub().SubmitEnsemble(Ctx(kClientToken).get(), req, &resp);
+  ASSERT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  const std::string& m = st.error_message();
+  EXPECT_NE(m.find("nothing queued"), std::string::npos) << m;
+  // The restitution violation at both sweep points, the diameter one at point 1 only.
+  EXPECT_NE(m.find("sweep point 0 (particles.diameter_m=0.0002): particles.restitution = 2"),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("sweep point 1 (particles.diameter_m=-0.0001): particles.restitution = 2"),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("sweep point 1 (particles.diameter_m=-0.0001): particles.diameter_m = "
+                   "-0.0001: must be > 0"),
+            std::string::npos)
+      << m;
+  v1::ValidateCaseResponse details;
+  ASSERT_TRUE(details.ParseFromString(st.error_details()));
+  EXPECT_GE(details.violations_size(), 3);
+
+  v1::SubmitEnsembleRequest bad;
+  bad.set_case_textproto(CaseText("riser_demo"));
+  bad.set_seed_count(0);
+  bad.set_max_attempts(50);
+  bad.add_sweep()->set_path("grid.nx");
+  const auto st2 = f_.stub().SubmitEnsemble(Ctx(kClientToken).get(), bad, &resp);
+  EXPECT_EQ(st2.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st2.error_message().find("seed_count = 0: must be >= 1"), std::string::npos);
+  EXPECT_NE(st2.error_message().find("max_attempts = 50: must be at most 20"), std::string::npos);
+  EXPECT_NE(st2.error_message().find("sweep[0] (grid.nx): must have at least one value"),
+            std::string::npos);
+
+  v1::ListRunsRequest l;
+  v1::ListRunsResponse runs;
+  ASSERT_TRUE(f_.stub().ListRuns(Ctx(kClientToken).get(), l, &runs).ok());
+  EXPECT_EQ(runs.runs_size(), 0);
+}
+
+TEST_F(ServiceTest, OversizedMessagesAndFilesAreResourceExhausted) {
+  v1::ValidateCaseRequest req;
+  req.set_case_textproto(std::string(512 << 10, '#'));  // larger than the 256 KiB limit
+  v1::ValidateCaseResponse resp;
+  EXPECT_EQ(f_.stub().ValidateCase(Ctx(kClientToken).get(), req, &resp).error_code(),
+            StatusCode::RESOURCE_EXHAUSTED);
+  Submit(1);
+  const auto lease = Lease();
+  v1::UploadResultResponse up;
+  const auto st = Upload(lease, "tiny", {}, &up, 4, /*declared=*/2 << 20);
+  EXPECT_EQ(st.error_code(), StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(st.error_message().find("--max-result-bytes"), std::string::npos);
+  // A chunk over the message limit is refused by gRPC itself.
+  const std::string big = ResultFile(0.0) + std::string(300 << 10, 'x');
+  EXPECT_EQ(Upload(lease, big, {}, &up, big.size()).error_code(), StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(ServiceTest, UnknownIdsAreNotFoundNamingTheId) {
+  v1::GetRunRequest gr;
+  gr.set_run_id("run-987654");
+  v1::Run run;
+  auto st = f_.stub().GetRun(Ctx(kClientToken).get(), gr, &run);
+  EXPECT_EQ(st.error_code(), StatusCode::NOT_FOUND);
+  EXPECT_NE(st.error_message().find("run-987654"), std::string::npos);
+  v1::GetEnsembleRequest ge;
+  ge.set_ensemble_id("ens-55");
+  v1::Ensemble e;
+  st = f_.stub().GetEnsemble(Ctx(kClientToken).get(), ge, &e);
+  EXPECT_EQ(st.error_code(), StatusCode::NOT_FOUND);
+  EXPECT_NE(st.error_message().find("ens-55"), std::string::npos);
+  v1::QueryMetricsRequest q;
+  q.set_ensemble_id("ens-55");
+  v1::QueryMetricsResponse qr;
+  EXPECT_EQ(f_.stub().QueryMetrics(Ctx(kClientToken).get(), q, &qr).error_code(),
+            StatusCode::NOT_FOUND);
+  v1::HeartbeatRequest hb;
+  hb.set_run_id("run-3");
+  v1::HeartbeatResponse hbr;
+  st = f_.stub().Heartbeat(Ctx(kWorkerToken).get(), hb, &hbr);
+  EXPECT_EQ(st.error_code(), StatusCode::NOT_FOUND);
+  EXPECT_NE(st.error_message().find("run-3"), std::string::npos);
+  gr.set_run_id("ens-1");
+  st = f_.stub().GetRun(Ctx(kClientToken).get(), gr, &run);
+  EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("run_id = 'ens-1': must be run-<n>"), std::string::npos);
+}
+
+TEST_F(ServiceTest, LostLeaseUploadIsRefusedAndRepeatedUploadIsADuplicate) {
+  Submit(1);
+  const auto a = Lease("wa");
+  v1::CancelRunRequest cr;
+  cr.set_run_id(a.run_id());
+  v1::Run run;
+  // The first holder's lease is lost through cancellation: told by its heartbeat, refused upload.
+  ASSERT_TRUE(f_.stub().CancelRun(Ctx(kClientToken).get(), cr, &run).ok());
+  EXPECT_EQ(run.state(), v1::CANCELLED);
+  v1::HeartbeatRequest hb;
+  hb.set_run_id(a.run_id());
+  hb.set_lease_token(a.lease_token());
+  v1::HeartbeatResponse hbr;
+  ASSERT_TRUE(f_.stub().Heartbeat(Ctx(kWorkerToken).get(), hb, &hbr).ok());
+  EXPECT_TRUE(hbr.cancel());
+  v1::UploadResultResponse up;
+  const std::string file = ResultFile(1.0);
+  auto st = Upload(a, file, {}, &up);
+  EXPECT_EQ(st.error_code(), StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(st.error_message().find("lease lost"), std::string::npos) << st.error_message();
+  EXPECT_EQ(f_.stub().CancelRun(Ctx(kClientToken).get(), cr, &run).error_code(),
+            StatusCode::FAILED_PRECONDITION);
+
+  Submit(1);
+  const auto b = Lease("wb");
+  ASSERT_TRUE(Upload(b, file, {{"p", "m", 1}}, &up).ok());
+  EXPECT_FALSE(up.duplicate());
+  st = Upload(b, file, {{"p", "m", 1}}, &up);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_TRUE(up.duplicate());
+  EXPECT_EQ(up.run().state(), v1::SUCCEEDED);
+  // A corrupted transfer (hash mismatch) is refused; the stored result is untouched.
+  Submit(1);
+  const auto c = Lease("wc");
+  auto ctx = Ctx(kWorkerToken);
+  auto writer = f_.stub().UploadResult(ctx.get(), &up);
+  v1::UploadResultRequest h;
+  h.mutable_header()->set_run_id(c.run_id());
+  h.mutable_header()->set_lease_token(c.lease_token());
+  h.mutable_header()->set_total_bytes(file.size());
+  h.mutable_header()->set_sha256(Sha256Hex("something else"));
+  writer->Write(h);
+  v1::UploadResultRequest d;
+  d.set_data(file);
+  writer->Write(d);
+  writer->WritesDone();
+  EXPECT_EQ(writer->Finish().error_code(), StatusCode::DATA_LOSS);
+}
+
+TEST(ServiceExpiry, ExpiredLeaseGoesBackToTheQueueAndItsUploadIsRefused) {
+  ServerOptions o = SmallLimits();
+  o.lease_seconds = 1;
+  ServerFixture f(o);
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  v1::SubmitEnsembleResponse sub;
+  ASSERT_TRUE(f.stub().SubmitEnsemble(Ctx(kClientToken).get(), req, &sub).ok());
+  v1::LeaseRunRequest lr;
+  lr.set_worker_id("dead-worker");
+  v1::LeaseRunResponse first;
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), lr, &first).ok());
+  ASSERT_TRUE(first.has_run());
+  // The reaper (every 50 ms here) requeues the run once the 1 s lease expires; the long poll of
+  // the second worker picks it up.
+  lr.set_worker_id("live-worker");
+  lr.set_wait_ms(5000);
+  v1::LeaseRunResponse second;
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), lr, &second).ok());
+  ASSERT_TRUE(second.has_run());
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
+  EXPECT_EQ(second.lease().run_id(), first.lease().run_id());
+  EXPECT_EQ(second.lease().attempt(), 2u);
+  v1::UploadResultResponse up;
+  auto ctx = Ctx(kWorkerToken);
+  auto writer = f.stub().UploadResult(ctx.get(), &up);
+  v1::UploadResultRequest h;
+  h.mutable_header()->set_run_id(first.lease().run_id());
+  h.mutable_header()->set_lease_token(first.lease().lease_token());
+  h.mutable_header()->set_total_bytes(3);
+  h.mutable_header()->set_sha256(Sha256Hex("abc"));
+  writer->Write(h);
+  writer->WritesDone();
+  const auto st = writer->Finish();
+  EXPECT_EQ(st.error_code(), StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(st.error_message().find("lease lost"), std::string::npos);
+  v1::GetRunRequest gr;
+  gr.set_run_id(first.lease().run_id());
+  v1::Run run;
+  ASSERT_TRUE(f.stub().GetRun(Ctx(kClientToken).get(), gr, &run).ok());
+  ASSERT_EQ(run.attempts_size(), 2);
+  EXPECT_EQ(run.attempts(0).outcome(), "lease expired");
+  EXPECT_EQ(run.attempts(0).worker_id(), "dead-worker");
+}
+
+TEST_F(ServiceTest, LongPollWaitsForASubmissionOrTimesOut) {
+  v1::LeaseRunRequest lr;
+  lr.set_worker_id("w");
+  lr.set_wait_ms(300);
+  v1::LeaseRunResponse resp;
+  auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(f_.stub().LeaseRun(Ctx(kWorkerToken).get(), lr, &resp).ok());
+  EXPECT_FALSE(resp.has_run());
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(290));
+
+  lr.set_wait_ms(10000);
+  t0 = std::chrono::steady_clock::now();
+  std::thread submit([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    Submit(1);
+  });
+  ASSERT_TRUE(f_.stub().LeaseRun(Ctx(kWorkerToken).get(), lr, &resp).ok());
+  submit.join();
+  EXPECT_TRUE(resp.has_run());
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
+}
+
+TEST_F(ServiceTest, WatchRunStreamsChangesUntilTheTerminalState) {
+  const auto sub = Submit(1);
+  std::vector<v1::Run> seen;
+  std::mutex mu;
+  grpc::Status watch_status;
+  std::thread watcher([&] {
+    v1::WatchRunRequest w;
+    w.set_run_id(sub.run_ids(0));
+    w.set_min_interval_ms(20);
+    auto ctx = Ctx(kClientToken);
+    auto reader = f_.stub().WatchRun(ctx.get(), w);
+    v1::Run r;
+    while (reader->Read(&r)) {
+      std::lock_guard<std::mutex> lock(mu);
+      seen.push_back(r);
+    }
+    watch_status = reader->Finish();
+  });
+  auto wait_for = [&](v1::RunState s) {
+    for (int i = 0; i < 200; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!seen.empty() && seen.back().state() == s) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  };
+  EXPECT_TRUE(wait_for(v1::QUEUED));
+  const auto lease = Lease();
+  EXPECT_TRUE(wait_for(v1::LEASED));
+  v1::HeartbeatRequest hb;
+  hb.set_run_id(lease.run_id());
+  hb.set_lease_token(lease.lease_token());
+  hb.mutable_progress()->set_step(3);
+  v1::HeartbeatResponse hbr;
+  ASSERT_TRUE(f_.stub().Heartbeat(Ctx(kWorkerToken).get(), hb, &hbr).ok());
+  EXPECT_TRUE(wait_for(v1::RUNNING));
+  v1::UploadResultResponse up;
+  ASSERT_TRUE(Upload(lease, ResultFile(2.0), {}, &up).ok());
+  watcher.join();
+  EXPECT_TRUE(watch_status.ok()) << watch_status.error_message();
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back().state(), v1::SUCCEEDED);
+
+  // A client that goes away ends its watch (the server notices the cancellation).
+  const auto sub2 = Submit(1);
+  v1::WatchRunRequest w;
+  w.set_run_id(sub2.run_ids(0));
+  auto ctx = Ctx(kClientToken);
+  auto reader = f_.stub().WatchRun(ctx.get(), w);
+  v1::Run r;
+  ASSERT_TRUE(reader->Read(&r));
+  ctx->TryCancel();
+  while (reader->Read(&r)) {
+  }
+  EXPECT_EQ(reader->Finish().error_code(), StatusCode::CANCELLED);
+}
+
+TEST_F(ServiceTest, FailReleaseAndCheckpointDownload) {
+  const auto sub = Submit(2);
+  const auto a = Lease("w1");
+  v1::FailRunRequest fr;
+  fr.set_run_id(a.run_id());
+  fr.set_lease_token(a.lease_token());
+  fr.set_reason("diverged: gas velocity not finite at step 12, t = 0.001 s");
+  fr.set_retryable(false);
+  v1::Run run;
+  ASSERT_TRUE(f_.stub().FailRun(Ctx(kWorkerToken).get(), fr, &run).ok());
+  EXPECT_EQ(run.state(), v1::FAILED);
+  EXPECT_NE(run.error().find("diverged"), std::string::npos);
+
+  const auto b = Lease("w2");
+  const std::string checkpoint(300000, 'c');  // several chunks at the 256 KiB message limit
+  {
+    auto ctx = Ctx(kWorkerToken);
+    auto writer = f_.stub().ReleaseRun(ctx.get(), &run);
+    v1::ReleaseRunRequest h;
+    h.mutable_header()->set_run_id(b.run_id());
+    h.mutable_header()->set_lease_token(b.lease_token());
+    h.mutable_header()->set_checkpoint_bytes(checkpoint.size());
+    h.mutable_header()->set_checkpoint_sha256(Sha256Hex(checkpoint));
+    h.mutable_header()->mutable_progress()->set_step(40);
+    ASSERT_TRUE(writer->Write(h));
+    for (std::size_t off = 0; off < checkpoint.size(); off += 100000) {
+      v1::ReleaseRunRequest d;
+      d.set_data(checkpoint.substr(off, 100000));
+      ASSERT_TRUE(writer->Write(d));
+    }
+    writer->WritesDone();
+    const auto st = writer->Finish();
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  EXPECT_EQ(run.state(), v1::QUEUED);
+  EXPECT_EQ(run.attempts_used(), 0u);
+  EXPECT_EQ(run.attempts(0).outcome(), "released");
+
+  const auto c = Lease("w3");
+  EXPECT_EQ(c.run_id(), b.run_id());
+  EXPECT_TRUE(c.has_checkpoint());
+  v1::DownloadCheckpointRequest dc;
+  dc.set_run_id(c.run_id());
+  dc.set_lease_token(c.lease_token());
+  auto ctx = Ctx(kWorkerToken);
+  auto reader = f_.stub().DownloadCheckpoint(ctx.get(), dc);
+  std::string got;
+  v1::FileChunk chunk;
+  int chunks = 0;
+  while (reader->Read(&chunk)) {
+    got += chunk.data();
+    ++chunks;
+    EXPECT_EQ(chunk.total_bytes(), checkpoint.size());
+    EXPECT_EQ(chunk.sha256(), Sha256Hex(checkpoint));
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(got, checkpoint);
+  EXPECT_GE(chunks, 2);
+  // The old lease's token no longer fetches it.
+  dc.set_lease_token(b.lease_token());
+  auto ctx2 = Ctx(kWorkerToken);
+  auto reader2 = f_.stub().DownloadCheckpoint(ctx2.get(), dc);
+  while (reader2->Read(&chunk)) {
+  }
+  EXPECT_EQ(reader2->Finish().error_code(), StatusCode::FAILED_PRECONDITION);
+  (void)sub;
+}
+
+// Random bytes as SubmitEnsemble requests for a bounded time: every call gets a status, none
+// crashes the server, and it still answers afterwards.
+TEST_F(ServiceTest, RandomBytesToSubmitEnsembleDoNotCrashTheServer) {
+  grpc::GenericStub generic(f_.channel());
+  std::mt19937_64 rng(12345);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  int calls = 0, ok = 0;
+  // The server's protobuf parser logs every invalid UTF-8 string; keep the test output readable.
+  google::protobuf::LogSilencer quiet;
+  static constexpr char kText[] = "name: \"x\" grid { nx: 4 ny: -1 } gas {} seed: 7 }{[]:.=-e9\n";
+  while (std::chrono::steady_clock::now() < end && calls < 20000) {
+    std::string payload(rng() % 512, '\0');
+    for (auto& ch : payload) ch = static_cast<char>(rng());
+    // Half the payloads are a well-formed field 2 (case_textproto) holding random case-like
+    // text, to get past the wire format into the text parser and the validator.
+    if (calls % 2 && payload.size() > 2) {
+      payload[0] = 0x12;
+      payload[1] = static_cast<char>(payload.size() - 2 > 127 ? 127 : payload.size() - 2);
+      for (std::size_t i = 2; i < payload.size(); ++i) {
+        payload[i] = kText[rng() % (sizeof kText - 1)];
+      }
+    }
+    grpc::Slice slice(payload);
+    grpc::ByteBuffer request(&slice, 1), reply;
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", rpc::BearerValue(kClientToken));
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false;
+    grpc::Status status;
+    generic.UnaryCall(&ctx, "/riser.v1.Riser/SubmitEnsemble", grpc::StubOptions(), &request, &reply,
+                      [&](grpc::Status s) {
+                        std::lock_guard<std::mutex> lock(mu);
+                        status = s;
+                        done = true;
+                        cv.notify_one();
+                      });
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return done; });
+    EXPECT_NE(status.error_code(), StatusCode::UNAVAILABLE) << "server gone after " << calls;
+    if (status.ok()) ++ok;
+    ++calls;
+  }
+  EXPECT_GT(calls, 100);
+  v1::ValidateCaseRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  v1::ValidateCaseResponse resp;
+  EXPECT_TRUE(f_.stub().ValidateCase(Ctx(kClientToken).get(), req, &resp).ok());
+  EXPECT_TRUE(resp.valid());
+}
+
+// 50 client threads query metrics and statistics while two workers lease and upload 16 runs:
+// every call succeeds (no SQLITE_BUSY or anything else reaches a client).
+TEST_F(ServiceTest, FiftyConcurrentClientsWhileWorkersUpload) {
+  const auto sub = Submit(16);
+  const std::string file = ResultFile(1.0);
+  std::atomic<bool> done{false};
+  std::atomic<int> errors{0}, queries{0};
+  std::mutex err_mu;
+  std::string first_error;
+  auto record = [&](const grpc::Status& st) {
+    if (st.ok()) return;
+    ++errors;
+    std::lock_guard<std::mutex> lock(err_mu);
+    if (first_error.empty()) first_error = st.error_message();
+  };
+  std::vector<std::thread> clients;
+  for (int t = 0; t < 50; ++t) {
+    clients.emplace_back([&, t] {
+      auto stub = v1::Riser::NewStub(f_.channel());
+      while (!done) {
+        if (t % 2) {
+          v1::QueryMetricsRequest q;
+          q.set_ensemble_id(sub.ensemble_id());
+          q.set_probe("p" + std::to_string(t % 5));
+          v1::QueryMetricsResponse r;
+          record(stub->QueryMetrics(Ctx(kClientToken).get(), q, &r));
+        } else {
+          v1::GetEnsembleStatsRequest q;
+          q.set_ensemble_id(sub.ensemble_id());
+          v1::EnsembleStats r;
+          record(stub->GetEnsembleStats(Ctx(kClientToken).get(), q, &r));
+        }
+        ++queries;
+      }
+    });
+  }
+  std::vector<std::thread> workers;
+  std::atomic<int> uploaded{0};
+  for (int w = 0; w < 2; ++w) {
+    workers.emplace_back([&, w] {
+      while (true) {
+        v1::LeaseRunRequest lr;
+        lr.set_worker_id("w" + std::to_string(w));
+        v1::LeaseRunResponse resp;
+        const auto st = f_.stub().LeaseRun(Ctx(kWorkerToken).get(), lr, &resp);
+        record(st);
+        if (!st.ok() || !resp.has_run()) return;
+        std::vector<std::tuple<std::string, std::string, double>> metrics;
+        for (int p = 0; p < 5; ++p) {
+          for (int m = 0; m < 5; ++m) {
+            metrics.emplace_back(std::string("p").append(std::to_string(p)),
+                                 std::string("m").append(std::to_string(m)), p * 10.0 + m);
+          }
+        }
+        v1::UploadResultResponse up;
+        record(Upload(resp.lease(), file, metrics, &up));
+        ++uploaded;
+      }
+    });
+  }
+  for (auto& w : workers) w.join();
+  done = true;
+  for (auto& c : clients) c.join();
+  EXPECT_EQ(errors.load(), 0) << first_error;
+  EXPECT_EQ(uploaded.load(), 16);
+  EXPECT_GT(queries.load(), 50);
+  v1::GetEnsembleRequest ge;
+  ge.set_ensemble_id(sub.ensemble_id());
+  v1::Ensemble e;
+  ASSERT_TRUE(f_.stub().GetEnsemble(Ctx(kClientToken).get(), ge, &e).ok());
+  EXPECT_EQ(e.succeeded(), 16u);
+}
+
+// The ensemble average is derived data: lost (a crash between the run's commit and the file's
+// rename, or deleted), it is rewritten when the server starts.
+TEST(ServiceRestart, MissingEnsembleAverageIsRewrittenOnStartup) {
+  test_util::TempDir dir;
+  ServerOptions o = SmallLimits();
+  o.listen = "127.0.0.1:0";
+  o.data_dir = dir.path() + "/data";
+  o.client_tokens = {kClientToken};
+  o.worker_tokens = {kWorkerToken};
+  std::string average;
+  {
+    RiserServer s(o);
+    auto& db = s.db();
+    v1::SubmitEnsembleRequest req;
+    req.set_case_textproto(CaseText("riser_demo"));
+    store::NewEnsemble plan;
+    ASSERT_TRUE(PlanEnsemble(req, &plan).ok());
+    const auto sub = db.Submit(plan);
+    const auto l = db.Lease("w", 1, 30000);
+    const std::string run_dir = o.data_dir + "/runs/run-" + std::to_string(l->run_id);
+    std::filesystem::create_directories(run_dir);
+    const std::string bytes = test_util::WriteSmallResult(run_dir + "/up.part", 5.0);
+    db.CompleteUpload(
+        l->run_id, l->lease_token,
+        {run_dir + "/up.part", run_dir + "/result.h5", bytes.size(), Sha256Hex(bytes)},
+        {{"", "steps", 1}});
+    average = store::EnsembleAveragePath(o.data_dir, sub.ensemble_id, 0);
+  }
+  // Committed, but as if the server had crashed before writing the average.
+  std::filesystem::remove(average);
+  RiserServer restarted(o);
+  for (int i = 0; i < 200 && !std::filesystem::exists(average); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(std::filesystem::exists(average));
+  restarted.Shutdown();
+  store::H5Reader r(average);
+  EXPECT_EQ(r.ReadIntAttribute("/", "n"), 1);
+  EXPECT_DOUBLE_EQ(r.ReadVector("/mean/eps_s")[3], 8.0);
+}
+
+TEST(ServiceConfig, RefusesToStartWithoutAuthUnlessLoopbackAndAskedFor) {
+  test_util::TempDir dir;
+  ServerOptions o;
+  o.data_dir = dir.path();
+  o.listen = "127.0.0.1:0";
+  try {
+    RiserServer s(o);
+    FAIL() << "a server without tokens must not start without --insecure-no-auth";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--insecure-no-auth"), std::string::npos);
+  }
+  o.insecure_no_auth = true;
+  o.listen = "0.0.0.0:0";
+  EXPECT_THROW(RiserServer s(o), std::runtime_error);
+  o.listen = "127.0.0.1:0";
+  RiserServer s(o);
+  auto stub = v1::Riser::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(s.port()),
+                                                     grpc::InsecureChannelCredentials()));
+  v1::ListRunsRequest l;
+  v1::ListRunsResponse r;
+  EXPECT_TRUE(stub->ListRuns(Ctx("").get(), l, &r).ok());
+  EXPECT_TRUE(IsLoopbackAddress("[::1]:5"));
+  EXPECT_TRUE(IsLoopbackAddress("localhost:50051"));
+  EXPECT_FALSE(IsLoopbackAddress("10.0.0.1:50051"));
+  EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
+}
+
+// TLS with a self-signed certificate for 127.0.0.1 made by the openssl command line tool.
+TEST(ServiceTls, ServesOverTlsWithCertificateAndKeyFiles) {
+  test_util::TempDir dir;
+  const std::string cert = dir.path() + "/cert.pem", key = dir.path() + "/key.pem";
+  const std::string cmd =
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+      "-addext subjectAltName=IP:127.0.0.1,DNS:localhost -keyout " +
+      key + " -out " + cert + " >/dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no openssl command to make a certificate";
+  ServerOptions o;
+  o.tls_cert_file = cert;
+  o.tls_key_file = key;
+  ServerFixture f(o);
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = test_util::ReadText(cert);
+  auto stub = v1::Riser::NewStub(grpc::CreateChannel(f.address(), grpc::SslCredentials(ssl)));
+  v1::ValidateCaseRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  v1::ValidateCaseResponse resp;
+  const auto st = stub->ValidateCase(Ctx(kClientToken).get(), req, &resp);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  // A plaintext client cannot talk to it.
+  EXPECT_FALSE(f.stub().ValidateCase(Ctx(kClientToken, 2).get(), req, &resp).ok());
+}
+
+}  // namespace
+}  // namespace riser::server
