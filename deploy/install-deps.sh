@@ -8,7 +8,7 @@ PKGS=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libeigen3-dev
   libprotobuf-dev protobuf-compiler libgrpc++-dev protobuf-compiler-grpc
-  libsqlite3-dev sqlite3 libssl-dev
+  libsqlite3-dev sqlite3 libssl-dev openssl
   libhdf5-dev hdf5-tools
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev librandom123-dev libfftw3-dev libspdlog-dev libfmt-dev
