@@ -6,6 +6,7 @@
 #include "client/analyze_command.h"
 #include "client/commands.h"
 #include "client/report_command.h"
+#include "client/service_commands.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"riser: LES-DSMC simulation of gas-solid flow in CFB risers"};
@@ -47,6 +48,9 @@ int main(int argc, char** argv) {
   report->add_option("-o,--out", report_dir, "output folder for the figures and the page")
       ->required();
 
+  // submit, status, watch, runs, cancel, metrics, ensemble, download: riser-server's client.
+  riser::client::ServiceCommands service(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -62,5 +66,6 @@ int main(int argc, char** argv) {
   if (*report) {
     return riser::client::RunReport(result_path, report_dir, std::cout, std::cerr);
   }
+  if (const auto rc = service.Run(std::cout, std::cerr)) return *rc;
   return riser::client::kExitBadInput;
 }

@@ -3,11 +3,13 @@ add_library(riser_worker
   checkpoint.cpp
   local_run.cpp
   progress.cpp
+  remote_worker.cpp
+  result_metrics.cpp
   result_writer.cpp
 )
 target_include_directories(riser_worker PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(riser_worker PUBLIC riser_casespec riser_coupled riser_analysis riser_store
-                      PRIVATE riser_warnings)
+                      riser_rpc PRIVATE riser_warnings)
 
 add_executable(riser-worker main.cpp)
 target_link_libraries(riser-worker PRIVATE riser_worker CLI11::CLI11 riser_warnings)

@@ -36,51 +36,65 @@ double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// An outcome whose message is also printed to stderr, as `riser-worker --case` reports.
+LocalRunOutcome Ended(RunEnd end, int exit_code, const std::string& message) {
+  LocalRunOutcome r;
+  r.end = end;
+  r.exit_code = exit_code;
+  r.message = message;
+  if (!message.empty()) std::cerr << message << (message.back() == '\n' ? "" : "\n");
+  return r;
+}
+
+LocalRunOutcome BadInput(const std::string& message) {
+  return Ended(RunEnd::kBadInput, kExitBadInput, message);
+}
+
 }  // namespace
 
-int RunLocal(const LocalRunOptions& o) {
+int RunLocal(const LocalRunOptions& o) { return RunLocalCase(o).exit_code; }
+
+LocalRunOutcome RunLocalCase(const LocalRunOptions& o) {
   casespec::ReadResult read;
   std::string source = o.case_path;
   if (!o.restart_path.empty()) {
     // The case comes from the checkpoint, exactly as it was run (overrides and seed applied).
     if (!o.case_path.empty() || !o.overrides.empty() || o.seed) {
-      std::cerr << "--restart: the case, overrides and seed come from the checkpoint; do not give "
-                   "--case, --set or --seed with it\n";
-      return kExitBadInput;
+      return BadInput(
+          "--restart: the case, overrides and seed come from the checkpoint; do not give "
+          "--case, --set or --seed with it");
     }
     try {
       store::H5Reader r(o.restart_path);
       read = casespec::ParseCaseText(r.ReadStringAttribute("/", "case_textproto"), o.restart_path);
     } catch (const std::exception& e) {
-      std::cerr << "--restart " << o.restart_path << ": " << e.what() << "\n";
-      return kExitBadInput;
+      return BadInput("--restart " + o.restart_path + ": " + e.what());
     }
     source = o.restart_path;
   } else if (o.case_path.empty()) {
-    std::cerr << "--case: a case file is required (or --restart CHECKPOINT)\n";
-    return kExitBadInput;
+    return BadInput("--case: a case file is required (or --restart CHECKPOINT)");
   } else {
     read = casespec::ReadCaseWithOverrides(o.case_path, o.overrides);
   }
   if (!read.ok()) {
-    for (const auto& e : read.errors) std::cerr << e.ToString() << "\n";
-    return kExitBadInput;
+    std::string message;
+    for (const auto& e : read.errors) message += e.ToString() + "\n";
+    return BadInput(message);
   }
   riser::v1::Case c = read.value;
   if (o.seed) c.set_seed(*o.seed);
   const auto violations = casespec::Validate(c);
   if (!violations.empty()) {
-    for (const auto& v : violations) std::cerr << source << ": " << v.ToString() << "\n";
-    std::cerr << source << ": " << violations.size() << " error(s); nothing was run\n";
-    return kExitBadInput;
+    std::string message;
+    for (const auto& v : violations) message += source + ": " + v.ToString() + "\n";
+    message += source + ": " + std::to_string(violations.size()) + " error(s); nothing was run";
+    return BadInput(message);
   }
   if (o.out_path.empty()) {
-    std::cerr << "--out: a result file path is required\n";
-    return kExitBadInput;
+    return BadInput("--out: a result file path is required");
   }
   if (o.threads < 1) {
-    std::cerr << "--threads = " << o.threads << ": must be >= 1\n";
-    return kExitBadInput;
+    return BadInput("--threads = " + std::to_string(o.threads) + ": must be >= 1");
   }
 #ifdef _OPENMP
   omp_set_num_threads(o.threads);
@@ -91,6 +105,9 @@ int RunLocal(const LocalRunOptions& o) {
   id.case_sha256 = casespec::CaseSha256(c);
   id.seed = p.seed;
   const auto t0 = std::chrono::steady_clock::now();
+  LocalRunOutcome done;
+  done.end = RunEnd::kDone;
+  done.exit_code = kExitOk;
   try {
     switch (p.scene) {
       case solver::Scene::kRiser: {
@@ -115,11 +132,26 @@ int RunLocal(const LocalRunOptions& o) {
           sampler.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(),
                             sim.collisions_on() ? &sim.dsmc() : nullptr);
           if (o.progress) progress.Update(sim.step(), sim.time_s());
-          if (o.stop_at_step > 0 && sim.step() == o.stop_at_step) {
+          if (o.on_step) o.on_step(sim.step(), sim.time_s(), p.end_time_s);
+          if (o.abort_requested != nullptr && o.abort_requested->load()) {
+            LocalRunOutcome r = Ended(
+                RunEnd::kAborted, kExitFailed,
+                "run aborted at step " + std::to_string(sim.step()) + "; nothing was written");
+            r.step = sim.step();
+            r.time_s = sim.time_s();
+            return r;
+          }
+          const bool stop = o.stop_requested != nullptr && o.stop_requested->load();
+          if (stop || (o.stop_at_step > 0 && sim.step() == o.stop_at_step)) {
             WriteCheckpoint(checkpoint, id.case_textproto, id.case_sha256, sim, sampler);
             std::cerr << "checkpoint " << checkpoint << " written at step " << sim.step()
                       << " (t = " << sim.time_s() << " s); stopped as asked\n";
-            return kExitOk;
+            LocalRunOutcome r;
+            r.end = RunEnd::kCheckpointed;
+            r.exit_code = kExitOk;
+            r.step = sim.step();
+            r.time_s = sim.time_s();
+            return r;
           }
           if (o.checkpoint_every_s > 0 && Since(last_checkpoint) >= o.checkpoint_every_s) {
             WriteCheckpoint(checkpoint, id.case_textproto, id.case_sha256, sim, sampler);
@@ -127,6 +159,8 @@ int RunLocal(const LocalRunOptions& o) {
           }
         }
         if (o.progress) progress.Finish(sim.step(), sim.time_s());
+        done.step = sim.step();
+        done.time_s = sim.time_s();
         id.steps = sim.step();
         id.wall_time_s = Since(t0);
         store::H5Writer w(o.out_path);
@@ -186,14 +220,16 @@ int RunLocal(const LocalRunOptions& o) {
       }
     }
   } catch (const solver::DivergenceError& e) {
-    std::cerr << o.case_path << ": " << e.what() << "\nno result was written\n";
-    return kExitFailed;
+    LocalRunOutcome r = Ended(RunEnd::kDiverged, kExitFailed, e.what());
+    std::cerr << source << ": no result was written\n";
+    r.step = e.step();
+    r.time_s = e.time_s();
+    return r;
   } catch (const std::exception& e) {
-    std::cerr << o.case_path << ": run failed: " << e.what() << "\n";
-    return kExitFailed;
+    return Ended(RunEnd::kFailed, kExitFailed, source + ": run failed: " + e.what());
   }
   std::cerr << "result: " << o.out_path << "\n";
-  return kExitOk;
+  return done;
 }
 
 }  // namespace riser::worker
