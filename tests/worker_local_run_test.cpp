@@ -186,5 +186,14 @@ TEST(WorkerLocalRun, InvalidCaseExits2AndWritesNothing) {
   EXPECT_FALSE(std::filesystem::exists(o.out_path));
 }
 
+TEST(WorkerLocalRun, UnwritableResultPathIsRefusedBeforeTheRun) {
+  // A result directory that does not exist is bad input found before any step is taken (the
+  // check costs nothing; finding it after a long run would waste the run).
+  const auto dir = TempDir("nodir");
+  LocalRunOptions o = SmallRiser((dir / "missing" / "run.h5").string(), 1, 1);
+  EXPECT_EQ(RunLocal(o), 2);
+  EXPECT_FALSE(std::filesystem::exists(dir / "missing"));
+}
+
 }  // namespace
 }  // namespace riser::worker

@@ -5,10 +5,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <system_error>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+
+#include <unistd.h>
 
 #include "casespec/case_file.h"
 #include "casespec/translate.h"
@@ -92,6 +95,20 @@ LocalRunOutcome RunLocalCase(const LocalRunOptions& o) {
   }
   if (o.out_path.empty()) {
     return BadInput("--out: a result file path is required");
+  }
+  {
+    // Checked before the run, not after it: a result that cannot be written would waste the run.
+    std::filesystem::path dir = std::filesystem::path(o.out_path).parent_path();
+    if (dir.empty()) dir = ".";
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec)) {
+      return BadInput("--out = " + o.out_path + ": the directory " + dir.string() +
+                      " does not exist (create it first)");
+    }
+    if (::access(dir.c_str(), W_OK) != 0) {
+      return BadInput("--out = " + o.out_path + ": the directory " + dir.string() +
+                      " is not writable");
+    }
   }
   if (o.threads < 1) {
     return BadInput("--threads = " + std::to_string(o.threads) + ": must be >= 1");
