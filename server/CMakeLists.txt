@@ -8,7 +8,7 @@ add_library(riser_server
   riser_service.cpp
 )
 target_include_directories(riser_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(riser_server PUBLIC riser_proto riser_casespec riser_store gRPC::grpc++
+target_link_libraries(riser_server PUBLIC riser_proto riser_rpc riser_casespec riser_store gRPC::grpc++
                       gRPC::grpc++_reflection OpenSSL::Crypto
                       PRIVATE spdlog::spdlog riser_warnings)
 

@@ -1,33 +1,20 @@
-// Files the server receives and serves: SHA-256 (OpenSSL EVP), staged writes made durable
-// (write, fsync, then the caller renames), and reading in chunks.
+// Files the server receives: staged writes made durable (write, fsync, then the caller renames),
+// and the check of announced SHA-256 digests.
 #pragma once
-
-#include <openssl/evp.h>
 
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
 
+#include "rpc/file_transfer.h"
+
 namespace riser::server {
 
-// Incremental SHA-256; HexDigest() gives 64 lower-case hex digits.
-class Sha256 {
- public:
-  Sha256();
-  ~Sha256();
-  Sha256(const Sha256&) = delete;
-  Sha256& operator=(const Sha256&) = delete;
-  void Update(std::string_view data);
-  std::string HexDigest();
+// SHA-256 is rpc/file_transfer.h's (the same OpenSSL EVP code the workers and the CLI use).
+using rpc::Sha256;
+using rpc::Sha256Hex;
 
- private:
-  EVP_MD_CTX* ctx_;
-};
-
-std::string Sha256Hex(std::string_view data);
-// SHA-256 of a whole file; throws std::runtime_error naming the path when it cannot be read.
-std::string Sha256OfFile(const std::string& path);
 // True for 64 lower-case hex digits.
 bool IsSha256Hex(const std::string& s);
 
