@@ -410,7 +410,7 @@ TEST_F(E2E, KilledWorkerRunCompletesOnTheOtherAfterLeaseExpiry) {
   ASSERT_NO_FATAL_FAILURE(StartServer(0, 3));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w1"));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w2"));
-  const auto sub = Submit(1, 1.0);
+  const auto sub = Submit(1, 2.0);
   const std::string id = sub.run_ids(0);
   const v1::Run running = WaitRun(
       id, [](const v1::Run& r) { return r.state() == v1::RUNNING && r.progress().step() > 50; }, 60,
@@ -437,7 +437,7 @@ TEST_F(E2E, KilledServerRestartsAndTheEnsembleCompletes) {
   ASSERT_NO_FATAL_FAILURE(StartServer(0, 10));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w1"));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w2"));
-  const auto sub = Submit(4, 0.45);
+  const auto sub = Submit(4, 0.9);  // long enough that runs are still going when one succeeds
   const std::string ens = sub.ensemble_id();
   // Wait for one run to succeed (its upload committed) while others are still to come.
   const auto until = Clock::now() + std::chrono::seconds(60);
@@ -484,7 +484,9 @@ TEST_F(E2E, KilledServerRestartsAndTheEnsembleCompletes) {
 TEST_F(E2E, SigtermedWorkerReleasesWithCheckpointAndTheResultIsUnchanged) {
   ASSERT_NO_FATAL_FAILURE(StartServer(0, 3));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w1"));
-  const auto sub = Submit(1, 0.6);
+  // 2 s of simulated time: several heartbeats (one a second with --lease-seconds 3) must report
+  // progress before the run ends, even on an idle machine (0.6 s once ended before the first).
+  const auto sub = Submit(1, 2.0);
   const std::string id = sub.run_ids(0);
   WaitRun(
       id, [](const v1::Run& r) { return r.state() == v1::RUNNING && r.progress().step() > 300; },
@@ -508,7 +510,7 @@ TEST_F(E2E, SigtermedWorkerReleasesWithCheckpointAndTheResultIsUnchanged) {
   const v1::Run done = GetRun(id);
   const std::string got = (dir_ / "resumed.h5").string();
   RiserOk({"download", id, "-o", got});
-  const std::string local = LocalRun(done.seed(), 0.6, "uninterrupted.h5");
+  const std::string local = LocalRun(done.seed(), 2.0, "uninterrupted.h5");
   EXPECT_EQ(CompareH5(got, local), 0) << "the resumed run differs from an uninterrupted one";
 }
 
