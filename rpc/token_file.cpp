@@ -25,8 +25,8 @@ std::vector<std::string> ReadTokenFile(const std::string& path, const std::strin
     const std::string t = Trim(line);
     if (t.empty() || t[0] == '#') continue;
     if (t.size() < 16) {
-      throw TokenFileError(flag + " " + path + ":" + std::to_string(number) +
-                           ": token has " + std::to_string(t.size()) +
+      throw TokenFileError(flag + " " + path + ":" + std::to_string(number) + ": token has " +
+                           std::to_string(t.size()) +
                            " characters: must have at least 16 (short tokens can be guessed)");
     }
     for (const char c : t) {

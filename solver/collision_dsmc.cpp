@@ -258,11 +258,11 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
 #endif
   if (work_.size() < static_cast<std::size_t>(threads)) work_.resize(threads);
 
-  // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more
-  // than it saves). Each cell's outcome depends only on its parcels and the counter-based random
-  // numbers, so the thread count changes no result.
-#pragma omp parallel for schedule(dynamic, 16) num_threads(threads) \
-    if (parcels.size() >= kParallelCollideMinParcels)
+    // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more
+    // than it saves). Each cell's outcome depends only on its parcels and the counter-based random
+    // numbers, so the thread count changes no result.
+#pragma omp parallel for schedule(dynamic, 16) \
+    num_threads(threads) if (parcels.size() >= kParallelCollideMinParcels)
   for (std::size_t c = 0; c < n_cells; ++c) {
 #ifdef _OPENMP
     CellParcels& w = work_[omp_get_thread_num()];

@@ -646,6 +646,18 @@ struct Ops {
     return "";
   }
 
+  // LeaseProblem, and when the problem is the caller's own lease having expired, that lease is
+  // reaped in the caller's transaction (requeued or failed, attempt spent) before it is reported.
+  static std::string CheckLeaseOrReap(Conn& c, std::int64_t id, const LeaseRow& l,
+                                      const std::string& token, std::int64_t now) {
+    std::string lost = LeaseProblem(id, l, token, now);
+    if (!lost.empty() && SameToken(l.token, token) && l.expires_ms <= now &&
+        (l.state == RunState::kLeased || l.state == RunState::kRunning)) {
+      ExpireLease(c, id, now);
+    }
+    return lost;
+  }
+
   // The reason of every attempt, for a FAILED run's error.
   static std::string AttemptReasons(Conn& c, std::int64_t id) {
     auto q = c.Prepare(
@@ -1003,15 +1015,9 @@ HeartbeatOutcome QueueDb::Heartbeat(std::int64_t run_id, const std::string& toke
       o.expires_ms = l.expires_ms;
       return o;
     }
-    lost = Ops::LeaseProblem(run_id, l, token, now);
-    if (!lost.empty()) {
-      // An expired lease is reaped here, committed with this transaction, and reported lost.
-      if (SameToken(l.token, token) && l.expires_ms <= now &&
-          (l.state == RunState::kLeased || l.state == RunState::kRunning)) {
-        Ops::ExpireLease(c, run_id, now);
-      }
-      return o;
-    }
+    // An expired lease is reaped here, committed with this transaction, and reported lost.
+    lost = Ops::CheckLeaseOrReap(c, run_id, l, token, now);
+    if (!lost.empty()) return o;
     o.expires_ms = now + lease_ms;
     c.Prepare("UPDATE runs SET state = ?, lease_expires_ms = ? WHERE id = ?")
         .BindAll(RunState::kRunning, o.expires_ms, run_id)
@@ -1076,14 +1082,8 @@ UploadOutcome QueueDb::CompleteUpload(std::int64_t run_id, const std::string& to
       o.run = Ops::LoadRun(c, run_id);
       return o;
     }
-    lost = Ops::LeaseProblem(run_id, l, token, now);
-    if (!lost.empty()) {
-      if (SameToken(l.token, token) && l.expires_ms <= now &&
-          (l.state == RunState::kLeased || l.state == RunState::kRunning)) {
-        Ops::ExpireLease(c, run_id, now);
-      }
-      return o;
-    }
+    lost = Ops::CheckLeaseOrReap(c, run_id, l, token, now);
+    if (!lost.empty()) return o;
     // The file goes into place under the write lock after the lease check, so an upload whose
     // lease was lost never replaces a stored result. A crash before COMMIT leaves a file that no
     // SUCCEEDED row points to; the run is rerun after its lease expires and overwrites it.
@@ -1121,14 +1121,8 @@ RunRecord QueueDb::FailRun(std::int64_t run_id, const std::string& token, const 
   auto out = Write([&](Conn& c) {
     const auto l = Ops::LoadLease(c, run_id);
     const std::int64_t now = NowMs();
-    lost = Ops::LeaseProblem(run_id, l, token, now);
-    if (!lost.empty()) {
-      if (SameToken(l.token, token) && l.expires_ms <= now &&
-          (l.state == RunState::kLeased || l.state == RunState::kRunning)) {
-        Ops::ExpireLease(c, run_id, now);
-      }
-      return RunRecord{};
-    }
+    lost = Ops::CheckLeaseOrReap(c, run_id, l, token, now);
+    if (!lost.empty()) return RunRecord{};
     Ops::EndSpentAttempt(c, run_id, now, reason.empty() ? "failed (no reason given)" : reason,
                          retryable);
     return Ops::LoadRun(c, run_id);
@@ -1143,14 +1137,8 @@ RunRecord QueueDb::ReleaseRun(std::int64_t run_id, const std::string& token,
   auto out = Write([&](Conn& c) {
     const auto l = Ops::LoadLease(c, run_id);
     const std::int64_t now = NowMs();
-    lost = Ops::LeaseProblem(run_id, l, token, now);
-    if (!lost.empty()) {
-      if (SameToken(l.token, token) && l.expires_ms <= now &&
-          (l.state == RunState::kLeased || l.state == RunState::kRunning)) {
-        Ops::ExpireLease(c, run_id, now);
-      }
-      return RunRecord{};
-    }
+    lost = Ops::CheckLeaseOrReap(c, run_id, l, token, now);
+    if (!lost.empty()) return RunRecord{};
     if (checkpoint) {
       MoveIntoPlace(*checkpoint);
       c.Prepare(

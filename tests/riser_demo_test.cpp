@@ -14,9 +14,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <memory>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -92,7 +92,8 @@ TEST_F(RiserDemo, SolidsMassInEqualsOutPlusAccumulation) {
   EXPECT_NEAR(in, out_top + out_bottom + inside, 0.02 * in);
   // The deposited solids fraction holds the same mass as the parcels inside (the deposition
   // kernel folds its weight at the walls, inlet and outlet, so it conserves mass).
-  const double from_eps = reader_->ReadDoubleAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg");
+  const double from_eps =
+      reader_->ReadDoubleAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg");
   EXPECT_NEAR(from_eps, inside, 0.02 * inside);
 }
 

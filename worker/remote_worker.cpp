@@ -24,6 +24,29 @@
 namespace riser::worker {
 namespace {
 
+// Client stream of an upload (UploadResult, ReleaseRun): the header message, then the file at
+// `path` (none when empty) in chunks of rpc::kChunkBytes, then the server's status. A file that
+// cannot be read cancels the call and is INTERNAL.
+template <class Request, class Writer>
+grpc::Status SendHeaderAndFile(grpc::ClientContext& ctx, Writer& writer, const Request& header,
+                               const std::string& path) {
+  if (writer.Write(header) && !path.empty()) {
+    try {
+      rpc::ForEachChunk(path, [&](std::string_view bytes) {
+        Request part;
+        part.set_data(std::string(bytes));
+        return writer.Write(part);
+      });
+    } catch (const std::exception& e) {
+      ctx.TryCancel();
+      writer.Finish();
+      return grpc::Status(grpc::StatusCode::INTERNAL, e.what());
+    }
+  }
+  writer.WritesDone();
+  return writer.Finish();
+}
+
 namespace v1 = riser::v1;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
@@ -468,21 +491,7 @@ grpc::Status Worker::Upload(const v1::Lease& lease, const std::string& result_pa
   h->set_total_bytes(digest.bytes);
   h->set_sha256(digest.sha256);
   h->set_wall_time_s(wall_time_s);
-  if (writer->Write(header)) {
-    try {
-      rpc::ForEachChunk(result_path, [&](std::string_view bytes) {
-        v1::UploadResultRequest part;
-        part.set_data(std::string(bytes));
-        return writer->Write(part);
-      });
-    } catch (const std::exception& e) {
-      ctx->TryCancel();
-      writer->Finish();
-      return grpc::Status(grpc::StatusCode::INTERNAL, e.what());
-    }
-  }
-  writer->WritesDone();
-  return writer->Finish();
+  return SendHeaderAndFile(*ctx, *writer, header, result_path);
 }
 
 grpc::Status Worker::Release(const v1::Lease& lease, const std::string& checkpoint_path,
@@ -506,21 +515,7 @@ grpc::Status Worker::Release(const v1::Lease& lease, const std::string& checkpoi
     h->set_checkpoint_bytes(digest.bytes);
     h->set_checkpoint_sha256(digest.sha256);
     *h->mutable_progress() = progress;
-    if (writer->Write(header) && digest.bytes > 0) {
-      try {
-        rpc::ForEachChunk(checkpoint_path, [&](std::string_view bytes) {
-          v1::ReleaseRunRequest part;
-          part.set_data(std::string(bytes));
-          return writer->Write(part);
-        });
-      } catch (const std::exception& e) {
-        ctx->TryCancel();
-        writer->Finish();
-        return grpc::Status(grpc::StatusCode::INTERNAL, e.what());
-      }
-    }
-    writer->WritesDone();
-    return writer->Finish();
+    return SendHeaderAndFile(*ctx, *writer, header, digest.bytes > 0 ? checkpoint_path : "");
   });
 }
 
