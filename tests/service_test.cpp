@@ -619,19 +619,8 @@ TEST_F(ServiceTest, RandomBytesToSubmitEnsembleDoNotCrashTheServer) {
     grpc::ClientContext ctx;
     ctx.AddMetadata("authorization", rpc::BearerValue(kClientToken));
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
-    std::mutex mu;
-    std::condition_variable cv;
-    bool done = false;
-    grpc::Status status;
-    generic.UnaryCall(&ctx, "/riser.v1.Riser/SubmitEnsemble", grpc::StubOptions(), &request, &reply,
-                      [&](grpc::Status s) {
-                        std::lock_guard<std::mutex> lock(mu);
-                        status = s;
-                        done = true;
-                        cv.notify_one();
-                      });
-    std::unique_lock<std::mutex> lock(mu);
-    cv.wait(lock, [&] { return done; });
+    const grpc::Status status = test_util::GenericUnaryCall(
+        generic, &ctx, "/riser.v1.Riser/SubmitEnsemble", &request, &reply);
     EXPECT_NE(status.error_code(), StatusCode::UNAVAILABLE) << "server gone after " << calls;
     if (status.ok()) ++ok;
     ++calls;

@@ -2,12 +2,15 @@
 // port picked by the OS, and a small result HDF5 file.
 #pragma once
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <stdlib.h>
 
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -104,6 +107,26 @@ inline std::unique_ptr<grpc::ClientContext> Ctx(const std::string& token, int de
   if (!token.empty()) c->AddMetadata("authorization", rpc::BearerValue(token));
   c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(deadline_s));
   return c;
+}
+
+// A unary call through the generic stub (raw bytes in and out), waited for: the synchronous form
+// of GenericStub::UnaryCall, for calls made without our generated stubs.
+inline grpc::Status GenericUnaryCall(grpc::GenericStub& generic, grpc::ClientContext* ctx,
+                                     const std::string& method, const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* reply) {
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(ctx, method, grpc::StubOptions(), request, reply, [&](grpc::Status s) {
+    std::lock_guard<std::mutex> lock(mu);
+    status = s;
+    done = true;
+    cv.notify_one();
+  });
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return done; });
+  return status;
 }
 
 }  // namespace riser::test_util
