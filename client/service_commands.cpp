@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -306,6 +307,17 @@ struct SubmitArgs {
   std::string idempotency_key;
 };
 
+std::string RandomIdempotencyKey() {
+  std::random_device device;
+  std::string key = "riser-cli-";
+  char hex[9];
+  for (int i = 0; i < 4; ++i) {
+    std::snprintf(hex, sizeof hex, "%08x", static_cast<unsigned>(device()));
+    key += hex;
+  }
+  return key;
+}
+
 int Submit(const Common& c, const SubmitArgs& a, std::ostream& out, std::ostream& err) {
   // Parse locally first: malformed text and bad overrides are reported against the user's file.
   const auto read = casespec::ReadCaseWithOverrides(a.case_path, a.overrides);
@@ -347,7 +359,9 @@ int Submit(const Common& c, const SubmitArgs& a, std::ostream& out, std::ostream
   }
   req.set_max_attempts(a.max_attempts);
   req.set_label(a.label);
-  req.set_idempotency_key(a.idempotency_key);
+  // Without --idempotency-key the CLI makes one (128 random bits), so that the channel's retry of
+  // an UNAVAILABLE submission (rpc/channel.h) can never queue the ensemble twice.
+  req.set_idempotency_key(a.idempotency_key.empty() ? RandomIdempotencyKey() : a.idempotency_key);
 
   auto r = Connect(c, err);
   if (!r.conn) return r.exit_code;

@@ -5,6 +5,32 @@
 
 namespace riser::rpc {
 
+const char* const kRetryServiceConfig = R"json({
+  "methodConfig": [{
+    "name": [
+      {"service": "riser.v1.Riser", "method": "ValidateCase"},
+      {"service": "riser.v1.Riser", "method": "SubmitEnsemble"},
+      {"service": "riser.v1.Riser", "method": "GetRun"},
+      {"service": "riser.v1.Riser", "method": "GetEnsemble"},
+      {"service": "riser.v1.Riser", "method": "ListRuns"},
+      {"service": "riser.v1.Riser", "method": "CancelRun"},
+      {"service": "riser.v1.Riser", "method": "CancelEnsemble"},
+      {"service": "riser.v1.Riser", "method": "QueryMetrics"},
+      {"service": "riser.v1.Riser", "method": "GetEnsembleStats"},
+      {"service": "riser.v1.Riser", "method": "DownloadResult"},
+      {"service": "riser.v1.Riser", "method": "Heartbeat"},
+      {"service": "riser.v1.Riser", "method": "DownloadCheckpoint"}
+    ],
+    "retryPolicy": {
+      "maxAttempts": 5,
+      "initialBackoff": "0.2s",
+      "maxBackoff": "2s",
+      "backoffMultiplier": 2,
+      "retryableStatusCodes": ["UNAVAILABLE"]
+    }
+  }]
+})json";
+
 Connection::Connection(ChannelConfig config) : config_(std::move(config)) {
   std::shared_ptr<grpc::ChannelCredentials> creds;
   if (config_.tls_ca_path.empty()) {
@@ -30,6 +56,13 @@ Connection::Connection(ChannelConfig config) : config_(std::move(config)) {
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
+  // Calls that are safe to repeat are retried by gRPC itself when the server cannot be reached
+  // (UNAVAILABLE: a server restarting, a connection refused or a handshake cut short on a loaded
+  // machine): 5 attempts, 0.2 s doubling to 2 s between them, about 3 s in all, always within the
+  // call's own deadline. SubmitEnsemble is among them because the CLI always sends an idempotency
+  // key; LeaseRun, UploadResult, FailRun and ReleaseRun are not (the worker retries those itself,
+  // knowing their outcome).
+  args.SetServiceConfigJSON(kRetryServiceConfig);
   channel_ = grpc::CreateCustomChannel(config_.address, creds, args);
   stub_ = riser::v1::Riser::NewStub(channel_);
 }

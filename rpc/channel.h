@@ -16,6 +16,11 @@ namespace riser::rpc {
 
 inline constexpr int kDefaultMaxMessageBytes = 64 << 20;  // 64 MiB, as the server's default
 
+// The channel's service config: a gRPC retry policy on UNAVAILABLE for the calls that are safe to
+// repeat (reads, cancels, heartbeats, and SubmitEnsemble, which the CLI always sends with an
+// idempotency key).
+extern const char* const kRetryServiceConfig;
+
 struct ChannelConfig {
   std::string address;          // host:port
   std::string token;            // sent as `authorization: Bearer <token>` on every call

@@ -467,7 +467,11 @@ TEST_F(E2E, KilledServerRestartsAndTheEnsembleCompletes) {
   children_.erase("watch");
   ASSERT_TRUE(watched.has_value()) << "riser watch did not end";
   EXPECT_EQ(*watched, 0) << ReadAll(Log("watch"));
-  EXPECT_NE(ReadAll(Log("watch")).find("reconnecting"), std::string::npos) << ReadAll(Log("watch"));
+  // It saw the end, which came after the restart (at most 3 runs had succeeded before the kill).
+  // The 1 s outage is within the channel's retry policy (about 3 s), so it need not have printed
+  // "reconnecting"; longer outages do (cli.md).
+  EXPECT_NE(ReadAll(Log("watch")).find("all 4 run(s) succeeded"), std::string::npos)
+      << ReadAll(Log("watch"));
   e = ParseJson<v1::Ensemble>(RiserOk({"status", ens, "--json"}).out);
   EXPECT_EQ(e.total(), 4u);
   EXPECT_EQ(e.succeeded(), 4u);

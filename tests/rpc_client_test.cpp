@@ -2,9 +2,15 @@
 // files, chunked reads.
 #include <gtest/gtest.h>
 
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include "rpc/channel.h"
 #include "rpc/file_transfer.h"
@@ -66,6 +72,74 @@ TEST(RpcClient, AConnectionNeedsAReadableCaFile) {
   c.token = "tok-0123456789abcdef";
   Connection conn(c);
   EXPECT_NE(conn.Context(), nullptr);
+}
+
+// A free loopback port, as the kernel hands out for port 0 (closed again before use).
+int FreeLoopbackPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+class EchoRunService final : public riser::v1::Riser::Service {
+  grpc::Status GetRun(grpc::ServerContext*, const riser::v1::GetRunRequest* req,
+                      riser::v1::Run* run) override {
+    run->set_run_id(req->run_id());
+    return grpc::Status::OK;
+  }
+};
+
+// The channel's retry policy (kRetryServiceConfig): a read made while the server is down (restarting)
+// succeeds once the server is back within the policy's ~3 s of back-off, instead of failing at
+// once; a call outside the policy (LeaseRun, not safe to repeat blindly) still fails fast.
+TEST(RpcClient, ReadsRetryUnavailableUntilTheServerIsBack) {
+  const int port = FreeLoopbackPort();
+  ASSERT_GT(port, 0);
+  ChannelConfig c;
+  c.address = "127.0.0.1:" + std::to_string(port);
+  Connection conn(c);
+
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  {
+    riser::v1::LeaseRunRequest req;
+    riser::v1::LeaseRunResponse resp;
+    auto ctx = conn.Context(std::chrono::milliseconds(10000));
+    const grpc::Status s = conn.stub().LeaseRun(ctx.get(), req, &resp);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << s.error_message();
+  }
+  // No retry: it fails within the first connection attempt, far below the 10 s deadline.
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+
+  EchoRunService service;
+  std::unique_ptr<grpc::Server> server;
+  std::thread starter([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    grpc::ServerBuilder b;
+    b.AddListeningPort(c.address, grpc::InsecureServerCredentials());
+    b.RegisterService(&service);
+    server = b.BuildAndStart();
+  });
+  const auto t1 = Clock::now();
+  riser::v1::GetRunRequest req;
+  req.set_run_id("run-7");
+  riser::v1::Run run;
+  auto ctx = conn.Context(std::chrono::milliseconds(10000));
+  const grpc::Status s = conn.stub().GetRun(ctx.get(), req, &run);
+  const double waited = std::chrono::duration<double>(Clock::now() - t1).count();
+  starter.join();
+  ASSERT_NE(server, nullptr) << "could not listen on " << c.address;
+  EXPECT_TRUE(s.ok()) << StatusCodeName(s.error_code()) << ": " << s.error_message();
+  EXPECT_EQ(run.run_id(), "run-7");
+  EXPECT_GE(waited, 0.6);  // it did wait for the server, which came up after 0.7 s
+  server->Shutdown();
 }
 
 }  // namespace
