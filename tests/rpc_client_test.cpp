@@ -96,9 +96,10 @@ class EchoRunService final : public riser::v1::Riser::Service {
   }
 };
 
-// The channel's retry policy (kRetryServiceConfig): a read made while the server is down (restarting)
-// succeeds once the server is back within the policy's ~3 s of back-off, instead of failing at
-// once; a call outside the policy (LeaseRun, not safe to repeat blindly) still fails fast.
+// The channel's retry policy (kRetryServiceConfig): a read made while the server is down
+// (restarting) succeeds once the server is back within the policy's ~3 s of back-off, instead of
+// failing at once; a call outside the policy (LeaseRun, not safe to repeat blindly) still fails
+// fast.
 TEST(RpcClient, ReadsRetryUnavailableUntilTheServerIsBack) {
   const int port = FreeLoopbackPort();
   ASSERT_GT(port, 0);
