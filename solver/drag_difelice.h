@@ -15,6 +15,7 @@
 // in the dilute riser (eps_g > 0.95) the two differ by less than 10%.
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 
 namespace riser::solver {
@@ -50,6 +51,36 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
     voidage = std::exp((2.0 - delta) * log_eps_g);
   }
   return kPiOver8 * d * d * rho_g * s * s * voidage;
+}
+
+// DiFeliceDragCoefficient for a block of kDragBlock parcels at once, with Eigen's vectorised
+// log, exp and sqrt (SSE2 packets of two) in place of four libm calls per parcel, which took a
+// fifth of a riser step. Writes K [kg/s] and ln(eps_g) (for the Picard corrector) per parcel.
+// The same formula as the scalar function, term by term; Eigen's log and exp are within a few ulp
+// of libm's, so K agrees to ~1e-15 relative (tests/drag_test.cpp). Every element of the block goes
+// through the packet path (kDragBlock is a multiple of the packet size, no scalar tail), so a
+// parcel's K does not depend on where in a block it falls: callers fill unused slots with any
+// finite eps_g in (0, 1] and slip >= 0.
+inline constexpr int kDragBlock = 64;
+inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, const double* eps_g_in,
+                                         const double* slip_in, double* k_out,
+                                         double* log_eps_out) {
+  using Block = Eigen::Array<double, kDragBlock, 1>;
+  const Eigen::Map<const Block> eps_g(eps_g_in);
+  const Eigen::Map<const Block> slip(slip_in);
+  constexpr double kPiOver8 = 0.39269908169872415481;
+  constexpr double kInvLn10 = 0.43429448190325182765;
+  const Block log_eps = eps_g.log();
+  const Block s = 0.63 * slip.sqrt() + 4.8 * (mu / (rho_g * d) / eps_g).sqrt();
+  // Re_s >= 1e-300 as in the scalar form: at zero slip delta -> 3.7 (exp of -45000 is 0).
+  const Block re_s = (eps_g * (rho_g * d / mu) * slip).max(1e-300);
+  const Block a = 1.5 - kInvLn10 * re_s.log();
+  const Block delta = 3.7 - 0.65 * (-0.5 * a * a).exp();
+  // eps_g = 1: log_eps = 0 and the factor is exp(0) = 1 exactly, as the scalar branch gives.
+  Eigen::Map<Block> k(k_out);
+  Eigen::Map<Block> log_eps_g(log_eps_out);
+  k = (kPiOver8 * d * d * rho_g) * s * s * ((2.0 - delta) * log_eps).exp();
+  log_eps_g = log_eps;
 }
 
 inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double eps_g,

@@ -32,7 +32,11 @@ enum class EdgeRule { kExtrapolate, kNoSlipGhost, kFold, kPeriodic };
 
 // One axis of a lattice.
 struct LatticeAxis {
+  LatticeAxis() = default;
+  LatticeAxis(double h_, double offset_, int n_, EdgeRule rule_)
+      : h(h_), inv_h(1.0 / h_), offset(offset_), n(n_), rule(rule_) {}
   double h = 1;       // node spacing [m]
+  double inv_h = 1;   // 1 / h: node units by a multiplication (four per gather stencil)
   double offset = 0;  // first node at offset * h [m]
   int n = 1;          // node count
   EdgeRule rule = EdgeRule::kExtrapolate;
@@ -58,7 +62,7 @@ inline AxisWeights WeightsOnAxis(double s, const LatticeAxis& a) {
   if (a.n == 1) return {0, 0, 1.0, 0.0};
   // Position in node units, clamped so that the int conversion is safe for any input (a NaN
   // becomes the lower bound; the driver reports non-finite parcels separately).
-  const double t_raw = s / a.h - a.offset;
+  const double t_raw = s * a.inv_h - a.offset;
   AxisWeights w;
   if (a.rule == EdgeRule::kPeriodic) {
     // One wrap suffices for parcels inside [0, n h] (offset <= 1/2); further images by fmod.

@@ -31,11 +31,17 @@ struct TranslationStep {
   double jx = 0, jy = 0;  // drag impulse on one real particle during the step [N s]
 };
 
-// phi1 = (1 - e^-h) / h and phi2 = (h - 1 + e^-h) / h^2, with series below h = 1e-3 (cancellation).
+// phi1 = (1 - e^-h) / h and phi2 = (h - 1 + e^-h) / h^2. Below h = 1/16 (the riser runs at
+// h ~ 0.003) by their Taylor series, phi1 = sum_k (-h)^k / (k+1)!, phi2 = sum_k (-h)^k / (k+2)!,
+// to k = 7: the first omitted terms are h^8 / 9! < 7e-16 and h^8 / 10! < 7e-17 relative to phi1 ~ 1
+// and phi2 ~ 1/2, i.e. below one rounding, and the polynomial avoids both the cancellation of the
+// closed forms at small h and a libm expm1 call per parcel and step (6% of a riser step).
 inline void ExponentialPhi(double h, double& phi1, double& phi2) {
-  if (h < 1e-3) {
-    phi1 = 1.0 - h * (0.5 - h * (1.0 / 6.0 - h / 24.0));
-    phi2 = 0.5 - h * (1.0 / 6.0 - h * (1.0 / 24.0 - h / 120.0));
+  if (h < 0.0625) {
+    constexpr double c2 = 1.0 / 2, c3 = 1.0 / 6, c4 = 1.0 / 24, c5 = 1.0 / 120, c6 = 1.0 / 720,
+                     c7 = 1.0 / 5040, c8 = 1.0 / 40320, c9 = 1.0 / 362880;
+    phi1 = 1.0 - h * (c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * c8))))));
+    phi2 = c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * (c8 - h * c9))))));
     return;
   }
   const double one_minus_e = -std::expm1(-h);

@@ -146,67 +146,84 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   std::uint64_t bad = 0;
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
 
+  // Blocks of kDragBlock parcels: (a) the Eq. (27) gathers of each parcel, (b) the drag law for
+  // the whole block with vectorised log/exp (drag_difelice.h), (c) each parcel's step, spin and
+  // walls. A parcel's result depends on its own data only, never on its block or thread.
+  const std::ptrdiff_t blocks = (count + kDragBlock - 1) / kDragBlock;
 #pragma omp parallel for schedule(static) reduction(+ : impacts, bad) if (count > 2048)
-  for (std::ptrdiff_t k = 0; k < count; ++k) {
-    const double x = px[k];
-    const double y = py[k];
-    const double u = pu[k];
-    const double v = pv[k];
-    // Eq. (27) gathers: u and dp/dx from the x-faces, v and dp/dy from the y-faces (the nodes
-    // where the MAC solver holds them), eps_g from the cell centres.
-    const Stencil su = StencilAt(x, y, lat_u_);
-    const Stencil sv = StencilAt(x, y, lat_v_);
-    const Stencil sg = StencilAt(x, y, lat_gy_);
-    const Stencil sc = StencilAt(x, y, lat_c_);
-    const double ug = Gather(su, ug_faces);
-    const double vg = Gather(sv, vg_faces);
-    const double gx = Gather(su, dpdx);
-    const double gy = Gather(sg, dpdy);
-    const double eps_raw = Gather(sc, eps_cells);
-    const double eps = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
-
-    // Eq. (12) per unit mass: buoyancy -grad p / rho_s and gravity.
-    const double ax = -gx * inv_rho_s;
-    const double ay = -gy * inv_rho_s - gravity_net;
-    const double log_eps = std::log(eps);
-    const double wx = ug - u, wy = vg - v;
-    double inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, eps, log_eps,
-                                                     std::sqrt(wx * wx + wy * wy));
-    TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
-    if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
-      // Picard corrector: K at the step-averaged slip of the previous pass.
-      for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
-        const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
-        inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, eps, log_eps,
-                                                  std::sqrt(bx * bx + by * by));
-        s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+  for (std::ptrdiff_t b = 0; b < blocks; ++b) {
+    const std::ptrdiff_t first = b * kDragBlock;
+    const int nb = static_cast<int>(std::min<std::ptrdiff_t>(kDragBlock, count - first));
+    alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
+    alignas(16) double b_eps[kDragBlock], b_slip[kDragBlock], b_k[kDragBlock], b_log[kDragBlock];
+    for (int q = 0; q < nb; ++q) {
+      const std::ptrdiff_t k = first + q;
+      const double x = px[k];
+      const double y = py[k];
+      // Eq. (27) gathers: u and dp/dx from the x-faces, v and dp/dy from the y-faces (the nodes
+      // where the MAC solver holds them), eps_g from the cell centres.
+      const Stencil su = StencilAt(x, y, lat_u_);
+      const Stencil sv = StencilAt(x, y, lat_v_);
+      const Stencil sg = StencilAt(x, y, lat_gy_);
+      const Stencil sc = StencilAt(x, y, lat_c_);
+      const double ug = Gather(su, ug_faces);
+      const double vg = Gather(sv, vg_faces);
+      const double eps_raw = Gather(sc, eps_cells);
+      b_ug[q] = ug;
+      b_vg[q] = vg;
+      // Eq. (12) per unit mass: buoyancy -grad p / rho_s and gravity.
+      b_ax[q] = -Gather(su, dpdx) * inv_rho_s;
+      b_ay[q] = -Gather(sg, dpdy) * inv_rho_s - gravity_net;
+      b_eps[q] = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
+      const double wx = ug - pu[k], wy = vg - pv[k];
+      b_slip[q] = std::sqrt(wx * wx + wy * wy);
+    }
+    for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip[q] = 1.0;  // unused slots
+    DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip, b_k, b_log);
+    for (int q = 0; q < nb; ++q) {
+      const std::ptrdiff_t k = first + q;
+      const double x = px[k];
+      const double y = py[k];
+      const double u = pu[k];
+      const double v = pv[k];
+      const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
+      double inv_tau = inv_m * b_k[q];
+      TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+      if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
+        // Picard corrector: K at the step-averaged slip of the previous pass.
+        for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
+          const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
+          inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
+                                                    b_log[q], std::sqrt(bx * bx + by * by));
+          s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+        }
       }
-    }
 
-    double w = pw[k];
-    if (cfg_.rotation) w = SpinAfter(w, spin_step);
-    if (periodic) {
-      s.x = WrapPeriodic(s.x, width);
-      s.y = WrapPeriodic(s.y, height);
-    } else {
-      const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
-      if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
-      impacts += static_cast<std::uint64_t>(hits);
+      double w = pw[k];
+      if (cfg_.rotation) w = SpinAfter(w, spin_step);
+      if (periodic) {
+        s.x = WrapPeriodic(s.x, width);
+        s.y = WrapPeriodic(s.y, height);
+      } else {
+        const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
+        if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+        impacts += static_cast<std::uint64_t>(hits);
+      }
+      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
+          !std::isfinite(s.v) || !std::isfinite(w)) {
+        ++bad;
+      }
+      px[k] = s.x;
+      py[k] = s.y;
+      pu[k] = s.u;
+      pv[k] = s.v;
+      pw[k] = w;
+      sx0[k] = x;
+      sy0[k] = y;
+      sjx[k] = s.jx;
+      sjy[k] = s.jy;
+      sk[k] = inv_tau * m;
     }
-    if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) || !std::isfinite(s.v) ||
-        !std::isfinite(w)) {
-      ++bad;
-    }
-    px[k] = s.x;
-    py[k] = s.y;
-    pu[k] = s.u;
-    pv[k] = s.v;
-    pw[k] = w;
-    sx0[k] = x;
-    sy0[k] = y;
-    sjx[k] = s.jx;
-    sjy[k] = s.jy;
-    sk[k] = inv_tau * m;
   }
   state_.counters.wall_impacts += impacts;
   if (bad > 0) {

@@ -45,5 +45,32 @@ TEST(Drag, DallavalleAndDiFeliceValues) {
   EXPECT_NEAR(StokesRelaxationTime(1700, 1e-4, 1.5e-5), 1700 * 1e-8 / (18 * 1.5e-5), 1e-15);
 }
 
+// The vectorised block form (Eigen packet log/exp/sqrt) is the scalar law to rounding: over the
+// riser's range (eps_g from the packing bound 0.37 to 1, slip from 0 to 10 m/s, Re_s from 0 to
+// ~80) K and ln(eps_g) agree to 1e-14 relative, a few ulp of each of the five transcendental steps.
+// At eps_g = 1 the voidage factor is exactly 1 and at zero slip delta is exactly 3.7 in both.
+TEST(Drag, BlockDragLawEqualsTheScalarLawToRounding) {
+  const double d = 1e-4, rho_g = 1.2, mu = 1.5e-5;
+  alignas(16) double eps[kDragBlock], slip[kDragBlock], k[kDragBlock], log_eps[kDragBlock];
+  int checked = 0;
+  for (int pass = 0; pass < 40; ++pass) {
+    for (int q = 0; q < kDragBlock; ++q) {
+      const double t = (pass * kDragBlock + q) / (40.0 * kDragBlock);  // in [0, 1)
+      eps[q] = q % 7 == 0 ? 1.0 : 0.37 + 0.63 * std::fmod(t * 7.31, 1.0);
+      slip[q] = q % 11 == 0 ? 0.0 : 10.0 * std::pow(std::fmod(t * 3.17, 1.0), 3);
+    }
+    DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip, k, log_eps);
+    for (int q = 0; q < kDragBlock; ++q) {
+      const double ref = DiFeliceDragCoefficient(d, rho_g, mu, eps[q], slip[q]);
+      ASSERT_GT(ref, 0.0);
+      EXPECT_NEAR(k[q] / ref, 1.0, 1e-14) << "eps_g " << eps[q] << " slip " << slip[q];
+      EXPECT_NEAR(log_eps[q], std::log(eps[q]), 1e-15);
+      if (eps[q] == 1.0) EXPECT_EQ(log_eps[q], 0.0);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 40 * kDragBlock);
+}
+
 }  // namespace
 }  // namespace riser::solver
