@@ -31,6 +31,17 @@ Derived Derive(const sv::CaseParams& p) {
       d.terminal_velocity_m_s = sv::TerminalVelocity(p.rho_s, p.rho_g, p.d_p, p.mu_g, p.gravity);
       d.terminal_reynolds = p.rho_g * p.d_p * d.terminal_velocity_m_s / p.mu_g;
       d.tau_p_drag_s = d.terminal_velocity_m_s / (p.gravity * (1.0 - p.rho_g / p.rho_s));
+      // f'(w_t) by a central difference of f(w) = K(w) w (Eq. 13-16 at eps_g = 1); f is smooth
+      // in w > 0, so a relative step of 1e-5 leaves a truncation error of ~1e-10.
+      const auto force = [&](double w) {
+        return sv::DiFeliceDragCoefficient(p.d_p, p.rho_g, p.mu_g, 1.0, w) * w;
+      };
+      const double w = d.terminal_velocity_m_s;
+      const double h = 1e-5 * w;
+      const double slope =
+          w > 0 ? (force(w + h) - force(w - h)) / (2.0 * h)
+                : sv::DiFeliceDragCoefficient(p.d_p, p.rho_g, p.mu_g, 1.0, 0.0);  // f'(0) = K(0)
+      if (slope > 0) d.explicit_euler_dt_limit_s = 2.0 * d.particle_mass_kg / slope;
     }
   }
   d.flow_depth_m = p.depth_model == sv::DepthModel::kSlab ? p.depth_m : p.d_p;
@@ -140,6 +151,9 @@ std::string FormatDerived(const sv::CaseParams& p, const Derived& d) {
     Line(out, "terminal velocity", d.terminal_velocity_m_s, "m/s", "Eq. 12-14, still gas");
     Line(out, "terminal Reynolds number", d.terminal_reynolds, "-");
     Line(out, "relaxation time at terminal velocity", d.tau_p_drag_s, "s", "w_t / g'");
+    if (p.models.drag_integration == sv::DragIntegration::kExplicitEuler) {
+      Line(out, "explicit Euler step limit 2 m / f'(w_t)", d.explicit_euler_dt_limit_s, "s");
+    }
   }
   if (p.scene == sv::Scene::kRiser) {
     Line(out, "parcels entering", d.parcels_per_s, "1/s");

@@ -15,14 +15,17 @@ struct Derived {
   double particle_mass_kg = 0;  // (pi/6) d^3 rho_s
   double parcels_per_s = 0;     // parcels entering per second
   double real_particles_per_s = 0;
-  double solids_mass_flow_kg_s = 0;   // through the whole inlet
-  double flow_depth_m = 0;            // slab depth, or d for the monolayer reading
-  double solids_flux_kg_m2_s = 0;     // Gs = mass flow / (width x depth)
-  double inlet_eps_s = 0;             // solids fraction of the entering stream
-  double tau_p_stokes_s = 0;          // rho_s d^2 / (18 mu)
-  double terminal_velocity_m_s = 0;   // Eq. (12)-(14), still gas, closed form
-  double terminal_reynolds = 0;       // rho_g d w_t / mu
-  double tau_p_drag_s = 0;            // w_t / g': relaxation time with Dallavalle drag at w_t
+  double solids_mass_flow_kg_s = 0;  // through the whole inlet
+  double flow_depth_m = 0;           // slab depth, or d for the monolayer reading
+  double solids_flux_kg_m2_s = 0;    // Gs = mass flow / (width x depth)
+  double inlet_eps_s = 0;            // solids fraction of the entering stream
+  double tau_p_stokes_s = 0;         // rho_s d^2 / (18 mu)
+  double terminal_velocity_m_s = 0;  // Eq. (12)-(14), still gas, closed form
+  double terminal_reynolds = 0;      // rho_g d w_t / mu
+  double tau_p_drag_s = 0;           // w_t / g': relaxation time with Dallavalle drag at w_t
+  // Explicit Euler limit of Eq. (12) at the terminal slip, 2 m / f'(w_t) with f(w) = K(w) w at
+  // eps_g = 1 (the error of the linearised step is multiplied by 1 - dt f'(w_t) / m) [s].
+  double explicit_euler_dt_limit_s = 0;
   double stokes_number = 0;           // tau_p_drag U_g / width (riser), or / (dx / sqrt(theta)) box
   double transport_velocity_m_s = 0;  // U_g - w_t: solids rise speed in dilute flow (<= 0: none)
   double residence_time_s = 0;        // height / transport velocity

@@ -319,6 +319,16 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
                      " m/s x dt / min(dx, dy); must be <= 1",
                  "explicit advection of gas and parcels is unstable above one cell per step");
     }
+    const bool drag_acts = riser || single || (box && p.models.gas_solve);
+    if (drag_acts && p.models.drag_integration == sv::DragIntegration::kExplicitEuler) {
+      ck.Require(d.dt_s <= d.explicit_euler_dt_limit_s, "models.drag_integration.step",
+                 "models.drag_integration", "EXPLICIT_EULER",
+                 "needs the time step " + Num(d.dt_s) + " s (" +
+                     (t.has_fixed_dt_s() ? "time.fixed_dt_s" : "time.adaptive.dt_max_s") +
+                     ") <= 2 m / f'(w_t) = " + Num(d.explicit_euler_dt_limit_s) + " s",
+                 "forward Euler multiplies the slip error by 1 - dt f'(w)/m and diverges beyond; "
+                 "denser cells and larger slips lower the limit further; use EXPONENTIAL");
+    }
     if (riser) {
       ck.Require(d.transport_velocity_m_s > 0, "gas.superficial_velocity_m_s.transport",
                  "gas.superficial_velocity_m_s", Num(c.gas().superficial_velocity_m_s()),

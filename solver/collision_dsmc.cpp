@@ -215,7 +215,9 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
       tally.failed = true;
       return tally;
     }
-    const double n_sub = need > 1.0 ? std::ceil(need) : 1.0;
+    const bool split = need > 1.0;
+    if (split && !settings_.subcycling) tally.unguarded = true;
+    const double n_sub = split && settings_.subcycling ? std::ceil(need) : 1.0;
     const double dt_sub = n_sub > 1.0 ? dt_rem / n_sub : dt_rem;
     tally.max_guard_probability = std::max(tally.max_guard_probability, p_bound / n_sub);
     in.rate_dt = rate * dt_sub;
@@ -308,6 +310,7 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
     totals_.substeps += t.substeps;
     totals_.max_substeps = std::max<std::uint64_t>(totals_.max_substeps, t.substeps);
     if (t.clamped) ++totals_.g0_clamped_cell_steps;
+    if (t.unguarded) ++totals_.unguarded_cell_steps;
     totals_.max_guard_probability =
         std::max(totals_.max_guard_probability, t.max_guard_probability);
   }

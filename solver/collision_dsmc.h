@@ -39,6 +39,10 @@ struct DsmcSettings {
   SortMode sort_mode = SortMode::kPermuteParcels;
   int max_substeps = 100000;    // more sub-steps in one cell-step: DivergenceError
   double inertia_factor = 0.1;  // I = inertia_factor m d^2 (solid sphere; Eq. 20 prints 1/4)
+  // false: one collision step per cell whatever the guard's bound (the bound is still evaluated
+  // and reported in max_guard_probability). Nanbu then clips N_p P_ik at 1 and under-counts once
+  // N_p P > 1 (docs/stability.md); only the stability map and its tests switch it off.
+  bool subcycling = true;
 };
 
 // Per-cell counters of the last step (index = grid cell), for binning Fig. 13 later.
@@ -65,6 +69,7 @@ struct DsmcTotals {
   std::uint64_t g0_clamped_cell_steps = 0;  // cell-steps whose eps_s was clamped for g0
   std::uint64_t ntc_bound_exceeded = 0;     // NTC pairs with |g| above the group bound (clipped)
   double max_guard_probability = 0;         // largest bound on P_i used in a (sub-)step
+  std::uint64_t unguarded_cell_steps = 0;   // subcycling off: cell-steps the guard would split
 };
 
 class DsmcCollisions {
@@ -100,6 +105,7 @@ class DsmcCollisions {
     double eps_s = 0;
     double g0 = 1;
     bool clamped = false;
+    bool unguarded = false;  // the guard asked for sub-steps but sub-cycling is off
     bool failed = false;
   };
   CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,

@@ -549,7 +549,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
   stats_.cfl = dt * MaxConvectiveRate();
   stats_.viscous_number = dt * MaxViscousRate();
   const char* why = p_.adaptive_dt ? "dt_min_s forces it" : "adaptive time stepping is off";
-  if (stats_.cfl > kCflLimit) {
+  if (opt_.enforce_step_limits && stats_.cfl > kCflLimit) {
     std::ostringstream os;
     os.precision(4);
     os << "time step dt = " << dt << " s gives a convective CFL number of " << stats_.cfl
@@ -557,7 +557,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
        << "; the largest stable step is " << dt * kCflLimit / stats_.cfl << " s)";
     throw DivergenceError(os.str(), step, time_s);
   }
-  if (stats_.viscous_number > kViscousLimit) {
+  if (opt_.enforce_step_limits && stats_.viscous_number > kViscousLimit) {
     std::ostringstream os;
     os.precision(4);
     os << "time step dt = " << dt << " s gives a viscous CFL number nu dt (1/dx^2 + 1/dy^2) of "

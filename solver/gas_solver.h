@@ -44,6 +44,11 @@ struct GasSolverOptions {
   // (eps_s = 0.1: 2.5e-4 s). The price: the gas impulse differs from the deposited one by
   // beta (u^{n+1} - u^n) dt, which vanishes in steady flow; off, the exchange is exact.
   bool implicit_drag = true;
+  // Stop a step whose convective CFL number exceeds kCflLimit or whose viscous number exceeds
+  // kViscousLimit before computing it. false only for the stability map (bench/stability_map.cpp),
+  // which measures where the scheme itself fails; the non-finite and velocity-bound checks after
+  // the step stay on either way.
+  bool enforce_step_limits = true;
 };
 
 // What one Step did (all from the end of the step).

@@ -233,6 +233,14 @@ std::vector<BadCase> BadCases() {
        {"time.fixed_dt_s=0.01", "time.sample_rate_hz=50"},
        "time.fixed_dt_s.cfl",
        "gives a CFL number 36.75"},
+      // Explicit Euler at the Table 1 terminal slip (Re_t = 3.34): 2 m / f'(w_t) = 1.1351 tau_p
+      // with tau_p = rho_s d^2 / (18 mu) = 0.062963 s, i.e. 0.07147 s < 0.1 s
+      // (tests/parcel_drag_test.cpp bisects the same boundary).
+      {S,
+       {"models.drag_integration=EXPLICIT_EULER", "time.fixed_dt_s=0.1", "time.sample_rate_hz=10"},
+       "models.drag_integration.step",
+       "models.drag_integration = EXPLICIT_EULER: needs the time step 0.1 s (time.fixed_dt_s) "
+       "<= 2 m / f'(w_t) = 0.0714"},
       {R, {"time.sample_rate_hz=0"}, "time.sample_rate_hz.min", "must be > 0"},
       {R, {"time.sample_rate_hz=2e6"}, "time.sample_rate_hz.max", "must be <= 1000000"},
       // 1 / 20 kHz = 5e-5 s < the fixed 1e-4 s step of the box.

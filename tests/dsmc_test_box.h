@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "solver/case_params.h"
+#include "solver/collision_dsmc.h"
 #include "solver/porosity.h"
 #include "solver/radial_distribution.h"
 
@@ -99,6 +100,44 @@ inline double CollisionFrequency(double n_eff_g0, double theta) {
 // (Nanbu: each parcel collides at rate nu as the one that changes and loses on average
 // m (1 - e^2) theta / 2: the same tau.) Cumulative parcel collisions per parcel:
 //   int_0^t nu dt = nu0 tau ln(1 + t / tau).
+// Modified Nanbu with one collision step (no sub-cycling): parcel i of a group of N_p draws one
+// candidate k != i with probability 1/N_p each and collides with probability min(1, N_p P_ik),
+// N_p P_ik = a |g_ik| / <|g|>, a = N_p nu_c dt / (N_p - 1) (nu_c the per-parcel rate of its cell).
+// For an in-plane Maxwellian |g| is Rayleigh with sigma^2 = 2 theta and mean gbar = sqrt(pi theta);
+// with c = gbar / a, integrating by parts,
+//   E[min(1, |g| / c)] = (1/c) int_0^c g f(g) dg + P(|g| > c) = gbar erf(c / (sigma sqrt 2)) / c
+//                      = a erf(sqrt(pi) / (2 a)),
+// so a parcel collides with probability ((N_p - 1)/N_p) a erf(...) = nu_c dt erf(sqrt(pi)/(2 a))
+// per step: the kinetic count nu_c dt times erf(sqrt(pi) / (2 a)), which is 1 to 1e-6 for a < 0.2
+// and falls as 1/a beyond a = 1 (at most one collision per parcel and step).
+inline double NanbuSingleStepFraction(double nu_dt, double np) {
+  const double a = nu_dt * np / (np - 1.0);
+  return a > 0 ? std::erf(std::sqrt(std::numbers::pi) / (2.0 * a)) : 1.0;
+}
+
+// Expected parcel collisions of the DSMC step just taken by `dsmc` (its sort and cell counters),
+// for velocities of granular temperature theta at the start of the step and one sub-cell per cell
+// (group = cell, N_p = N_c): sum_c N_c nu_c dt with nu_c = n_c (N_c - 1)/N_c pi d^2 g0_c
+// sqrt(pi theta); with `single_step` (sub-cycling off) each cell's count is multiplied by
+// NanbuSingleStepFraction(nu_c dt, N_c). With restitution e < 1 the sub-cycled step cools along
+// Haff's law from theta (the cell at its own rate), so its count is nu_c tau ln(1 + dt / tau) =
+// nu_c dt ln(1 + x) / x, x = (1 - e^2) nu_c dt / 4; a single step cannot cool within itself.
+inline double ExpectedStepCollisions(const DsmcCollisions& dsmc, const CaseParams& p, double theta,
+                                     double dt, bool single_step, double e = 1.0) {
+  double sum = 0;
+  const DsmcCellCounters& cc = dsmc.cell_counters();
+  for (std::size_t c = 0; c < cc.eps_s.size(); ++c) {
+    const double nc = static_cast<double>(dsmc.sort().cell_end(c) - dsmc.sort().cell_begin(c));
+    if (nc < 2) continue;
+    const double nu = NumberDensity(cc.eps_s[c], p.d_p) * (nc - 1.0) / nc * std::numbers::pi *
+                      p.d_p * p.d_p * cc.g0[c] * std::sqrt(std::numbers::pi * theta);
+    const double x = 0.25 * (1.0 - e * e) * nu * dt;
+    const double cooling = x > 1e-12 ? std::log1p(x) / x : 1.0;
+    sum += nc * nu * dt * (single_step ? NanbuSingleStepFraction(nu * dt, nc) : cooling);
+  }
+  return sum;
+}
+
 inline double HaffTau(double e, double nu0) { return 4.0 / ((1.0 - e * e) * nu0); }
 inline double HaffTheta(double t, double tau) { return kTheta0 / ((1 + t / tau) * (1 + t / tau)); }
 
