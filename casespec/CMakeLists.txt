@@ -3,6 +3,7 @@ add_library(riser_casespec
   case_file.cpp
   derived.cpp
   run_seed.cpp
+  submodels.cpp
   translate.cpp
   validate.cpp
 )

@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "casespec/derived.h"
+
 namespace riser::casespec {
 
 using riser::v1::Case;
@@ -85,6 +87,17 @@ sv::ModelSwitches ToModels(const Case& c) {
 
 }  // namespace
 
+ExplicitModels ExplicitSwitches(const Case& c) {
+  const auto& pm = c.models();
+  ExplicitModels e;
+  e.collisions = pm.collisions() != riser::v1::COLLISION_SCHEME_UNSPECIFIED;
+  e.radial_distribution = pm.has_radial_distribution();
+  e.rotation = pm.has_rotation();
+  e.les = pm.has_les();
+  e.two_way_coupling = pm.has_two_way_coupling();
+  return e;
+}
+
 sv::CaseParams ToSolverParams(const Case& c) {
   sv::CaseParams p;
   p.name = c.name();
@@ -162,6 +175,15 @@ sv::CaseParams ToSolverParams(const Case& c) {
   p.release_v = c.release().v_m_s();
 
   p.models = ToModels(c);
+  if (c.models().has_auto_tolerance()) {
+    const double tol = c.models().auto_tolerance();
+    if (tol > 0 && tol < 1) {
+      // The estimates read only the case's quantities and gas_solve, which auto never changes, so
+      // assessing the scene-default model is the same as assessing the full model.
+      const SubModelReport r = AssessSubModels(p, Derive(p));
+      ApplyModelsAuto(r, ExplicitSwitches(c), tol, &p.models, &p.models_auto);
+    }
+  }
   return p;
 }
 

@@ -252,6 +252,13 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
                "models.two_way_coupling", "true", "must be false or unset in GAS_CHANNEL",
                "the gas channel has no parcels");
   }
+  if (c.models().has_auto_tolerance()) {
+    const double tol = c.models().auto_tolerance();
+    ck.Require(tol > 0 && tol < 1, "models.auto_tolerance.range", "models.auto_tolerance", Num(tol),
+               "must be in (0, 1)",
+               "the tolerance is the largest estimated relative effect on the result that a "
+               "sub-model models.auto drops may have: 0 would keep everything, 1 drop everything");
+  }
   if (!channel) {
     ck.Require(p.models.gas_solve || !riser, "models.gas_solve.riser", "models.gas_solve", "false",
                "must be true or unset in RISER", "the riser's gas is driven by the solve");

@@ -73,7 +73,12 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
       out << " " << pr.name << "(" << pr.x_m << "," << pr.y_m << ")";
     out << "\n";
   }
-  out << casespec::FormatDerived(params, casespec::Derive(params));
+  const auto derived = casespec::Derive(params);
+  out << casespec::FormatDerived(params, derived);
+  const double tol = params.models_auto.tolerance > 0 ? params.models_auto.tolerance
+                                                      : casespec::kDefaultReportTolerance;
+  out << casespec::FormatSubModels(params, casespec::AssessSubModels(params, derived),
+                                   casespec::ExplicitSwitches(read.value), tol);
   return kExitOk;
 }
 

@@ -37,6 +37,20 @@ struct ModelSwitches {
   DragIntegration drag_integration = DragIntegration::kExponential;
 };
 
+// One switch that models.auto chose because the case left it unset (casespec::ToSolverParams).
+struct AutoModelChoice {
+  std::string model;  // "collisions", "g0", "rotation", "LES", "two-way coupling"
+  bool on = false;    // the setting chosen
+  double effect = 0;  // estimated relative effect of dropping the sub-model [-]
+};
+
+// Record of models.auto: the tolerance and what it chose. The solver never reads it; `riser
+// validate` prints it.
+struct ModelsAutoRecord {
+  double tolerance = 0;                 // models.auto_tolerance; 0: models.auto is off
+  std::vector<AutoModelChoice> chosen;  // one per switch models.auto decided, in report order
+};
+
 struct CaseParams {
   std::string name;
   Scene scene = Scene::kRiser;
@@ -100,7 +114,8 @@ struct CaseParams {
   double release_u = 0;  // single parcel: start velocity [m/s]
   double release_v = 0;
 
-  ModelSwitches models;
+  ModelSwitches models;          // resolved: explicit, else models.auto's pick, else scene default
+  ModelsAutoRecord models_auto;  // what models.auto chose (empty when it is off)
 };
 
 }  // namespace riser::solver

@@ -37,6 +37,8 @@ if(RISER_WITH_SERVICE)
     SOURCES casespec_load_test.cpp casespec_validate_test.cpp casespec_derived_test.cpp
     LIBS riser_casespec)
   riser_add_test(client_test SOURCES client_validate_test.cpp LIBS riser_client)
+  # Sub-models per scene (issue 8): numbers, models.auto verdicts, dilute riser and dense box runs.
+  riser_add_test(submodels_test SOURCES submodels_test.cpp LIBS riser_casespec riser_coupled)
   include(${CMAKE_CURRENT_LIST_DIR}/stability.cmake)
   riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
   riser_add_test(server_test SOURCES server_test.cpp LIBS riser_server)

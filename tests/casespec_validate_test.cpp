@@ -297,6 +297,10 @@ std::vector<BadCase> BadCases() {
       {R, {"output.snapshot_interval_s=-1"}, "output.snapshot_interval_s.min", "must be >= 0"},
       {R, {"output.snapshot_interval_s=20"}, "output.snapshot_interval_s.max", "must be <= 12"},
       {R, {"output.tracked_parcels=20000"}, "output.tracked_parcels.max", "must be <= 10000"},
+      {R,
+       {"models.auto_tolerance=1.5"},
+       "models.auto_tolerance.range",
+       "models.auto_tolerance = 1.5: must be in (0, 1)"},
   };
 }
 

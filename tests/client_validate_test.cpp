@@ -21,6 +21,25 @@ TEST(RiserValidate, ValidCasePrintsModelsAndDerivedQuantities) {
   EXPECT_TRUE(err.str().empty()) << err.str();
 }
 
+TEST(RiserValidate, SubModelSectionGivesNumberEffectAndAutoPick) {
+  std::ostringstream out, err;
+  EXPECT_EQ(RunValidate(CasePath("riser_table1"), {"models.auto_tolerance=0.05"}, false, out, err),
+            kExitOk);
+  const std::string s = out.str();
+  const auto section = s.find("sub-models (estimated relative effect of dropping each on");
+  ASSERT_NE(section, std::string::npos) << s;
+  EXPECT_LT(s.find("largest collision probability"), section);  // appended after the derived part
+  EXPECT_NE(s.find("collision probability / step, bottom"), std::string::npos);
+  EXPECT_NE(s.find("collisions        N_c = nu_c T_ref"), std::string::npos) << s;
+  EXPECT_NE(s.find("models.auto at 0.05"), std::string::npos);
+  // LES (effect 0.0072) is dropped; the models line shows the resolved switch.
+  EXPECT_NE(s.find("models: gas on, LES off"), std::string::npos) << s;
+  EXPECT_NE(s.find("models.auto chose: collisions on, g0 on, rotation on, LES off, two-way "
+                   "coupling on"),
+            std::string::npos)
+      << s;
+}
+
 TEST(RiserValidate, InvalidCaseListsEveryErrorAndExits2) {
   std::ostringstream out, err;
   EXPECT_EQ(
