@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 # C is enabled because CMake's FindHDF5 needs it (BUILD-NOTES.md).
-project(riser VERSION 0.1.0 DESCRIPTION "LES-DSMC simulation service for CFB risers"
+project(riser VERSION 0.2.0 DESCRIPTION "LES-DSMC simulation service for CFB risers"
         LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)

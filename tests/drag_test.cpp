@@ -65,7 +65,9 @@ TEST(Drag, BlockDragLawEqualsTheScalarLawToRounding) {
       ASSERT_GT(ref, 0.0);
       EXPECT_NEAR(k[q] / ref, 1.0, 1e-14) << "eps_g " << eps[q] << " slip " << slip[q];
       EXPECT_NEAR(log_eps[q], std::log(eps[q]), 1e-15);
-      if (eps[q] == 1.0) EXPECT_EQ(log_eps[q], 0.0);
+      if (eps[q] == 1.0) {
+        EXPECT_EQ(log_eps[q], 0.0);
+      }
       ++checked;
     }
   }

@@ -56,29 +56,62 @@ class RiserDemo : public ::testing::Test {
 
 TEST_F(RiserDemo, SolidsFractionIsPositiveAndBelowPackingEverywhere) {
   // Every cell is visited by parcels over 1.5 s of averaging (~2e3 parcels cross the riser), so
-  // the time mean is > 0 in every cell; eps_s,max = 0.63 (Eq. 3) bounds it, and each snapshot.
+  // the time mean is > 0 in every cell, and it stays below eps_s,max = 0.63 (Eq. 3; measured
+  // maximum 0.04, in the wall layer).
   for (double e : eps_) {
     EXPECT_GT(e, 0.0);
     EXPECT_LT(e, 0.63);
   }
+  // Instantaneous fields never leave [0, 0.63]. In the monolayer reading a parcel of 100 real
+  // particles alone gives a 2 mm x 6.7 mm cell eps_s = 0.012 and 14 of them reach the packing
+  // bound, so the densest wall clusters occasionally fill a cell: the deposition then holds eps_g
+  // at 1 - eps_s,max (counted in eps_bound_hits). Measured: 14 of 36 000 cell-snapshots at the
+  // bound (0.04%); the test allows 0.5%.
   const auto snaps = reader_->ListGroup("/snapshots");
   ASSERT_FALSE(snaps.empty());
+  std::size_t cells = 0, at_bound = 0;
   for (const auto& k : snaps) {
     for (double e : reader_->ReadVector("/snapshots/" + k + "/eps_s")) {
       EXPECT_GE(e, 0.0) << "snapshot " << k;
-      EXPECT_LT(e, 0.63) << "snapshot " << k;
+      EXPECT_LE(e, 0.63 + 1e-12) << "snapshot " << k;
+      ++cells;
+      if (e >= 0.63 - 1e-12) ++at_bound;
     }
   }
+  EXPECT_LT(static_cast<double>(at_bound), 0.005 * static_cast<double>(cells))
+      << at_bound << " of " << cells << " cell-snapshots at the packing bound";
 }
 
-TEST_F(RiserDemo, MeanSolidsFractionFallsWithHeight) {
-  // Parcels enter at 1 m/s and accelerate towards U_g - v_t ~ 4.5 m/s over a few tau_p
-  // (tau_p = 0.063 s, a few tens of cm): at a constant solids flux eps_s ~ Gs / (rho_s v_p) falls
-  // as they accelerate. Compared: the bottom fifth against the top fifth of the riser, whole width.
+TEST_F(RiserDemo, MeanSolidsFractionFallsWithHeightAboveTheInlet) {
+  // Parcels enter at 0.5 m/s and accelerate towards U_g - v_t ~ 4.5 m/s (the drag at the inlet slip
+  // of ~4 m/s, Re ~ 30, relaxes them in ~20 ms, i.e. over the lowest ~0.1 m): at a constant solids
+  // flux eps_s ~ Gs / (rho_s v_p) falls as they accelerate. Compared: the lowest tenth of the
+  // riser (the acceleration zone) against the middle fifth, whole width. (Higher up, the
+  // whole-width mean rises again as the wall layer thickens, the core-annulus test below; the
+  // core alone keeps falling: docs/riser.md.) Measured with this case over 2.5 s: 1.16 and 1.17 (at
+  // 1 m/s inlet velocity over 4 s: 1.07 and 1.03).
+  const int tenth = ny_ / 10;
+  const double bottom = Band(0, tenth, 0, nx_);
+  const double middle = Band(2 * ny_ / 5, 3 * ny_ / 5, 0, nx_);
+  EXPECT_GT(bottom, 1.08 * middle) << "bottom " << bottom << " middle " << middle;
+  // The core (central half of the width): its top fifth is no denser than its bottom fifth.
   const int fifth = ny_ / 5;
-  const double bottom = Band(0, fifth, 0, nx_);
-  const double top = Band(ny_ - fifth, ny_, 0, nx_);
-  EXPECT_GT(bottom, 1.1 * top) << "bottom " << bottom << " top " << top;
+  const double core_bottom = Band(0, fifth, nx_ / 4, 3 * nx_ / 4);
+  const double core_top = Band(ny_ - fifth, ny_, nx_ / 4, 3 * nx_ / 4);
+  EXPECT_GT(core_bottom, core_top) << "core bottom " << core_bottom << " core top " << core_top;
+}
+
+TEST_F(RiserDemo, WallZoneDenserThanTheCoreCoreAnnulus) {
+  // Fig. 8 of the seed paper: the time-mean eps_s is higher near the walls than in the centre.
+  // Compared over the upper two thirds of the riser (where the wall layer has formed): the two
+  // columns at each wall (4 mm) against the central eight (16 mm). Measured with this case (the
+  // literal Table 1 reading, monolayer Eq. 28-29) over 2.5 s: 2.50 (1.8 to 2.2 at other inlet
+  // velocities); with the slab reading C the ratio is 0.26 (docs/riser.md), so the test separates
+  // them.
+  const int j0 = ny_ / 3;
+  const double wall = 0.5 * (Band(j0, ny_, 0, 2) + Band(j0, ny_, nx_ - 2, nx_));
+  const double centre = Band(j0, ny_, nx_ / 2 - 4, nx_ / 2 + 4);
+  EXPECT_GT(wall, 1.3 * centre) << "wall " << wall << " centre " << centre;
 }
 
 TEST_F(RiserDemo, SolidsMassInEqualsOutPlusAccumulation) {
@@ -87,11 +120,13 @@ TEST_F(RiserDemo, SolidsMassInEqualsOutPlusAccumulation) {
   const double out_bottom = reader_->ReadDoubleAttribute("/mass_balance", "mass_out_bottom_kg");
   const double inside = reader_->ReadDoubleAttribute("/mass_balance", "mass_in_domain_kg");
   ASSERT_GT(in, 0);
-  // Gs = 50 kg/m2s over the 0.08 m x 0.02225 m inlet for 2.5 s: 0.2225 kg in.
-  EXPECT_NEAR(in, 50.0 * 0.08 * 0.02225 * 2.5, 0.01 * in);
+  // 1e6 real particles/s of m_p = (pi/6) (1e-4 m)^3 1700 kg/m3 = 8.9012e-10 kg for 2.5 s:
+  // 2.2253e-3 kg in.
+  EXPECT_NEAR(in, 1e6 * 8.9012e-10 * 2.5, 0.01 * in);
   EXPECT_NEAR(in, out_top + out_bottom + inside, 0.02 * in);
   // The deposited solids fraction holds the same mass as the parcels inside (the deposition
-  // kernel folds its weight at the walls, inlet and outlet, so it conserves mass).
+  // kernel folds its weight at the walls, inlet and outlet, so it conserves particle numbers; the
+  // writer inverts Eq. 29 cell by cell, and only cells held at the packing bound would differ).
   const double from_eps =
       reader_->ReadDoubleAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg");
   EXPECT_NEAR(from_eps, inside, 0.02 * inside);

@@ -1,8 +1,12 @@
 #include "worker/result_writer.h"
 
+#include <cmath>
+#include <numbers>
+
 #include "analysis/clusters.h"
 #include "analysis/spectrum.h"
 #include "analysis/wavelet.h"
+#include "solver/porosity.h"
 
 namespace riser::worker {
 
@@ -153,15 +157,26 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.SetAttribute("/mass_balance", "mass_out_bottom_kg", c.mass_out_bottom_kg);
   w.SetAttribute("/mass_balance", "mass_in_domain_kg",
                  static_cast<double>(sim.parcels().size()) * sim.push().parcel_mass_kg());
-  if (p.depth_model == solver::DepthModel::kSlab) {
-    // The same mass from the deposited solids fraction field, a check on the deposition: in the
-    // slab reading eps_s is linear in the particles of a cell, so sum_c rho_s eps_s dx dy depth is
-    // the mass the field holds. (The monolayer reading, Eq. 28-29, is not linear: not written.)
+  {
+    // The same mass from the deposited solids fraction field, a check on the deposition. Slab
+    // reading: eps_s is linear in the particles of a cell, so the field holds
+    // sum_c rho_s eps_s dx dy depth. Monolayer reading (Eq. 28-29): each cell's eps_s is inverted
+    // to its disk area fraction a = (eps_s / 0.8574)^(2/3), i.e. a dx dy / (pi d^2 / 4) particles
+    // of mass m_p. A cell held at the packing bound (eps_bound_hits) reports less than it holds.
     const auto& cells = sim.fields().grid;
-    double eps_sum = 0;
-    for (const double eg : sim.fields().eps_g) eps_sum += 1.0 - eg;
-    w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg",
-                   eps_sum * cells.dx() * cells.dy() * p.depth_m * p.rho_s);
+    const double cell_area = cells.dx() * cells.dy();
+    double mass = 0;
+    for (const double eg : sim.fields().eps_g) {
+      const double eps_s = 1.0 - eg;
+      if (p.depth_model == solver::DepthModel::kSlab) {
+        mass += eps_s * cell_area * p.depth_m * p.rho_s;
+      } else if (eps_s > 0) {
+        const double a = std::cbrt(std::pow(eps_s / solver::kMonolayerTo3D, 2.0));
+        mass += a * cell_area / (0.25 * std::numbers::pi * p.d_p * p.d_p) *
+                sim.push().parcel_mass_kg() / p.real_per_parcel;
+      }
+    }
+    w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg", mass);
   }
   const double area = p.width_m * (p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p);
   w.SetAttribute("/mass_balance", "gs_out_kg_m2_s",

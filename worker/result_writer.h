@@ -16,7 +16,7 @@
 
 namespace riser::worker {
 
-inline constexpr const char* kSolverVersion = "riser 0.1.0";
+inline constexpr const char* kSolverVersion = "riser 0.2.0";
 
 struct RunIdentity {
   std::string case_textproto;  // canonical text of the case as run (overrides applied)
