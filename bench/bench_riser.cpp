@@ -39,7 +39,8 @@ std::unique_ptr<RiserSimulation> LoadedDemo(const riser::solver::CaseParams& p) 
   return sim;
 }
 
-// range(0): parcel scale (1 = the demo's 1e4 real particles per parcel), range(1): threads.
+// range(0): parcel scale (1 = the demo's 100 real particles per parcel, Table 1's weight; 100 =
+// every real particle a parcel), range(1): threads.
 void BM_RiserCoupledStep(benchmark::State& state) {
 #ifdef _OPENMP
   omp_set_num_threads(static_cast<int>(state.range(1)));
