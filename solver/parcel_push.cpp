@@ -239,7 +239,65 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   last_jy_total_ = ty * cfg_.real_per_parcel;
 }
 
-void ParcelPush::DepositDrag(GasFields& f, double dt) const {
+template <int F, class Value>
+void ParcelPush::DepositChunked(std::size_t n, const double* px, const double* py,
+                                const Value& value, double* const (&fields)[F]) {
+  const Lattice& L = lat_c_;
+  const std::size_t stride = L.stride;
+  const std::size_t chunks = (n + kDepositChunk - 1) / kDepositChunk;
+  chunk_row0_.resize(chunks);
+  chunk_rows_.resize(chunks);
+  chunk_offset_.resize(chunks + 1);
+  const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
+  // 1. The node rows each chunk touches (the y half of the stencil, as StencilAt computes it).
+#pragma omp parallel for schedule(static) if (n > 2 * kDepositChunk)
+  for (std::ptrdiff_t c = 0; c < nc; ++c) {
+    const std::size_t k0 = static_cast<std::size_t>(c) * kDepositChunk;
+    const std::size_t k1 = std::min(n, k0 + kDepositChunk);
+    int lo = L.y.n, hi = -1;
+    for (std::size_t k = k0; k < k1; ++k) {
+      const AxisWeights ay = WeightsOnAxis(py[k], L.y);
+      lo = std::min(lo, std::min(ay.k0, ay.k1));
+      hi = std::max(hi, std::max(ay.k0, ay.k1));
+    }
+    chunk_row0_[c] = lo;
+    chunk_rows_[c] = hi >= lo ? hi - lo + 1 : 0;
+  }
+  chunk_offset_[0] = 0;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    chunk_offset_[c + 1] = chunk_offset_[c] + F * static_cast<std::size_t>(chunk_rows_[c]) * stride;
+  }
+  chunk_bands_.assign(chunk_offset_[chunks], 0.0);
+  // 2. Each chunk into its own band, in parcel order.
+#pragma omp parallel for schedule(static) if (n > 2 * kDepositChunk)
+  for (std::ptrdiff_t c = 0; c < nc; ++c) {
+    const std::size_t k0 = static_cast<std::size_t>(c) * kDepositChunk;
+    const std::size_t k1 = std::min(n, k0 + kDepositChunk);
+    const std::size_t band = static_cast<std::size_t>(chunk_rows_[c]) * stride;
+    const std::size_t shift = static_cast<std::size_t>(chunk_row0_[c]) * stride;
+    double* out = chunk_bands_.data() + chunk_offset_[c];
+    double v[F];
+    for (std::size_t k = k0; k < k1; ++k) {
+      Stencil s = StencilAt(px[k], py[k], L);
+      for (std::size_t& i : s.idx) i -= shift;
+      value(k, v);
+      for (int q = 0; q < F; ++q) Scatter(s, v[q], out + q * band);
+    }
+  }
+  // 3. The bands into the fields, chunk after chunk.
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::size_t band = static_cast<std::size_t>(chunk_rows_[c]) * stride;
+    const std::size_t shift = static_cast<std::size_t>(chunk_row0_[c]) * stride;
+    const double* in = chunk_bands_.data() + chunk_offset_[c];
+    for (int q = 0; q < F; ++q) {
+      double* dst = fields[q] + shift;
+      const double* src = in + q * band;
+      for (std::size_t i = 0; i < band; ++i) dst[i] += src[i];
+    }
+  }
+}
+
+void ParcelPush::DepositDrag(GasFields& f, double dt) {
   std::fill(f.drag_x.begin(), f.drag_x.end(), 0.0);
   std::fill(f.drag_y.begin(), f.drag_y.end(), 0.0);
   std::fill(f.drag_coeff.begin(), f.drag_coeff.end(), 0.0);
@@ -247,17 +305,19 @@ void ParcelPush::DepositDrag(GasFields& f, double dt) const {
   // Step-averaged drag J / dt of each real particle, times the particles in the parcel, per cell
   // volume: Eq. (10).
   const double scale = cfg_.real_per_parcel / (cell_volume_ * dt);
-  double* fx = f.drag_x.data();
-  double* fy = f.drag_y.data();
-  double* fb = f.drag_coeff.data();
   const double k_scale = cfg_.real_per_parcel / cell_volume_;
-  const std::size_t n = x0_.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    const Stencil s = StencilAt(x0_[k], y0_[k], lat_c_);
-    Scatter(s, jx_[k] * scale, fx);
-    Scatter(s, jy_[k] * scale, fy);
-    Scatter(s, k_[k] * k_scale, fb);
-  }
+  const double* jx = jx_.data();
+  const double* jy = jy_.data();
+  const double* kk = k_.data();
+  double* const out[3] = {f.drag_x.data(), f.drag_y.data(), f.drag_coeff.data()};
+  DepositChunked<3>(
+      x0_.size(), x0_.data(), y0_.data(),
+      [&](std::size_t k, double* v) {
+        v[0] = jx[k] * scale;
+        v[1] = jy[k] * scale;
+        v[2] = kk[k] * k_scale;
+      },
+      out);
 }
 
 void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
@@ -301,11 +361,10 @@ void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
 void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
   if (!cfg_.deposit_solids) return;
   std::fill(solids_count_.begin(), solids_count_.end(), 0.0);
-  double* cnt = solids_count_.data();
-  const std::size_t n = P.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    Scatter(StencilAt(P.x[k], P.y[k], lat_c_), cfg_.real_per_parcel, cnt);
-  }
+  const double weight = cfg_.real_per_parcel;
+  double* const out[1] = {solids_count_.data()};
+  DepositChunked<1>(
+      P.size(), P.x.data(), P.y.data(), [weight](std::size_t, double* v) { v[0] = weight; }, out);
   const double area = grid_.dx() * grid_.dy();
   std::uint64_t hits = 0;
   for (std::size_t c = 0; c < solids_count_.size(); ++c) {

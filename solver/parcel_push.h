@@ -110,14 +110,18 @@ class ParcelPush {
             double time_s);
   // Reverse Eq. (27) of the impulses recorded by the last Move: drag_x, drag_y = sum of
   // w J real_per_parcel / (V_cell dt) [N/m^3], and drag_coeff = sum of w K real_per_parcel / V_cell
-  // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. Serial, in parcel
-  // order.
-  void DepositDrag(GasFields& fields, double dt) const;
+  // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. In fixed chunks of
+  // parcels (see DepositChunked).
+  void DepositDrag(GasFields& fields, double dt);
   // Outflow at the top (and through the inlet), then inflow at the bottom (kRiser only).
   void Exchange(Parcels& parcels, double dt, std::uint64_t step);
   // Eq. (28)-(29) or slab solids fraction from the parcels' current positions, bounded below by
-  // 1 - eps_s_max (counted). Serial, in parcel order.
+  // 1 - eps_s_max (counted). In fixed chunks of parcels (see DepositChunked).
   void DepositSolids(const Parcels& parcels, GasFields& fields);
+
+  // Parcels per deposit chunk: a fixed number, never derived from the thread count, so that the
+  // deposited sums are the same bits on any number of threads (DepositChunked).
+  static constexpr std::size_t kDepositChunk = 8192;
 
   // Total drag impulse [N s] on the real particles in the last Move (x, y).
   double last_drag_impulse_x() const { return last_jx_total_; }
@@ -145,6 +149,17 @@ class ParcelPush {
   const std::vector<double>& dpdy_faces() const { return dpdy_; }
 
  private:
+  // Scatters F values per parcel (value(k, out) fills out[0..F)) with the cell-lattice stencil of
+  // (px[k], py[k]) into the F fields, which the caller has zeroed. Parcels go in fixed chunks of
+  // kDepositChunk; each chunk scatters, in parcel order, into a private band of the node rows its
+  // parcels touch (threads take whole chunks), and the bands are then added to the fields one
+  // chunk after the other. Every sum therefore has the same order, hence the same bits, for any
+  // thread count; with one chunk it is the serial parcel-order sum. After the DSMC sort the
+  // parcels are in cell order, so a chunk's band is a few rows and the merge costs little.
+  template <int F, class Value>
+  void DepositChunked(std::size_t n, const double* px, const double* py, const Value& value,
+                      double* const (&fields)[F]);
+
   ParcelPushConfig cfg_;
   Grid grid_;
   Lattice lat_u_, lat_v_, lat_c_, lat_gy_;
@@ -158,6 +173,11 @@ class ParcelPush {
   std::vector<double> x0_, y0_, jx_, jy_;  // per-parcel start position and drag impulse
   std::vector<double> k_;                  // per-parcel drag coefficient K of the step [kg/s]
   std::vector<double> solids_count_;       // scratch: real particles per cell
+  // Scratch of the chunked deposits (DepositChunked): per chunk its first node row and row count,
+  // and the chunks' row bands of the deposited fields, back to back.
+  std::vector<int> chunk_row0_, chunk_rows_;
+  std::vector<std::size_t> chunk_offset_;
+  std::vector<double> chunk_bands_;
   double last_jx_total_ = 0, last_jy_total_ = 0;
 };
 

@@ -1,7 +1,9 @@
 // Grid mapping (Eq. 27) and deposition (reverse Eq. 27, Eq. 10, Eq. 28-29).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 
@@ -11,6 +13,10 @@
 #include "solver/parcel_push.h"
 #include "solver/parcels.h"
 #include "solver/porosity.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace riser::solver {
 namespace {
@@ -184,6 +190,66 @@ TEST(ParcelDeposition, ConservesTheDepositedTotalsExactly) {
       static_cast<double>(P.size()) * cfg.real_per_parcel * std::numbers::pi / 6.0 * 1e-12;
   EXPECT_EQ(push.counters().eps_bound_hits_last, 0u);
   EXPECT_NEAR(solids_volume / expected, 1.0, 1e-9);  // 1 - eps_g ~ 1e-4: cancellation ~1e-12
+}
+
+TEST(ParcelDeposition, ChunkedDepositsAreTheSameBitsOnOneAndTwoThreadsAndConserveTotals) {
+  // 40 000 parcels = 5 deposit chunks of 8192 (the last partial). Most are in row order, as the
+  // DSMC sort leaves them; every 7th is placed anywhere, so chunk bands overlap and some span the
+  // whole grid. The deposits must give the same bits on 1 and 2 threads (the chunking is fixed,
+  // the bands are merged in chunk order) and still conserve the impulse and the particle volume.
+  const Grid g = RiserGrid();
+  ParcelPushConfig cfg = Config(ParcelBoundary::kRiser);
+  cfg.real_per_parcel = 0.01;  // 400 real particles in all: eps_s stays far below packing
+  const int n = 40000;
+  ASSERT_GT(static_cast<std::size_t>(n), 4 * ParcelPush::kDepositChunk);
+  Parcels P0;
+  std::mt19937_64 gen(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0), uv(-3, 3);
+  std::vector<double> ys(n);
+  for (double& y : ys) y = g.height_m * u01(gen);
+  std::sort(ys.begin(), ys.end());
+  for (int k = 0; k < n; ++k) {
+    const double y = k % 7 == 0 ? g.height_m * u01(gen) : ys[k];
+    P0.push_back(g.width_m * u01(gen), y, uv(gen), uv(gen), 0.0, k);
+  }
+  const double dt = 1e-3;
+  std::vector<double> dx[2], dy[2], dk[2], eg[2];
+  for (int t = 0; t < 2; ++t) {
+#ifdef _OPENMP
+    omp_set_num_threads(t + 1);
+#endif
+    ParcelPush push(cfg, g);
+    GasFields f = LinearFields(g);
+    std::fill(f.p.begin(), f.p.end(), 1e5);
+    Parcels P = P0;
+    push.Move(P, f, dt, 0, 0.0);
+    push.DepositDrag(f, dt);
+    push.DepositSolids(P, f);
+    dx[t] = f.drag_x;
+    dy[t] = f.drag_y;
+    dk[t] = f.drag_coeff;
+    eg[t] = f.eps_g;
+    if (t == 0) {
+      double sx = 0, vol = 0;
+      for (std::size_t c = 0; c < g.cells(); ++c) {
+        sx += f.drag_x[c] * push.cell_volume_m3() * dt;
+        vol += (1.0 - f.eps_g[c]) * g.dx() * g.dy() * cfg.depth_m;
+      }
+      EXPECT_NEAR(sx / push.last_drag_impulse_x(), 1.0, 1e-12);
+      // n 0.01 (pi/6) d^3 = 2.09e-10 m^3; 1 - eps_g ~ 1e-8 per cell: cancellation ~1e-8 relative.
+      EXPECT_NEAR(vol / (n * cfg.real_per_parcel * std::numbers::pi / 6.0 * 1e-12), 1.0, 1e-6);
+    }
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(2);
+#endif
+  const auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+  };
+  EXPECT_TRUE(same(dx[0], dx[1]));
+  EXPECT_TRUE(same(dy[0], dy[1]));
+  EXPECT_TRUE(same(dk[0], dk[1]));
+  EXPECT_TRUE(same(eg[0], eg[1]));
 }
 
 TEST(ParcelDeposition, VoidFractionIsBoundedNearPackingAndCounted) {
