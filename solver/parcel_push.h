@@ -5,9 +5,9 @@
 // reaction (Eq. 10) and the solids fraction (Eq. 28-29 or slab) to the grid in a fixed order.
 //
 // Determinism: the per-parcel update is a pure function of the parcel and the frozen gas fields,
-// run in an OpenMP loop when available; everything that touches shared state (deposition, removal,
-// injection, counters) runs serially in parcel order, so results are bit-identical for any thread
-// count. Inflow positions come from CounterRng(seed, kInflow) keyed by (step, parcel id).
+// run in an OpenMP loop when available; the deposits run in fixed chunks of parcels merged in
+// chunk order (DepositChunked), and removal, injection and counters serially in parcel order, so
+// results are bit-identical for any thread count. Inflow positions come from CounterRng(seed, kInflow) keyed by (step, parcel id).
 #pragma once
 
 #include <cstddef>
