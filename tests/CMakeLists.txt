@@ -26,6 +26,12 @@ add_test(NAME ReportScript.FiguresAndPageFromSyntheticResult
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
 set_tests_properties(ReportScript.FiguresAndPageFromSyntheticResult PROPERTIES TIMEOUT 300
                      ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# The speed-accuracy ladder (tools/speed_accuracy.py, docs/speed_accuracy.md): the error, noise
+# and Pareto arithmetic on synthetic HDF5 files (no server, ~2 s).
+add_test(NAME SpeedAccuracy.ErrorArithmetic
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/speed_accuracy_test.py ErrorArithmetic)
+set_tests_properties(SpeedAccuracy.ErrorArithmetic PROPERTIES TIMEOUT 120 LABELS speed_accuracy
+                     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 riser_add_test(report_command_test
   SOURCES report_command_test.cpp ${PROJECT_SOURCE_DIR}/client/report_command.cpp LIBS)
 target_include_directories(report_command_test PRIVATE ${PROJECT_SOURCE_DIR})
@@ -61,4 +67,13 @@ if(RISER_WITH_SERVICE)
   # The service (issue 7): queue and server tests; end-to-end tests with real processes.
   include(${CMAKE_CURRENT_LIST_DIR}/service.cmake)
   include(${CMAKE_CURRENT_LIST_DIR}/e2e.cmake)
+  # The speed-accuracy ladder through a real local service: 3 rungs of the small e2e case x 2 seeds
+  # on riser-server + 2 riser-workers started by the tool (and stopped by it; the test kills any
+  # leftover by the tool's pid file), then `analyze`. About 30 s on 2 cores in Release.
+  add_test(NAME SpeedAccuracy.TinyLadderThroughLocalService
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/speed_accuracy_test.py
+                   TinyLadderThroughLocalService)
+  set_tests_properties(SpeedAccuracy.TinyLadderThroughLocalService PROPERTIES
+    TIMEOUT 600 LABELS speed_accuracy
+    ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};RISER_CLI_BIN=$<TARGET_FILE:riser>;RISER_SERVER_BIN=$<TARGET_FILE:riser-server>;RISER_WORKER_BIN=$<TARGET_FILE:riser-worker>;RISER_SA_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/speed_accuracy")
 endif()
