@@ -32,6 +32,7 @@
 #include "solver/scene_box.h"
 #include "solver/scene_single_parcel.h"
 #include "tests/dsmc_test_box.h"
+#include "tests/settling_case.h"
 
 namespace {
 
@@ -105,25 +106,10 @@ void DragLinear(std::ofstream& out, bool quick) {
   }
 }
 
+// 1000 m column: the longest runs (12 tau_p of reference, hundreds of steps of 100 tau_p) never
+// reach the bottom.
 sv::CaseParams Settling(double dt, double end_s, sv::DragIntegration scheme) {
-  sv::CaseParams c;
-  c.scene = sv::Scene::kSingleParcel;
-  c.width_m = 0.08;
-  c.height_m = 1000.0;
-  c.nx = 4;
-  c.ny = 10;
-  c.d_p = 1e-4;
-  c.rho_s = 1700;
-  c.rho_g = 1.2;
-  c.mu_g = 1.5e-5;
-  c.gravity = 9.81;
-  c.release_x_m = 0.04;
-  c.release_y_m = 999.0;
-  c.end_time_s = end_s;
-  c.adaptive_dt = false;
-  c.fixed_dt_s = dt;
-  c.models.drag_integration = scheme;
-  return c;
+  return ts::SettlingCase(dt, end_s, scheme, 1000.0);
 }
 
 // (a') The Table 1 particle settling from rest with the Di Felice law (Eq. 13-16) through the

@@ -7,7 +7,8 @@
 // Determinism: the per-parcel update is a pure function of the parcel and the frozen gas fields,
 // run in an OpenMP loop when available; the deposits run in fixed chunks of parcels merged in
 // chunk order (DepositChunked), and removal, injection and counters serially in parcel order, so
-// results are bit-identical for any thread count. Inflow positions come from CounterRng(seed, kInflow) keyed by (step, parcel id).
+// results are bit-identical for any thread count. Inflow positions come from CounterRng(seed,
+// kInflow) keyed by (step, parcel id).
 #pragma once
 
 #include <cstddef>

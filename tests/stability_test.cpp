@@ -30,6 +30,7 @@
 #include "solver/scene_gas_channel.h"
 #include "solver/scene_single_parcel.h"
 #include "tests/dsmc_test_box.h"
+#include "tests/settling_case.h"
 
 namespace riser::solver {
 namespace {
@@ -130,25 +131,9 @@ TEST(DragStability, ExponentialIntegratorIsExactForLinearDragAtHundredRelaxation
   EXPECT_NEAR(std::abs(e.slip.back() / e.slip.front()), 99.0 * 99.0 * 99.0, 1e-3);
 }
 
+// 100 m column: at w_t = 0.42 m/s the longest run here (1200 tau_p = 76 s) falls 32 m.
 CaseParams SettlingCase(double dt_s, double end_s, DragIntegration scheme) {
-  CaseParams c;
-  c.scene = Scene::kSingleParcel;
-  c.width_m = 0.08;
-  c.height_m = 100.0;
-  c.nx = 4;
-  c.ny = 10;
-  c.d_p = 1e-4;
-  c.rho_s = 1700;
-  c.rho_g = 1.2;
-  c.mu_g = 1.5e-5;
-  c.gravity = 9.81;
-  c.release_x_m = 0.04;
-  c.release_y_m = 99.0;
-  c.end_time_s = end_s;
-  c.adaptive_dt = false;
-  c.fixed_dt_s = dt_s;
-  c.models.drag_integration = scheme;
-  return c;
+  return testing::SettlingCase(dt_s, end_s, scheme, 100.0);
 }
 
 TEST(DragStability, NonlinearSettlingExponentialStableAtHundredTauEulerThrownOut) {
