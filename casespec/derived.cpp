@@ -119,12 +119,16 @@ Derived Derive(const sv::CaseParams& p) {
   if (d.collision_eps_s > 0 && d.collision_eps_s < p.eps_s_max) {
     d.g0 = p.models.radial_distribution ? sv::RadialDistributionG0(d.collision_eps_s, p.eps_s_max)
                                         : 1.0;
-    const double n = sv::NumberDensity(d.collision_eps_s, p.d_p);
     d.collision_frequency_hz =
-        n * std::numbers::pi * p.d_p * p.d_p * d.g0 * d.relative_velocity_m_s;
+        CollisionFrequency(d.collision_eps_s, d.g0, p.d_p, d.relative_velocity_m_s);
     d.max_collision_probability = d.collision_frequency_hz * d.dt_s;
   }
   return d;
+}
+
+double CollisionFrequency(double eps_s, double g0, double d_p, double g_m_s) {
+  if (!(eps_s > 0) || !(d_p > 0)) return 0.0;
+  return sv::NumberDensity(eps_s, d_p) * std::numbers::pi * d_p * d_p * g0 * g_m_s;
 }
 
 namespace {

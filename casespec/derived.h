@@ -46,6 +46,11 @@ struct Derived {
 
 Derived Derive(const solver::CaseParams& p);
 
+// Collision frequency per particle, Eq. (2) summed over partners: nu = n pi d^2 g0 |g| with
+// n = 6 eps_s / (pi d^3) and |g| the relative speed scale (w_t in the riser, sqrt(pi theta) in the
+// box). 0 for eps_s <= 0 or d_p <= 0.
+double CollisionFrequency(double eps_s, double g0, double d_p, double g_m_s);
+
 // Human-readable table of the derived quantities, one per line with units.
 std::string FormatDerived(const solver::CaseParams& p, const Derived& d);
 

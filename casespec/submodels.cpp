@@ -24,13 +24,6 @@ double G0Clamped(double eps_s, double eps_s_max) {
   return sv::RadialDistributionG0(std::min(eps_s, clamp), eps_s_max);
 }
 
-// Eq. (2) summed over partners: nu = n pi d^2 g0 |g|, n = 6 eps_s / (pi d^3), with the relative
-// speed scale of Derive (w_t in the riser, sqrt(pi theta) in the box).
-double CollisionFrequency(double eps_s, double g0, double d_p, double g_m_s) {
-  if (!(eps_s > 0) || !(d_p > 0)) return 0.0;
-  return sv::NumberDensity(eps_s, d_p) * std::numbers::pi * d_p * d_p * g0 * g_m_s;
-}
-
 // Saturating share x / (1 + x) of a process with rate ratio x against a competing one.
 double Share(double x) { return x > 0 ? x / (1.0 + x) : 0.0; }
 

@@ -4,7 +4,9 @@
 // about (time-mean eps_s profile in the riser, cooling rate in the box, velocity profile in the gas
 // channel), and models.auto, which switches off every unset sub-model whose estimated effect is
 // below a tolerance (docs/submodels.md). The estimates are order-of-magnitude physics, stated and
-// derived in submodels.cpp; they are not yet calibrated against the measured speed-accuracy table.
+// derived in submodels.cpp; they are checked against, not fitted to, the measured speed-accuracy
+// table (docs/submodels.md: they rank the sub-models as measured and lie above the resolved
+// effects).
 #pragma once
 
 #include <string>

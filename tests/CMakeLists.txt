@@ -32,6 +32,11 @@ add_test(NAME SpeedAccuracy.ErrorArithmetic
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/speed_accuracy_test.py ErrorArithmetic)
 set_tests_properties(SpeedAccuracy.ErrorArithmetic PROPERTIES TIMEOUT 120 LABELS speed_accuracy
                      ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# The validation tool (tools/validation.py, docs/validation.md): its arithmetic, no server.
+add_test(NAME Validation.Arithmetic
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation_test.py Arithmetic)
+set_tests_properties(Validation.Arithmetic PROPERTIES TIMEOUT 120 LABELS validation
+                     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 riser_add_test(report_command_test
   SOURCES report_command_test.cpp ${PROJECT_SOURCE_DIR}/client/report_command.cpp LIBS)
 target_include_directories(report_command_test PRIVATE ${PROJECT_SOURCE_DIR})
@@ -76,4 +81,13 @@ if(RISER_WITH_SERVICE)
   set_tests_properties(SpeedAccuracy.TinyLadderThroughLocalService PROPERTIES
     TIMEOUT 600 LABELS speed_accuracy
     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};RISER_CLI_BIN=$<TARGET_FILE:riser>;RISER_SERVER_BIN=$<TARGET_FILE:riser-server>;RISER_WORKER_BIN=$<TARGET_FILE:riser-worker>;RISER_SA_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/speed_accuracy")
+  # The validation (issue 8) in short: the small e2e riser at Ug 4.9 and 8.0 x 2 seeds through a
+  # local service started by the tool, then the document, its table, figures and convergence rows
+  # into the build tree (the real document comes from the full run, docs/validation.md).
+  add_test(NAME Validation.TinyValidationThroughLocalService
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation_test.py
+                   TinyValidationThroughLocalService)
+  set_tests_properties(Validation.TinyValidationThroughLocalService PROPERTIES
+    TIMEOUT 600 LABELS validation
+    ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};RISER_CLI_BIN=$<TARGET_FILE:riser>;RISER_SERVER_BIN=$<TARGET_FILE:riser-server>;RISER_WORKER_BIN=$<TARGET_FILE:riser-worker>;RISER_VAL_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/validation")
 endif()

@@ -1,0 +1,1085 @@
+#!/usr/bin/python3
+"""Validation of riser against the seed paper (issue 8; the document is docs/validation.md).
+
+  validation.py run [--case CASE] [--ug 4.0,4.9,8.0] [--seeds 3] [--set path=value]...
+                    [--reading literal|as-written] [--local-service DIR [--workers N] [--threads T]]
+                    [--bin-dir BUILD] [--max-wait S] --out OUT
+  validation.py doc OUT [--doc docs/validation.md] [--figures docs/figures/validation]
+
+`run` writes OUT/case.textproto: the case (default cases/riser_table1.textproto) with the probe
+set of the paper's figures appended (nine heights at the centre and in the wall cell, Figs. 15-17;
+eleven lateral positions at mid-height, Fig. 21). It validates the case at every Ug with
+`riser validate`, then submits ONE ensemble through the service: `riser submit --seeds N --sweep
+gas.superficial_velocity_m_s=<ug list>` with the reading's overrides. It waits for it and stores,
+under OUT/: run-N.h5 (every run's result), ensemble-K.h5 (the server's average of sweep point K),
+metrics.json (`riser metrics`), ensemble.json (`riser ensemble`), runs.json and manifest.json (the
+case, the overrides, the commands and the ids). A running server is used through RISER_SERVER and
+RISER_TOKEN_FILE, or --local-service DIR starts riser-server and N workers on 127.0.0.1 the way
+tools/speed_accuracy.py does (its LocalService), and stops them at the end.
+
+`doc` reads only what `run` stored: the figures (like the paper's Figs. 8, 10-13 and 15-21), the
+convergence of the cluster statistics with the observation time (from the stored probe signals,
+analysed with `riser analyze`, the same library the solver uses), and the table against the
+paper and the experiments it quotes. It writes the markdown document and its figures.
+
+The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
+reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
+porosity of Eq. (28)-(29) (MONOLAYER), inlet particle velocity 0.5 m/s, collision sub-cells 1 x 2.
+It is the only reading that shows the paper's core-annulus profile (docs/riser.md).
+`--reading as-written` runs the case file unchanged (riser_table1: the slab reading C).
+
+Only the Python standard library, numpy, h5py and matplotlib (Debian packages) are used.
+"""
+
+import argparse
+import csv
+import datetime
+import io
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import speed_accuracy as sa  # noqa: E402  (LocalService, run_cmd, parse_json, write_json, ...)
+
+ROOT = sa.ROOT
+DEFAULT_CASE = os.path.join(ROOT, "cases", "riser_table1.textproto")
+UG_FIELD = "gas.superficial_velocity_m_s"
+
+# Reading B of Table 1 (the literal one), as in cases/riser_demo.textproto.
+READINGS = {
+    "literal": ["geometry.depth_model=MONOLAYER", "geometry.depth_m=0",
+                "parcels.inflow_counts=REAL_PARTICLES_PER_S", "parcels.inlet_velocity_m_s=0.5",
+                "grid.subcells_x=1", "grid.subcells_y=2"],
+    "as-written": [],
+}
+
+# Probe heights as fractions of the riser height (names: percent of the height; riser_table1 is
+# 1 m high, so centre_y30 sits at 0.3 m).
+HEIGHTS = [0.1 * i for i in range(1, 10)]
+# Lateral positions at mid-height for Fig. 21, as fractions of the width (0.08 m in Table 1: the
+# wall cells at 1 and 79 mm and points between, denser near the walls where the profile changes
+# fastest). 0.5 and the wall cell are the centre_y50 and wall_y50 probes.
+WIDTH_X = [0.003, 0.007, 0.013, 0.021, 0.031, 0.049, 0.059, 0.067, 0.073, 0.077, 0.079]
+
+
+class ValidationError(Exception):
+    pass
+
+
+def log(msg):
+    print(f"[validation] {msg}", file=sys.stderr, flush=True)
+
+
+def probe_set(width, height, nx):
+    """(name, x, y) of the validation probes. The wall probe sits at the centre of the first cell
+    (width / nx / 2), as the solver's default probes do."""
+    out = []
+    for f in HEIGHTS:
+        h = int(round(f * 100))
+        out.append((f"centre_y{h:02d}", round(0.5 * width, 9), round(f * height, 9)))
+        out.append((f"wall_y{h:02d}", round(0.5 * width / nx, 9), round(f * height, 9)))
+    for x in WIDTH_X:
+        out.append((f"width_x{int(round(x * 1000)):02d}_y50", round(x / 0.08 * width, 9),
+                    round(0.5 * height, 9)))
+    return out
+
+
+def geometry_of(text, overrides):
+    """width_m, height_m and grid.nx of the case with its --set overrides applied."""
+    vals = {}
+    for key, field in (("width", "width_m"), ("height", "height_m"), ("nx", "nx")):
+        m = re.search(r"\b" + field + r":\s*([0-9.eE+-]+)", text)
+        vals[key] = float(m.group(1)) if m else float("nan")
+    for o in overrides:
+        path, _, v = o.partition("=")
+        for key, full in (("width", "geometry.width_m"), ("height", "geometry.height_m"),
+                          ("nx", "grid.nx")):
+            if path.strip() == full:
+                vals[key] = float(v)
+    for key, v in vals.items():
+        if not math.isfinite(v) or v <= 0:
+            raise ValidationError(f"the case has no positive {key} (geometry.width_m, "
+                                  f"geometry.height_m, grid.nx)")
+    return vals["width"], vals["height"], int(vals["nx"])
+
+
+def write_case(src, dst, overrides):
+    text = open(src).read()
+    if re.search(r"^\s*probes\s*\{", text, re.M):
+        raise ValidationError(f"{src}: the case defines probes; the validation adds its own set")
+    width, height, nx = geometry_of(text, overrides)
+    lines = [f'probes {{ name: "{n}" x_m: {x:.9g} y_m: {y:.9g} }}'
+             for n, x, y in probe_set(width, height, nx)]
+    with open(dst, "w") as f:
+        f.write(text.rstrip("\n") + "\n# Probes of the validation (tools/validation.py): Figs. 15-17"
+                " and 21.\n" + "\n".join(lines) + "\n")
+
+
+def parse_list(text, what):
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValidationError(f"{what}: '{text}' is not a comma-separated list of numbers")
+    if not vals or any(not math.isfinite(v) or v <= 0 for v in vals):
+        raise ValidationError(f"{what}: '{text}' must list positive numbers")
+    return vals
+
+
+def cmd_run(a):
+    bins = sa.resolve_bins(a)
+    out = os.path.abspath(a.out)
+    os.makedirs(out, exist_ok=True)
+    if a.seeds < 3 and not a.allow_few_seeds:
+        raise ValidationError(f"--seeds {a.seeds}: the validation needs at least 3 seeds for a "
+                              f"confidence interval (--allow-few-seeds for a smoke test)")
+    ugs = parse_list(a.ug, "--ug")
+    src = os.path.abspath(a.case)
+    if not os.path.isfile(src):
+        raise ValidationError(f"--case {src}: no such file")
+    case = os.path.join(out, "case.textproto")
+    overrides = READINGS[a.reading] + list(a.set or [])
+    write_case(src, case, overrides)
+    for ug in ugs:
+        args = [bins["riser"], "validate", case] + sa.set_args(overrides + [f"{UG_FIELD}={ug:g}"])
+        text = sa.run_cmd(args, f"Ug = {ug:g} m/s: the case with its overrides is not valid")
+        with open(os.path.join(out, f"validate-ug{ug:g}.txt"), "w") as f:
+            f.write(f"$ {sa.fmt_cmd(args)}\n{text}")
+    log(f"case valid at Ug = {', '.join(f'{u:g}' for u in ugs)} m/s; reading {a.reading}: "
+        f"{' '.join(overrides) or '(the case as written)'}")
+    now = lambda: datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")  # noqa
+    manifest = {"tool": "tools/validation.py", "started_utc": now(),
+                "case": os.path.relpath(src, ROOT) if src.startswith(ROOT + os.sep) else src,
+                "case_text": open(case).read(), "reading": a.reading, "overrides": overrides,
+                "ug": ugs, "seeds": a.seeds, "nproc": os.cpu_count(),
+                "service": "local" if a.local_service else "RISER_SERVER",
+                "workers": a.workers if a.local_service else None,
+                "threads": a.threads if a.local_service else None,
+                "command": sa.fmt_cmd([sys.argv[0]] + sys.argv[1:])}
+    sa.write_json(os.path.join(out, "manifest.json"), manifest)
+    service, env, ens, ok = None, None, None, False
+    try:
+        if a.local_service:
+            service = sa.LocalService(a.local_service, bins["riser-server"], bins["riser-worker"],
+                                      a.workers, a.threads)
+            service.start()
+            env = service.env()
+            manifest["server"] = service.address
+        else:
+            if not os.environ.get("RISER_TOKEN") and not os.environ.get("RISER_TOKEN_FILE"):
+                raise ValidationError("no server to use: give --local-service DIR, or set "
+                                      "RISER_SERVER and RISER_TOKEN_FILE (or RISER_TOKEN)")
+            env = dict(os.environ)
+            manifest["server"] = os.environ.get("RISER_SERVER", "127.0.0.1:50051")
+        args = ([bins["riser"], "submit", case, "--seeds", str(a.seeds), "--label", "validation",
+                 "--sweep", f"{UG_FIELD}=" + ",".join(f"{u:g}" for u in ugs)]
+                + sa.set_args(overrides) + ["--json"])
+        resp = sa.parse_json(sa.run_cmd(args, "submitting the validation ensemble", env=env),
+                             "riser submit")
+        ens = resp["ensemble_id"]
+        manifest.update(ensemble_id=ens, run_ids=resp["run_ids"], submit=sa.fmt_cmd(args))
+        sa.write_json(os.path.join(out, "manifest.json"), manifest)
+        log(f"{ens}: {len(resp['run_ids'])} runs queued")
+        t0 = time.time()
+        watch = [bins["riser"], "watch", ens, "--interval-ms", "5000"]
+        if a.max_wait > 0:
+            watch += ["--max-wait", str(a.max_wait)]
+        try:
+            sa.run_cmd(watch, f"waiting for {ens}", env=env,
+                       stdout_path=os.path.join(out, "watch.log"))
+        except sa.LadderError as e:
+            raise ValidationError(f"{e}\n{sa.failed_runs(bins, ens, env)}")
+        if service:
+            service.check_alive("the validation")
+        manifest["wait_s"] = round(time.time() - t0, 1)
+        log(f"{ens} done after {manifest['wait_s']:.0f} s")
+        q = lambda *x: [bins["riser"]] + list(x)  # noqa: E731
+        for k in range(len(ugs)):
+            sa.run_cmd(q("download", ens, "--sweep-point", str(k), "-o",
+                         os.path.join(out, f"ensemble-{k}.h5")),
+                       f"downloading the average of sweep point {k}", env=env)
+        runs = sa.parse_json(sa.run_cmd(q("runs", "--ensemble", ens, "--json"), "listing runs",
+                                        env=env), "riser runs")
+        sa.write_json(os.path.join(out, "runs.json"), runs)
+        for run in runs.get("runs", []):
+            sa.run_cmd(q("download", run["run_id"], "-o", os.path.join(out, f"{run['run_id']}.h5")),
+                       f"downloading {run['run_id']}", env=env)
+        for name, cmd in (("metrics", q("metrics", ens, "--json")),
+                          ("ensemble", q("ensemble", ens, "--json"))):
+            sa.write_json(os.path.join(out, f"{name}.json"),
+                          sa.parse_json(sa.run_cmd(cmd, f"riser {name}", env=env), f"riser {name}"))
+        ok = True
+    except sa.LadderError as e:
+        raise ValidationError(str(e))
+    finally:
+        if service:
+            service.stop()
+        manifest["finished_utc"] = now()
+        manifest["complete"] = ok
+        sa.write_json(os.path.join(out, "manifest.json"), manifest)
+    log(f"stored in {out}; next: {sys.argv[0]} doc {a.out}")
+    return 0
+
+
+
+# ------------------------------------------------------------------------------------ the analysis
+
+# Student t quantiles t(0.975, df), df = 1..30 (as the server's ensemble statistics use).
+T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060,
+        2.056, 2.052, 2.048, 2.045, 2.042]
+CLUSTER_KEYS = ("time_fraction", "frequency_hz", "mean_eps_s_in_cluster", "mean_duration_s",
+                "count")
+# Observation windows for the convergence of the cluster statistics [s after averaging start].
+WINDOWS_FRACTIONS = (0.125, 0.25, 0.5, 0.75, 1.0)
+
+
+def ci(vals):
+    """(n, mean, half-width of the Student-t 95% CI of the mean, sample std) of finite values."""
+    import numpy as np
+    v = np.asarray([x for x in vals if x is not None and math.isfinite(x)], float)
+    n = len(v)
+    if n == 0:
+        return 0, float("nan"), float("nan"), float("nan")
+    m = float(v.mean())
+    if n == 1:
+        return 1, m, float("nan"), float("nan")
+    sd = float(v.std(ddof=1))
+    t = T975[n - 2] if n - 1 <= len(T975) else 1.96
+    return n, m, t * sd / math.sqrt(n), sd
+
+
+def averaged_values(per_run):
+    """CI over runs of the per-run mean of a list of values."""
+    return ci([sum(v) / len(v) if v else float("nan") for v in per_run])
+
+
+def fmt_ci(c, scale=1.0, spec=".3g", unit=""):
+    n, m, h, _ = c
+    if n == 0 or not math.isfinite(m):
+        return "n/a"
+    s = f"{m * scale:{spec}}"
+    if math.isfinite(h):
+        s += f" ± {h * scale:{spec}}"
+    return s + unit
+
+
+def attr_str(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def case_number(text, block, field):
+    """A scalar of the case text by its field name (the names used here are unique in case.proto;
+    `block` only documents where it lives)."""
+    m = re.search(r"\b" + field + r":\s*([0-9.eE+-]+)", text)
+    return float(m.group(1)) if m else float("nan")
+
+
+def load_run(path):
+    import h5py
+    import numpy as np
+    r = {"path": path}
+    with h5py.File(path, "r") as f:
+        r["case"] = attr_str(f.attrs["case_textproto"])
+        r["wall_time_s"] = float(f.attrs["wall_time_s"])
+        r["steps"] = int(f.attrs["steps"])
+        r["rate"] = case_number(r["case"], "time", "sample_rate_hz")
+        r["t"] = f["probes/time"][:]
+        r["probes"], r["clusters"], r["spectra"], r["wavelet"] = {}, {}, {}, {}
+        for name in f["probes"]:
+            if name == "time":
+                continue
+            d = f["probes"][name]["eps_s"]
+            r["probes"][name] = (float(d.attrs["x"]), float(d.attrs["y"]), d[:])
+            r["clusters"][name] = {k: float(v) for k, v in f["clusters"][name].attrs.items()
+                                   if not isinstance(v, bytes)}
+            s = f["spectra"][name]
+            r["spectra"][name] = (s["freq_hz"][:], s["psd"][:], float(s.attrs["dominant_hz"]))
+            w = f["wavelet"][name]
+            lvl = int(w.attrs["cluster_level"])
+            band = w[f"detail_{lvl}"].attrs["band_hz"] if f"detail_{lvl}" in w else [np.nan] * 2
+            r["wavelet"][name] = {"levels": int(w.attrs["levels"]), "level": lvl,
+                                  "band": [float(band[0]), float(band[1])],
+                                  "hz": float(w.attrs["cluster_frequency_hz"])}
+        r["hist"] = {k: (f["histograms"][k]["edges"][:], f["histograms"][k]["counts"][:],
+                         float(f["histograms"][k].attrs["mean"]),
+                         float(f["histograms"][k].attrs["sigma"])) for k in ("vp_x", "vp_y")}
+        r["granular"] = {k: f["granular"][k][:] for k in ("eps_s_bin", "theta", "count")}
+        r["collisions"] = {k: f["collisions"][k][:] for k in
+                           ("eps_s_bin", "frequency", "frequency_g0_1", "ktgf", "count")}
+        r["mean"] = {k: f["mean"][k][:] for k in ("eps_s", "vp_y", "ug_y")}
+        r["x"], r["y"] = f["grid/x"][:], f["grid/y"][:]
+        r["mass"] = {k: float(v) for k, v in f["mass_balance"].attrs.items()}
+    return r
+
+
+def load_results(out):
+    man = json.load(open(os.path.join(out, "manifest.json")))
+    if not man.get("complete"):
+        raise ValidationError(f"{out}: the run is not complete (manifest.json complete = false); "
+                              f"rerun `validation.py run`")
+    runs = json.load(open(os.path.join(out, "runs.json"))).get("runs", [])
+    points = {}
+    for run in runs:
+        if run.get("state") != "SUCCEEDED":
+            raise ValidationError(f"{run['run_id']} is {run.get('state')}: {run.get('error', '')}")
+        k = int(run.get("sweep_point", 0))
+        ug = float(run["sweep"][0]["value"])
+        r = load_run(os.path.join(out, f"{run['run_id']}.h5"))
+        r["run_id"], r["seed_index"] = run["run_id"], int(run.get("seed_index", 0))
+        points.setdefault(k, {"ug": ug, "runs": []})["runs"].append(r)
+    for k, p in points.items():
+        p["runs"].sort(key=lambda r: r["seed_index"])
+        p["ensemble_h5"] = os.path.join(out, f"ensemble-{k}.h5")
+    return man, [points[k] for k in sorted(points)]
+
+
+def groups(run):
+    """Probe names by role: centre and wall columns by height, the width row at y = 0.5."""
+    c = sorted((n for n in run["probes"] if n.startswith("centre_y")), key=lambda n: run["probes"][n][1])
+    w = sorted((n for n in run["probes"] if n.startswith("wall_y")), key=lambda n: run["probes"][n][1])
+    width = [n for n in run["probes"] if n.startswith("width_") or n in ("centre_y50", "wall_y50")]
+    # The right-hand wall cell is width_x79 (x = 79/80 of the width).
+    width.sort(key=lambda n: run["probes"][n][0])
+    return c, w, width
+
+
+def per_probe(point, metric, names, source="clusters"):
+    """{name: ci over seeds} of a per-probe metric."""
+    out = {}
+    for n in names:
+        if source == "clusters":
+            vals = [r["clusters"][n][metric] for r in point["runs"]]
+        elif source == "dominant":
+            vals = [r["spectra"][n][2] for r in point["runs"]]
+        else:
+            vals = [r["wavelet"][n]["hz"] for r in point["runs"]]
+        out[n] = ci(vals)
+    return out
+
+
+def averaged(point, metric, names, source="clusters", skip_empty=False):
+    """CI over seeds of the per-run average of a metric over the probes `names`. With
+    skip_empty, probes without a cluster in that run are left out (the mean eps_s inside
+    clusters is undefined there)."""
+    vals = []
+    for r in point["runs"]:
+        v = []
+        for n in names:
+            if source == "clusters":
+                if skip_empty and r["clusters"][n]["count"] == 0:
+                    continue
+                v.append(r["clusters"][n][metric])
+            elif source == "dominant":
+                v.append(r["spectra"][n][2])
+            else:
+                v.append(r["wavelet"][n]["hz"])
+        vals.append(sum(v) / len(v) if v else float("nan"))
+    return ci(vals)
+
+
+def slope(point, metric, names):
+    """CI over seeds of the least-squares slope of a metric against height [per m]."""
+    import numpy as np
+    vals = []
+    for r in point["runs"]:
+        y = np.array([r["probes"][n][1] for n in names])
+        v = np.array([r["clusters"][n][metric] for n in names])
+        vals.append(float(np.polyfit(y, v, 1)[0]))
+    return ci(vals)
+
+
+def analyze_windows(riser, run, names, tmpdir):
+    """Cluster statistics over growing windows from the averaging start, by `riser analyze` on the
+    stored probe signals: {T: {name: clusters}}; also checks that the full window reproduces the
+    run's stored /clusters."""
+    import numpy as np
+    n_all = len(run["t"])
+    res = {}
+    for frac in WINDOWS_FRACTIONS:
+        n = int(round(frac * n_all))
+        if n < 14 and frac < 1.0:
+            continue  # too short for a cluster statistic (and one wavelet level of db4)
+        path = os.path.join(tmpdir, f"{run['run_id']}-{n}.csv")
+        cols = np.array([run["probes"][p][2][:n] for p in names]).T
+        with open(path, "w") as f:
+            f.write(",".join(names) + "\n")
+            for row in cols:
+                f.write(",".join(repr(float(v)) for v in row) + "\n")
+        levels = max(1, min(7, int(math.floor(math.log2(n / 7.0)))))
+        p = subprocess.run([riser, "analyze", path, "--rate", repr(run["rate"]), "--levels",
+                            str(levels), "--json"], capture_output=True, text=True)
+        if p.returncode != 0:
+            raise ValidationError(f"riser analyze {path}: exit {p.returncode}: {p.stderr.strip()}")
+        d = json.loads(p.stdout)
+        res[d["observation_s"]] = {c["name"]: c["clusters"] for c in d["columns"]}
+        if frac == 1.0:
+            # The paper's FFT of the whole signal (one periodogram, resolution 1 / T) beside the
+            # stored Welch estimate (8 segments, resolution 8 / T).
+            p = subprocess.run([riser, "analyze", path, "--rate", repr(run["rate"]), "--levels",
+                                str(levels), "--segment", str(n), "--json"], capture_output=True,
+                               text=True)
+            if p.returncode != 0:
+                raise ValidationError(f"riser analyze --segment {n} {path}: exit {p.returncode}: "
+                                      f"{p.stderr.strip()}")
+            d1 = json.loads(p.stdout)
+            run["periodogram_dominant"] = {c["name"]: c["spectrum"]["dominant_hz"]
+                                           for c in d1["columns"]}
+            run["periodogram_resolution_hz"] = d1["psd_resolution_hz"]
+        os.remove(path)
+    full = res[max(res)]
+    worst = 0.0
+    for nme in names:
+        for k in ("time_fraction", "frequency_hz"):
+            a, b = full[nme][k], run["clusters"][nme][k]
+            worst = max(worst, abs(a - b) / max(abs(b), 1e-12) if b else abs(a))
+    return res, worst
+
+
+
+# ------------------------------------------------------------------------------------- figures
+
+def fig_profiles(points, figdir):
+    """Figs. 8 and 10: lateral profiles of the time-mean eps_s and axial particle velocity at three
+    heights, ensemble mean with the 95% CI band (the server's ensemble HDF5), at every Ug."""
+    import h5py
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    files = []
+    for field, label, fname in (("eps_s", r"time-mean $\varepsilon_s$", "fig08_eps_profile.png"),
+                                ("vp_y", r"time-mean axial particle velocity [m/s]",
+                                 "fig10_vp_profile.png")):
+        fig, axes = plt.subplots(1, len(points), figsize=(4.2 * len(points), 3.6), squeeze=False)
+        for ax, p in zip(axes[0], points):
+            with h5py.File(p["ensemble_h5"], "r") as f:
+                x, y = f["grid/x"][:] * 1000, f["grid/y"][:]
+                m, lo, hi = f["mean"][field][:], f["ci95_low"][field][:], f["ci95_high"][field][:]
+                n = int(f.attrs["n"])
+            for h in (0.3, 0.5, 0.8):
+                j = int(abs(y - h).argmin())
+                line, = ax.plot(x, m[j], label=f"y = {y[j]:.2f} m")
+                if n > 1:
+                    ax.fill_between(x, lo[j], hi[j], color=line.get_color(), alpha=0.2, lw=0)
+            ax.set_title(f"Ug = {p['ug']:g} m/s (n = {n}, 95% CI)")
+            ax.set_xlabel("x [mm]")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(figdir, fname), dpi=110)
+        plt.close(fig)
+        files.append(fname)
+    return files
+
+
+def errbar(ax, xs, cis, label, scale=1.0, **kw):
+    import numpy as np
+    m = np.array([c[1] for c in cis]) * scale
+    h = np.array([c[2] if math.isfinite(c[2]) else 0 for c in cis]) * scale
+    ax.errorbar(xs, m, yerr=h, capsize=3, marker="o", ms=4, label=label, **kw)
+
+
+def fig_height(points, figdir):
+    """Figs. 15-17: cluster time fraction, frequency and mean eps_s in clusters against height,
+    centre and wall, every Ug (mean over seeds, 95% CI bars)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    spec = (("time_fraction", "cluster time fraction [%]", 100, "fig15_time_fraction.png",
+             (7, 11, 13, 18)),
+            ("frequency_hz", "cluster frequency [Hz]", 1, "fig16_frequency.png", (3, 7, None, None)),
+            ("mean_eps_s_in_cluster", r"mean $\varepsilon_s$ in clusters", 1,
+             "fig17_eps_in_clusters.png", (0.05, 0.1, None, None)))
+    files = []
+    for metric, label, scale, fname, band in spec:
+        fig, axes = plt.subplots(1, len(points), figsize=(4.2 * len(points), 3.6), squeeze=False,
+                                 sharey=True)
+        for ax, p in zip(axes[0], points):
+            c, w, _ = groups(p["runs"][0])
+            for names, lab in ((c, "centre"), (w, "wall cell")):
+                hs = [p["runs"][0]["probes"][n][1] for n in names]
+                vals = []
+                for n in names:
+                    v = [r["clusters"][n][metric] for r in p["runs"]
+                         if metric != "mean_eps_s_in_cluster" or r["clusters"][n]["count"] > 0]
+                    vals.append(ci(v))
+                errbar(ax, hs, vals, lab, scale)
+            ax.axhspan(band[0], band[1], color="0.85", zorder=0, label="seed paper (centre)"
+                       if band[2] else "seed paper")
+            if band[2]:
+                ax.axhspan(band[2], band[3], color="#f3d9c6", zorder=0, label="seed paper (wall)")
+            ax.set_title(f"Ug = {p['ug']:g} m/s")
+            ax.set_xlabel("height [m]")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(figdir, fname), dpi=110)
+        plt.close(fig)
+        files.append(fname)
+    return files
+
+
+def fig_ug(points, figdir):
+    """Fig. 18: cluster frequency against Ug, Soong's criterion and the wavelet estimate."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    ugs = [p["ug"] for p in points]
+    for src, lab in (("clusters", "Soong 2σ, all probes"), ("wavelet", "wavelet band, all probes")):
+        cis = [averaged(p, "frequency_hz", list(p["runs"][0]["probes"]), src) for p in points]
+        errbar(ax, ugs, cis, lab)
+    ax.axhspan(6, 9, color="0.85", zorder=0, label="Sharma et al. (exp.) 6-9 Hz")
+    ax.axhspan(3, 7, color="#f3d9c6", zorder=0, alpha=0.6, label="seed paper 3-7 Hz")
+    ax.set_xlabel("Ug [m/s]")
+    ax.set_ylabel("cluster frequency [Hz]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig18_frequency_ug.png"), dpi=110)
+    plt.close(fig)
+    return ["fig18_frequency_ug.png"]
+
+
+def fig_width(points, figdir):
+    """Fig. 21: cluster frequency across the width at mid-height."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for p in points:
+        _, _, wn = groups(p["runs"][0])
+        xs = [p["runs"][0]["probes"][n][0] * 1000 for n in wn]
+        errbar(ax, xs, [per_probe(p, "frequency_hz", [n])[n] for n in wn], f"Ug = {p['ug']:g}")
+    ax.set_xlabel("x [mm] (y = 0.5 m)")
+    ax.set_ylabel("cluster frequency [Hz]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig21_frequency_width.png"), dpi=110)
+    plt.close(fig)
+    return ["fig21_frequency_width.png"]
+
+
+def fig_spectra_wavelet(point, figdir):
+    """Fig. 19: PSD at three heights (mean over seeds); Fig. 20: wavelet MRA of run 1 at mid-height."""
+    import h5py
+    import numpy as np
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    for n in ("centre_y20", "centre_y50", "wall_y50", "centre_y80"):
+        f = point["runs"][0]["spectra"][n][0]
+        psd = np.mean([r["spectra"][n][1] for r in point["runs"]], axis=0)
+        ax.loglog(f[1:], psd[1:], label=n)
+    ax.axvspan(0.1, 1.0, color="0.85", zorder=0, label="paper: dominant 0.1-1 Hz")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(r"PSD of $\varepsilon_s$ [1/Hz]")
+    ax.set_title(f"Ug = {point['ug']:g} m/s, mean of {len(point['runs'])} seeds")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig19_psd.png"), dpi=110)
+    plt.close(fig)
+    r = point["runs"][0]
+    with h5py.File(r["path"], "r") as f:
+        w = f["wavelet/centre_y50"]
+        L = int(w.attrs["levels"])
+        sets = [(f"detail_{j}", w[f"detail_{j}"][:], w[f"detail_{j}"].attrs["band_hz"])
+                for j in range(1, L + 1)]
+        sets.append((f"approx_{L}", w[f"approx_{L}"][:], w[f"approx_{L}"].attrs["band_hz"]))
+        sig = f["probes/centre_y50/eps_s"][:]
+        t = f["probes/time"][:]
+    fig, axes = plt.subplots(len(sets) + 1, 1, figsize=(7, 1.1 * (len(sets) + 1)), sharex=True)
+    axes[0].plot(t, sig, lw=0.6, color="k")
+    axes[0].set_ylabel("signal", fontsize=7)
+    for ax, (name, d, band) in zip(axes[1:], sets):
+        ax.plot(t[:len(d)], d, lw=0.6)
+        ax.set_ylabel(f"{name}\n{band[0]:.2g}-{band[1]:.3g} Hz", fontsize=6)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(f"db4 MRA of eps_s at centre_y50, Ug = {point['ug']:g} m/s, {r['run_id']}",
+                      fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig20_wavelet.png"), dpi=110)
+    plt.close(fig)
+    return ["fig19_psd.png", "fig20_wavelet.png"]
+
+
+def pooled_hist(point, key):
+    import numpy as np
+    edges = point["runs"][0]["hist"][key][0]
+    counts = np.sum([r["hist"][key][1] for r in point["runs"]], axis=0)
+    return edges, counts
+
+
+def hist_moments(edges, counts):
+    import numpy as np
+    c = 0.5 * (edges[1:] + edges[:-1])
+    w = counts / counts.sum()
+    m = float((w * c).sum())
+    s = float(math.sqrt((w * (c - m) ** 2).sum()))
+    skew = float((w * (c - m) ** 3).sum() / s ** 3)
+    kurt = float((w * (c - m) ** 4).sum() / s ** 4 - 3)
+    return m, s, skew, kurt
+
+
+def fig_hist_theta_coll(point, figdir):
+    """Figs. 11-13 at one Ug: velocity histograms with Gaussians of the same mean and sigma, the
+    granular temperature and the collision frequency binned by eps_s (pooled over seeds)."""
+    import numpy as np
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4))
+    for ax, key, lab in ((axes[0], "vp_x", "lateral"), (axes[1], "vp_y", "axial")):
+        e, c = pooled_hist(point, key)
+        m, s, _, _ = hist_moments(e, c)
+        dens = c / (c.sum() * np.diff(e))
+        ax.stairs(dens, e, label="riser")
+        xs = np.linspace(e[0], e[-1], 400)
+        ax.plot(xs, np.exp(-0.5 * ((xs - m) / s) ** 2) / (s * math.sqrt(2 * math.pi)), "--",
+                label=f"Gaussian m = {m:.3g}, σ = {s:.3g}")
+        ax.set_xlabel(f"{lab} particle velocity [m/s]")
+        ax.set_ylabel("probability density [s/m]")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Ug = {point['ug']:g} m/s, {len(point['runs'])} seeds pooled", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig11_histograms.png"), dpi=110)
+    plt.close(fig)
+    g = granular_pooled(point)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    ax.semilogx(g[0], g[1], "o-", ms=4)
+    ax.set_xlabel(r"$\varepsilon_s$ (bin centre)")
+    ax.set_ylabel(r"granular temperature $\theta$ [m²/s²] (Eq. 32)")
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig12_granular.png"), dpi=110)
+    plt.close(fig)
+    e, f1, f0, fk = collisions_pooled(point)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    ax.loglog(e, f1, "o-", ms=4, label="DSMC, Eq. 2 with g0")
+    ax.loglog(e, f0, "s-", ms=4, label="DSMC, Eq. 2 with g0 = 1")
+    ax.loglog(e, fk, "--", label="kinetic theory, Eq. 33")
+    ax.set_xlabel(r"$\varepsilon_s$ (bin centre)")
+    ax.set_ylabel("collision frequency per particle [1/s]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "fig13_collisions.png"), dpi=110)
+    plt.close(fig)
+    return ["fig11_histograms.png", "fig12_granular.png", "fig13_collisions.png"]
+
+
+def granular_pooled(point, min_share=0.002):
+    """(eps bin centres, theta, count) pooled over seeds, count-weighted; bins holding less than
+    min_share of all samples are dropped (their theta is noise)."""
+    import numpy as np
+    e = point["runs"][0]["granular"]["eps_s_bin"]
+    cnt = np.sum([r["granular"]["count"] for r in point["runs"]], axis=0)
+    th = np.sum([r["granular"]["theta"] * r["granular"]["count"] for r in point["runs"]], axis=0)
+    keep = cnt >= min_share * max(cnt.sum(), 1)
+    return e[keep], th[keep] / cnt[keep], cnt[keep]
+
+
+def collisions_pooled(point, min_share=0.002):
+    """(eps bin centres, frequency with g0, with g0 = 1, Eq. 33) pooled over seeds as above."""
+    import numpy as np
+    e = point["runs"][0]["collisions"]["eps_s_bin"]
+    cnt = np.sum([r["collisions"]["count"] for r in point["runs"]], axis=0)
+    out = []
+    for k in ("frequency", "frequency_g0_1", "ktgf"):
+        out.append(np.sum([r["collisions"][k] * r["collisions"]["count"] for r in point["runs"]],
+                          axis=0))
+    keep = cnt >= min_share * max(cnt.sum(), 1)
+    return (e[keep],) + tuple(o[keep] / cnt[keep] for o in out)
+
+
+def fig_convergence(conv, figdir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4))
+    for ax, metric, lab, scale in ((axes[0], "time_fraction", "cluster time fraction [%]", 100),
+                                   (axes[1], "frequency_hz", "cluster frequency [Hz]", 1)):
+        for ug, rows in conv.items():
+            for grp, style in (("centre", "-"), ("wall", "--")):
+                ts = sorted(rows)
+                errbar(ax, ts, [rows[t][grp][metric] for t in ts], f"Ug {ug:g}, {grp}", scale,
+                       ls=style)
+        ax.set_xlabel("observation time [s]")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "convergence.png"), dpi=110)
+    plt.close(fig)
+    return ["convergence.png"]
+
+
+
+# ------------------------------------------------------------------------------------ the document
+
+def region_ratio(run, field):
+    """Time mean of `field` over the two wall columns on each side against the central eight
+    columns, rows above a third of the height (the developed part; as riser_demo_test)."""
+    import numpy as np
+    m, y = run["mean"][field], run["y"]
+    rows = y > y[-1] / 3
+    nx = m.shape[1]
+    wall = np.concatenate([m[rows][:, :2], m[rows][:, nx - 2:]], axis=1).mean()
+    centre = m[rows][:, nx // 2 - 4: nx // 2 + 4].mean()
+    return float(wall / centre) if centre != 0 else float("nan")
+
+
+def verdict(c, lo, hi, scale=1.0):
+    n, m, h, _ = c
+    if n == 0 or not math.isfinite(m):
+        return "n/a"
+    m *= scale
+    h = (h if math.isfinite(h) else 0) * scale
+    if m + h < lo:
+        return "below"
+    if m - h > hi:
+        return "above"
+    return "inside" if lo <= m <= hi else "overlaps"
+
+
+def convergence(points, riser, tmpdir):
+    """{ug: {T: {group: {metric: ci}}}} and the worst mismatch of riser analyze against /clusters."""
+    conv, worst = {}, 0.0
+    for p in points:
+        c, w, _ = groups(p["runs"][0])
+        per_run = []
+        for r in p["runs"]:
+            res, bad = analyze_windows(riser, r, c + w, tmpdir)
+            worst = max(worst, bad)
+            per_run.append(res)
+        conv[p["ug"]] = {}
+        for T in sorted(per_run[0]):
+            row = {}
+            for grp, names in (("centre", c), ("wall", w)):
+                row[grp] = {m: ci([sum(res[T][n][m] for n in names) / len(names)
+                                   for res in per_run])
+                            for m in ("time_fraction", "frequency_hz")}
+            conv[p["ug"]][T] = row
+    return conv, worst
+
+
+def band_mode(point):
+    """The wavelet band carrying the cluster peaks, most often over probes and seeds."""
+    from collections import Counter
+    cnt = Counter()
+    for r in point["runs"]:
+        for n, w in r["wavelet"].items():
+            cnt[(w["level"], round(w["band"][0], 3), round(w["band"][1], 3))] += 1
+    (lvl, lo, hi), k = cnt.most_common(1)[0]
+    return lvl, lo, hi, k, sum(cnt.values())
+
+
+def cmd_doc(a):
+    import numpy as np
+    out = os.path.abspath(a.out)
+    riser = a.riser or os.path.join(os.path.abspath(a.bin_dir), "client", "riser")
+    if not os.access(riser, os.X_OK):
+        raise ValidationError(f"riser: {riser} is not an executable (build it, or give --bin-dir)")
+    doc = os.path.abspath(a.doc)
+    figdir = os.path.abspath(a.figures or os.path.join(os.path.dirname(doc), "figures", "validation"))
+    os.makedirs(figdir, exist_ok=True)
+    man, points = load_results(out)
+    by_ug = {p["ug"]: p for p in points}
+    p49 = by_ug.get(4.9, points[len(points) // 2])
+    p8 = by_ug.get(8.0, points[-1])
+    tmp = os.path.join(out, "tmp-analyze")
+    os.makedirs(tmp, exist_ok=True)
+    conv, worst = convergence(points, riser, tmp)
+    os.rmdir(tmp)
+
+    figs = fig_profiles(points, figdir) + fig_height(points, figdir) + fig_ug(points, figdir)
+    figs += fig_width(points, figdir) + fig_spectra_wavelet(p49, figdir)
+    figs += fig_hist_theta_coll(p49, figdir) + fig_convergence(conv, figdir)
+    rel = os.path.relpath(figdir, os.path.dirname(doc))
+
+    r0 = points[0]["runs"][0]
+    end_s = case_number(r0["case"], "time", "end_s")
+    avg_s = case_number(r0["case"], "time", "averaging_start_s")
+    obs_s = float(r0["t"][-1] - r0["t"][0]) if len(r0["t"]) > 1 else 0.0
+    seeds = min(len(p["runs"]) for p in points)
+    rows = []  # (quantity, paper, experiments, riser, verdict)
+
+    def add(q, paper, exp, value, v=""):
+        rows.append((q, paper, exp, value, v))
+
+    c8, w8, _ = groups(p8["runs"][0])
+    tf_c, tf_w = averaged(p8, "time_fraction", c8), averaged(p8, "time_fraction", w8)
+    add(f"cluster time fraction, centre, heights 0.1-0.9 m (Ug {p8['ug']:g}, Fig. 15)", "7-11%",
+        "Manyele: 0-10% (Ug 5.5-10); Sharma: 15-20% (Ug 4.0-6.6)", fmt_ci(tf_c, 100, ".2f", "%"),
+        verdict(tf_c, 7, 11, 100))
+    add(f"cluster time fraction, wall cell (Ug {p8['ug']:g}, Fig. 15)", "13-18%",
+        "Manyele: 15-20%", fmt_ci(tf_w, 100, ".2f", "%"), verdict(tf_w, 13, 18, 100))
+    for p in points:
+        if p is p8:
+            continue
+        c, w, _ = groups(p["runs"][0])
+        a1, a2 = averaged(p, "time_fraction", c), averaged(p, "time_fraction", w)
+        add(f"cluster time fraction, centre / wall (Ug {p['ug']:g})", "7-11% / 13-18% (at 8.0)",
+            "as above", f"{fmt_ci(a1, 100, '.2f', '%')} / {fmt_ci(a2, 100, '.2f', '%')}",
+            f"{verdict(a1, 7, 11, 100)} / {verdict(a2, 13, 18, 100)}")
+    sc, sw = slope(p8, "time_fraction", c8), slope(p8, "time_fraction", w8)
+    add(f"time fraction against height: slope, centre / wall (Ug {p8['ug']:g}, Fig. 15)",
+        "falls with height at the centre; about constant at the wall", "-",
+        f"{fmt_ci(sc, 100, '.2f')} / {fmt_ci(sw, 100, '.2f')} %/m",
+        ("falls" if sc[1] + (sc[2] if math.isfinite(sc[2]) else 0) < 0 else
+         "does not fall") + " at the centre")
+    fc, fw = averaged(p8, "frequency_hz", c8), averaged(p8, "frequency_hz", w8)
+    add(f"cluster frequency, centre / wall (Ug {p8['ug']:g}, Fig. 16)", "3-7 Hz, wall > centre",
+        "Manyele: 0-10 Hz centre, 5-20 Hz wall; 6-12 Hz in the riser",
+        f"{fmt_ci(fc, 1, '.2f')} / {fmt_ci(fw, 1, '.2f')} Hz",
+        f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre")
+    lowest = lambda p, names: ci([r["clusters"][names[0]]["frequency_hz"] for r in p["runs"]])  # noqa
+    add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
+        f"Fig. 16)", "rises at the bottom", "-",
+        f"{fmt_ci(lowest(p8, c8), 1, '.2f')} against {fmt_ci(fc, 1, '.2f')} Hz", "")
+    allp = lambda p: list(p["runs"][0]["probes"])  # noqa
+    vals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p)), 1, '.2f')}"
+                     for p in points)
+    wv = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p), 'wavelet'), 1, '.2f')}"
+                   for p in points)
+    add("cluster frequency against Ug, all probes, Soong (Fig. 18) [Hz]",
+        "below the experiments, same trend", "Sharma: 6-9 Hz; (Helland, 2D DPM: 7-12 Hz)", vals, "")
+    add("cluster frequency against Ug, all probes, wavelet (Fig. 18) [Hz]",
+        "agrees with the experiments", "Sharma: 6-9 Hz", wv, "")
+    _, _, wn = groups(p49["runs"][0])
+    pw = per_probe(p49, "frequency_hz", wn)
+    W = geometry_of(p49["runs"][0]["case"], [])[0]
+    px = lambda n: p49["runs"][0]["probes"][n][0] / W  # noqa: E731
+    edge = [n for n in wn if px(n) < 0.05 or px(n) > 0.95]
+    mid = [n for n in wn if 0.375 < px(n) < 0.625]
+    fe, fm = averaged(p49, "frequency_hz", edge), averaged(p49, "frequency_hz", mid)
+    add(f"cluster frequency across the width at mid-height, within 5% of the width from a wall / "
+        f"central quarter "
+        f"(Ug {p49['ug']:g}, Fig. 21)", "higher near the walls", "-",
+        f"{fmt_ci(fe, 1, '.2f')} / {fmt_ci(fm, 1, '.2f')} Hz",
+        "wall higher" if fe[1] > fm[1] else "wall not higher")
+    ec = averaged(p8, "mean_eps_s_in_cluster", c8, skip_empty=True)
+    ew = averaged(p8, "mean_eps_s_in_cluster", w8, skip_empty=True)
+    add(f"mean eps_s inside clusters, centre / wall (Ug {p8['ug']:g}, Fig. 17)",
+        "0.05-0.1, wall > centre", "consistent with Manyele",
+        f"{fmt_ci(ec, 1, '.3f')} / {fmt_ci(ew, 1, '.3f')}",
+        f"{verdict(ec, 0.05, 0.1)} / {verdict(ew, 0.05, 0.1)}")
+    c49, w49, _ = groups(p49["runs"][0])
+    dom = averaged(p49, "frequency_hz", allp(p49), "dominant")
+    doms = [r["spectra"][n][2] for r in p49["runs"] for n in allp(p49)]
+    share = np.mean([0.1 <= v <= 1.0 for v in doms])
+    add(f"dominant PSD frequency, Welch (8 segments, as stored), all probes (Ug {p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
+        f"{fmt_ci(dom, 1, '.3g')} Hz; median {np.median(doms):.3g} Hz; {100 * share:.0f}% of "
+        f"probes in 0.1-1.0 Hz",
+        verdict(dom, 0.1, 1.0))
+    pg = [r["periodogram_dominant"][n] for r in p49["runs"] for n in c49 + w49]
+    pgc = averaged_values([[r["periodogram_dominant"][n] for n in c49 + w49] for r in p49["runs"]])
+    share_pg = np.mean([0.1 <= v <= 1.0 for v in pg])
+    add(f"dominant frequency of the whole-signal periodogram (the paper's FFT; resolution "
+        f"{p49['runs'][0]['periodogram_resolution_hz']:.2g} Hz), centre and wall probes (Ug "
+        f"{p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
+        f"{fmt_ci(pgc, 1, '.3g')} Hz; median {np.median(pg):.3g} Hz; {100 * share_pg:.0f}% of "
+        f"probes in 0.1-1.0 Hz", verdict(pgc, 0.1, 1.0))
+    lvl, lo, hi, k, tot = band_mode(p49)
+    add(f"wavelet band carrying the cluster peaks (Ug {p49['ug']:g}, Fig. 20)",
+        "0.52-1.04 Hz (level 7 of 7)", "-",
+        f"level {lvl}: {lo:.3g}-{hi:.3g} Hz at {k} of {tot} probe signals",
+        "same band" if abs(lo - 0.52) < 0.01 and abs(hi - 1.04) < 0.01 else "other band")
+    for p in points:
+        ca = ci([region_ratio(r, "eps_s") for r in p["runs"]])
+        va = ci([region_ratio(r, "vp_y") for r in p["runs"]])
+        add(f"core-annulus: time-mean eps_s, 2 wall columns / central 8, upper 2/3 (Ug "
+            f"{p['ug']:g}, Fig. 8)", "denser near the walls (> 1)", "-", fmt_ci(ca, 1, ".3g"),
+            "annulus" if ca[1] - (ca[2] if math.isfinite(ca[2]) else 0) > 1 else "no annulus")
+        add(f"axial particle velocity, wall / centre, same regions (Ug {p['ug']:g}, Fig. 10)",
+            "lower near the walls (< 1)", "-", fmt_ci(va, 1, ".3g"),
+            "lower at the wall" if va[1] + (va[2] if math.isfinite(va[2]) else 0) < 1 else
+            "not lower")
+    sx = ci([r["hist"]["vp_x"][3] for r in p49["runs"]])
+    sy = ci([r["hist"]["vp_y"][3] for r in p49["runs"]])
+    mx = hist_moments(*pooled_hist(p49, "vp_x"))
+    my = hist_moments(*pooled_hist(p49, "vp_y"))
+    add(f"velocity histograms: sigma lateral / axial (Ug {p49['ug']:g}, Fig. 11)",
+        "Gaussian; axial sigma > lateral", "Gidaspow & Huilin: anisotropic",
+        f"{fmt_ci(sx, 1, '.3g')} / {fmt_ci(sy, 1, '.3g')} m/s; skewness {mx[2]:.2f} / {my[2]:.2f},"
+        f" excess kurtosis {mx[3]:.2f} / {my[3]:.2f}",
+        "axial > lateral" if sy[1] > sx[1] else "axial <= lateral")
+    ge, gt, gc = granular_pooled(p49)
+    j = int(np.argmax(gt)) if len(gt) else 0
+    rises_falls = len(gt) > 2 and 0 < j < len(gt) - 1
+    add(f"granular temperature against eps_s (Ug {p49['ug']:g}, Fig. 12)",
+        "rises, peaks, falls towards packing", "Neri & Gidaspow, Huilin (TFM): same trend",
+        (f"peak {gt[j]:.3g} m²/s² at eps_s {ge[j]:.3g}; {gt[0]:.3g} at {ge[0]:.3g}, {gt[-1]:.3g} "
+         f"at {ge[-1]:.3g}") if len(gt) else "n/a", "rises then falls" if rises_falls else
+        "no interior peak")
+    ce, f1, f0, fk = collisions_pooled(p49)
+    if len(ce):
+        low = ce <= 0.02
+        add(f"collision frequency: with g0 / with g0 = 1 at the densest bin (Ug {p49['ug']:g}, "
+            f"Fig. 13)", "g0 above g0 = 1, the gap grows with eps_s", "-",
+            f"{f1[-1] / f0[-1]:.3g} at eps_s {ce[-1]:.3g} (Eq. 3 g0 there: "
+            f"{g0_eq3(ce[-1]):.3g}); {f1[0] / f0[0]:.3g} at {ce[0]:.3g}",
+            "above" if f1[-1] > f0[-1] else "not above")
+        ratio = f1[low] / fk[low] if low.any() else np.array([np.nan])
+        add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 (Ug {p49['ug']:g}, "
+            f"Fig. 13)", "close at low eps_s", "-",
+            f"DSMC / Eq. 33 = {np.nanmin(ratio):.3g} to {np.nanmax(ratio):.3g}", "")
+
+    # Convergence: change of the seed mean from 3/4 of the observation to all of it.
+    conv_lines = []
+    for ug, rowsT in conv.items():
+        ts = sorted(rowsT)
+        for grp in ("centre", "wall"):
+            for m, scale, unit in (("time_fraction", 100, "%"), ("frequency_hz", 1, " Hz")):
+                seq = ", ".join(f"{t:.2g} s: {rowsT[t][grp][m][1] * scale:.3g}" for t in ts)
+                a3, a4 = rowsT[ts[-2]][grp][m][1], rowsT[ts[-1]][grp][m][1]
+                chg = abs(a4 - a3) / abs(a4) if a4 else float("nan")
+                conv_lines.append(f"| {ug:g} | {grp} | {m} | {seq} | {100 * chg:.1f}% |")
+
+    walls = [r["wall_time_s"] for p in points for r in p["runs"]]
+    steps = [r["steps"] for p in points for r in p["runs"]]
+    mass = max(abs(r["mass"]["mass_in_kg"] - r["mass"]["mass_out_top_kg"]
+                   - r["mass"]["mass_out_bottom_kg"] - r["mass"]["mass_in_domain_kg"])
+               / r["mass"]["mass_in_kg"] for p in points for r in p["runs"])
+    notes_path = os.path.join(ROOT, "tools", "validation_notes.md")
+    notes = open(notes_path).read().strip() if os.path.exists(notes_path) else ""
+    L = []
+    L.append("# Validation against the seed paper\n")
+    L.append("<!-- Generated by tools/validation.py doc from stored results; do not edit by hand. "
+             "The discussion comes from tools/validation_notes.md. -->\n")
+    L.append(f"Generated {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC from "
+             f"`{os.path.relpath(out, ROOT) if out.startswith(ROOT) else out}` "
+             f"(ensemble {man.get('ensemble_id')}, run through the service: "
+             f"{man.get('service')}, {man.get('workers')} worker(s) × {man.get('threads')} "
+             f"thread(s) on a {man.get('nproc')}-core machine).\n")
+    L.append("Rebuild the runs and this document:\n")
+    L.append("```sh\n/usr/bin/python3 tools/validation.py run --local-service /tmp/riser-val-svc "
+             "--out out/validation      # about 35 min on 2 cores\n/usr/bin/python3 "
+             "tools/validation.py doc out/validation\n```\n")
+    L.append("## What was run\n")
+    L.append(f"- Case: `{man.get('case')}` at Ug = {', '.join(f'{u:g}' for u in man['ug'])} m/s "
+             f"(`--sweep {UG_FIELD}`), {seeds} seeds each (run seeds derived from the case's "
+             f"seed, `casespec/run_seed.h`).")
+    L.append(f"- Reading of Table 1: **{man.get('reading')}**; overrides: "
+             f"`{' '.join(man.get('overrides', [])) or '(none)'}`.")
+    L.append(f"- Simulated time {end_s:g} s per run; statistics from {avg_s:g} s on "
+             f"({obs_s:.2f} s of probe signal at {r0['rate']:g} Hz, "
+             f"{len(r0['t'])} samples per probe).")
+    L.append(f"- {len(r0['probes'])} probes: the centre and the wall cell at nine heights "
+             f"(0.1-0.9 m), and {len(groups(r0)[2])} lateral positions at y = 0.5 m.")
+    L.append(f"- Cost: {np.mean(walls):.0f} s of wall time per run on one thread (range "
+             f"{min(walls):.0f}-{max(walls):.0f} s), {np.mean(steps):.0f} steps per run; the "
+             f"largest relative solids mass-balance error is {mass:.2e}.")
+    L.append(f"- Each run's stored /clusters equals `riser analyze` on its stored probe signal "
+             f"(largest relative difference {worst:.1e}), so the convergence study below uses the "
+             f"same analysis as the solver.\n")
+    L.append("Values are the mean over seeds with the half-width of the Student-t 95% confidence "
+             "interval of the mean (n = number of seeds). Averages over probes are taken per run "
+             "first. 'inside' means the mean lies in the paper's range; 'overlaps' that the CI "
+             "reaches into it; 'below'/'above' that the whole CI lies outside.\n")
+    L.append("## Table\n")
+    L.append("| quantity | seed paper (simulation) | experiments quoted | riser | reads |")
+    L.append("|---|---|---|---|---|")
+    for q, pp, e, v, vd in rows:
+        L.append(f"| {q} | {pp} | {e} | {v} | {vd} |")
+    L.append("")
+    L.append("## Convergence with observation time\n")
+    L.append("The cluster statistics of the stored probe signals over the first T seconds after "
+             "the averaging start (seed mean of the per-run average over the nine heights). The "
+             "last column is the change from 3/4 of the signal to all of it.\n")
+    L.append(f"![convergence]({rel}/convergence.png)\n")
+    L.append("| Ug | probes | metric | mean at T | change, last quarter |")
+    L.append("|---|---|---|---|---|")
+    L.extend(conv_lines)
+    L.append("")
+    L.append("## Figures\n")
+    captions = {
+        "fig08_eps_profile.png": "Fig. 8: lateral profiles of the time-mean solids fraction",
+        "fig10_vp_profile.png": "Fig. 10: lateral profiles of the time-mean axial particle velocity",
+        "fig15_time_fraction.png": "Fig. 15: cluster time fraction against height",
+        "fig16_frequency.png": "Fig. 16: cluster frequency against height",
+        "fig17_eps_in_clusters.png": "Fig. 17: mean solids fraction inside clusters",
+        "fig18_frequency_ug.png": "Fig. 18: cluster frequency against Ug",
+        "fig21_frequency_width.png": "Fig. 21: cluster frequency across the width",
+        "fig19_psd.png": "Fig. 19: power spectral density of eps_s",
+        "fig20_wavelet.png": "Fig. 20: db4 multi-resolution analysis",
+        "fig11_histograms.png": "Fig. 11: particle velocity histograms",
+        "fig12_granular.png": "Fig. 12: granular temperature against eps_s",
+        "fig13_collisions.png": "Fig. 13: collision frequency against eps_s",
+    }
+    for fname in figs:
+        if fname in captions:
+            L.append(f"**{captions[fname]}**\n\n![{fname}]({rel}/{fname})\n")
+    if notes:
+        L.append(notes + "\n")
+    text = "\n".join(L)
+    tmpdoc = doc + ".partial"
+    with open(tmpdoc, "w") as f:
+        f.write(text)
+    os.replace(tmpdoc, doc)
+    with open(os.path.join(out, "table.json"), "w") as f:
+        json.dump([dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r))
+                   for r in rows], f, indent=1)
+    sa.write_json(os.path.join(out, "summary.json"), {
+        "doc": doc, "figures": [os.path.join(figdir, f) for f in figs], "seeds": seeds,
+        "ug": [p["ug"] for p in points], "analyze_mismatch": worst, "end_s": end_s,
+        "observation_s": obs_s, "rows": len(rows),
+        "convergence": {f"{ug:g}": {f"{t:.6g}": {g: {m: c[1] for m, c in v.items()}
+                                                  for g, v in row.items()}
+                                     for t, row in rowsT.items()}
+                        for ug, rowsT in conv.items()}})
+    log(f"wrote {doc} and {len(figs)} figures in {figdir}")
+    return 0
+
+
+def g0_eq3(eps, eps_max=0.63):
+    """Radial distribution function of Eq. (3), as solver/radial_distribution.h."""
+    return 1.0 / (1.0 - (eps / eps_max) ** (1.0 / 3.0))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run the validation ensemble through the service, store results")
+    r.add_argument("--case", default=DEFAULT_CASE)
+    r.add_argument("--ug", default="4.0,4.9,8.0", help="superficial gas velocities [m/s]")
+    r.add_argument("--seeds", type=int, default=3)
+    r.add_argument("--allow-few-seeds", action="store_true", help=argparse.SUPPRESS)
+    r.add_argument("--reading", choices=sorted(READINGS), default="literal")
+    r.add_argument("--set", action="append", help="extra override path=value (repeatable)")
+    r.add_argument("--local-service", metavar="DIR")
+    r.add_argument("--workers", type=int, default=2)
+    r.add_argument("--threads", type=int, default=1)
+    r.add_argument("--bin-dir", default=os.path.join(ROOT, "build"))
+    r.add_argument("--riser", help=argparse.SUPPRESS)
+    r.add_argument("--server-bin", help=argparse.SUPPRESS)
+    r.add_argument("--worker-bin", help=argparse.SUPPRESS)
+    r.add_argument("--max-wait", type=float, default=0, help="give up after S seconds (0: never)")
+    r.add_argument("--out", required=True)
+    d = sub.add_parser("doc", help="figures, convergence and the table from OUT; writes the doc")
+    d.add_argument("out")
+    d.add_argument("--doc", default=os.path.join(ROOT, "docs", "validation.md"))
+    d.add_argument("--figures", default=None, help="default: docs/figures/validation beside --doc")
+    d.add_argument("--bin-dir", default=os.path.join(ROOT, "build"))
+    d.add_argument("--riser", help=argparse.SUPPRESS)
+    a = p.parse_args(argv)
+    try:
+        return cmd_run(a) if a.cmd == "run" else cmd_doc(a)
+    except (ValidationError, sa.LadderError) as e:
+        print(f"validation.py {a.cmd}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
