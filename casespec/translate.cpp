@@ -82,6 +82,7 @@ sv::ModelSwitches ToModels(const Case& c) {
   } else if (pm.drag_integration() == riser::v1::EXPONENTIAL) {
     m.drag_integration = sv::DragIntegration::kExponential;
   }
+  m.unguarded_stability_study = pm.unguarded_stability_study();
   return m;
 }
 

@@ -73,9 +73,18 @@ class Checker {
 
 }  // namespace
 
-std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated) {
+bool IsStepLimitRule(const std::string& rule_id) {
+  return rule_id == "models.drag_integration.step" || rule_id == "time.fixed_dt_s.cfl" ||
+         rule_id == "time.adaptive.cfl.max";
+}
+
+std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated,
+                                std::vector<Violation>* warnings) {
   std::vector<Violation> out;
   Checker ck(&out, evaluated);
+  // A stability study (docs/stability.md) runs past the step limits on purpose; the solver's
+  // divergence checks stop what goes wrong.
+  const bool study = c.models().unguarded_stability_study();
 
   ck.Require(NameOk(c.name()), "name.format", "name", "\"" + c.name() + "\"",
              "must be 1-64 characters of [A-Za-z0-9_.-]",
@@ -273,8 +282,10 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
                           "the solver needs a time step rule");
   if (t.has_adaptive()) {
     const auto& a = t.adaptive();
-    dt_ok &= ck.Range("time.adaptive.cfl", a.cfl(), 0, true, 1,
-                      "the explicit advection is stable for a Courant number <= 1");
+    const bool cfl_ok = ck.Range("time.adaptive.cfl", a.cfl(), 0, true, 1,
+                                 "the explicit advection is stable for a Courant number <= 1");
+    // Above 1 is a step-limit warning in a stability study; the step rule itself is still sound.
+    dt_ok &= cfl_ok || (study && a.cfl() > 1 && std::isfinite(a.cfl()));
     dt_ok &= ck.Range("time.adaptive.dt_min_s", a.dt_min_s(), 0, true, 1, "a positive step");
     dt_ok &= ck.Range("time.adaptive.dt_max_s", a.dt_max_s(), 0, true, 1, "a positive step");
     if (dt_ok) {
@@ -407,6 +418,17 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated)
              "output.tracked_parcels", Num(c.output().tracked_parcels()), "must be <= 10000",
              "each track is a dataset; 10000 bounds the result file");
 
+  if (study) {
+    std::vector<Violation> errors;
+    for (auto& v : out) {
+      if (!IsStepLimitRule(v.rule_id)) {
+        errors.push_back(std::move(v));
+      } else if (warnings) {
+        warnings->push_back(std::move(v));
+      }
+    }
+    out = std::move(errors);
+  }
   return out;
 }
 

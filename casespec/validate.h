@@ -22,10 +22,16 @@ struct Violation {
   std::string ToString() const;  // "path = value: rule (why)"
 };
 
+// The step-limit rules: the explicit Euler drag step, the fixed step's CFL number and the adaptive
+// CFL target above 1. With models.unguarded_stability_study they are warnings, not errors.
+bool IsStepLimitRule(const std::string& rule_id);
+
 // All violations of the case (empty when valid). When evaluated is given, the ids of every rule
 // the validator checked for this case are added to it (tests use this to prove that every rule has
-// a failing example).
+// a failing example). With models.unguarded_stability_study = true, violations of the step-limit
+// rules are not returned; they go to warnings when it is given (and are dropped otherwise).
 std::vector<Violation> Validate(const riser::v1::Case& c,
-                                std::set<std::string>* evaluated = nullptr);
+                                std::set<std::string>* evaluated = nullptr,
+                                std::vector<Violation>* warnings = nullptr);
 
 }  // namespace riser::casespec

@@ -1,5 +1,6 @@
 #include <cstdio>
 #include <ostream>
+#include <vector>
 
 #include "casespec/case_file.h"
 #include "casespec/derived.h"
@@ -35,20 +36,29 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
     err << case_path << ": " << read.errors.size() << " error(s) reading the case\n";
     return kExitBadInput;
   }
-  const auto violations = casespec::Validate(read.value);
+  std::vector<casespec::Violation> warnings;  // step limits waived by a stability study
+  const auto violations = casespec::Validate(read.value, nullptr, &warnings);
   if (json) {
+    auto list = [&](const std::vector<casespec::Violation>& vs) {
+      for (std::size_t k = 0; k < vs.size(); ++k) {
+        const auto& v = vs[k];
+        out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(v.rule_id) << "\", \"path\": \""
+            << JsonEscape(v.path) << "\", \"value\": \"" << JsonEscape(v.value)
+            << "\", \"message\": \"" << JsonEscape(v.ToString()) << "\"}";
+      }
+    };
     out << "{\"case\": \"" << JsonEscape(case_path)
         << "\", \"valid\": " << (violations.empty() ? "true" : "false") << ", \"errors\": [";
-    for (std::size_t k = 0; k < violations.size(); ++k) {
-      const auto& v = violations[k];
-      out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(v.rule_id) << "\", \"path\": \""
-          << JsonEscape(v.path) << "\", \"value\": \"" << JsonEscape(v.value)
-          << "\", \"message\": \"" << JsonEscape(v.ToString()) << "\"}";
-    }
+    list(violations);
+    out << "], \"warnings\": [";
+    list(warnings);
     out << "]}\n";
     return violations.empty() ? kExitOk : kExitBadInput;
   }
   if (!violations.empty()) {
+    for (const auto& v : warnings) {
+      err << case_path << ": warning: " << v.rule_id << ": " << v.ToString() << "\n";
+    }
     for (const auto& v : violations) err << case_path << ": " << v.ToString() << "\n";
     err << case_path << ": " << violations.size() << " error(s); the case is not valid\n";
     return kExitBadInput;
@@ -57,6 +67,11 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
   const auto& m = params.models;
   out << case_path << ": valid " << riser::v1::Scene_Name(read.value.scene()) << " case '"
       << params.name << "'\n";
+  if (params.models.unguarded_stability_study) {
+    out << "stability study (models.unguarded_stability_study): step guards off, "
+        << warnings.size() << " step-limit warning(s)\n";
+    for (const auto& v : warnings) out << "warning: " << v.rule_id << ": " << v.ToString() << "\n";
+  }
   out << "models: gas " << OnOff(m.gas_solve) << ", LES " << OnOff(m.les) << ", rotation "
       << OnOff(m.rotation) << ", collisions " << CollisionName(m.collisions) << ", g0 "
       << OnOff(m.radial_distribution) << ", two-way coupling " << OnOff(m.two_way_coupling)

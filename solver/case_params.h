@@ -35,6 +35,12 @@ struct ModelSwitches {
   bool two_way_coupling = true;     // S_p-g of Eq. (10) acts on the gas
   WallRestitution wall_restitution = WallRestitution::kImpactAngle;
   DragIntegration drag_integration = DragIntegration::kExponential;
+  // models.unguarded_stability_study: the step guards are lifted for a stability study. The gas
+  // solver then skips its CFL / viscous step check (as GasSolverOptions::enforce_step_limits =
+  // false), the DSMC does not sub-cycle (as DsmcSettings::subcycling = false), and the
+  // single-parcel scene stops a parcel faster than its speed bound (the validator's drag step rule
+  // no longer does). Divergence checks stay on.
+  bool unguarded_stability_study = false;
 };
 
 // One switch that models.auto chose because the case left it unset (casespec::ToSolverParams).

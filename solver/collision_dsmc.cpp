@@ -21,8 +21,11 @@ namespace riser::solver {
 DsmcCollisions::DsmcCollisions(const CaseParams& params, const Grid& grid, DsmcSettings settings)
     : params_(params),
       grid_(grid),
-      settings_(settings),
+      settings_(settings),  // models.unguarded_stability_study: no sub-cycling (below)
       sort_(grid, params.subcells_x, params.subcells_y) {
+  // A stability study of the case (models.unguarded_stability_study) measures the scheme without
+  // its guard: one collision step per cell whatever N_p P (the bound is still reported).
+  if (params.models.unguarded_stability_study) settings_.subcycling = false;
   model_.e = params.e_pp;
   model_.mu_f = params.mu_f;
   model_.beta0 = params.beta0;

@@ -41,7 +41,8 @@ struct DsmcSettings {
   double inertia_factor = 0.1;  // I = inertia_factor m d^2 (solid sphere; Eq. 20 prints 1/4)
   // false: one collision step per cell whatever the guard's bound (the bound is still evaluated
   // and reported in max_guard_probability). Nanbu then clips N_p P_ik at 1 and under-counts once
-  // N_p P > 1 (docs/stability.md); only the stability map and its tests switch it off.
+  // N_p P > 1 (docs/stability.md); only the stability map, its tests and a case with
+  // models.unguarded_stability_study (the constructor then clears it) switch it off.
   bool subcycling = true;
 };
 

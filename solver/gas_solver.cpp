@@ -24,12 +24,19 @@ bool Periodic(const CaseParams& p, bool grid_flag) {
   return grid_flag || p.scene == Scene::kPeriodicBox;
 }
 
+// models.unguarded_stability_study lifts the step check for a stability study; the non-finite
+// and velocity-bound checks after the step stay on.
+GasSolverOptions WithCaseGuards(GasSolverOptions o, const CaseParams& params) {
+  if (params.models.unguarded_stability_study) o.enforce_step_limits = false;
+  return o;
+}
+
 }  // namespace
 
 GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptions options)
     : p_(params),
       f_(fields),
-      opt_(options),
+      opt_(WithCaseGuards(options, params)),
       nx_(fields.grid.nx),
       ny_(fields.grid.ny),
       dx_(fields.grid.dx()),

@@ -46,8 +46,9 @@ struct GasSolverOptions {
   bool implicit_drag = true;
   // Stop a step whose convective CFL number exceeds kCflLimit or whose viscous number exceeds
   // kViscousLimit before computing it. false only for the stability map (bench/stability_map.cpp),
-  // which measures where the scheme itself fails; the non-finite and velocity-bound checks after
-  // the step stay on either way.
+  // which measures where the scheme itself fails, and for a case with
+  // models.unguarded_stability_study (the constructor then clears it); the non-finite and
+  // velocity-bound checks after the step stay on either way.
   bool enforce_step_limits = true;
 };
 

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <sstream>
 
 #include "solver/drag_difelice.h"
+#include "solver/errors.h"
 #include "solver/fields.h"
 #include "solver/parcel_push.h"
 #include "solver/parcels.h"
@@ -42,12 +44,39 @@ std::vector<TrackPoint> RunSingleParcel(const CaseParams& c, double release_omeg
   const double dt = SingleParcelTimeStep(c);
   std::vector<TrackPoint> track;
   const auto steps = static_cast<std::uint64_t>(std::ceil(c.end_time_s / dt - 1e-9));
+  // A stability study (models.unguarded_stability_study) lifts the validator's explicit Euler
+  // step rule, which otherwise is the guard of this scene: a diverging drag step throws the
+  // parcel out of the column at hundreds of m/s before anything is non-finite. The scene then
+  // stops a parcel faster than 100 times the largest speed it can physically have (the terminal
+  // velocity w_t, the release speed, 1 m/s), as the gas solver bounds |u| by 100 max(U_g, 1 m/s).
+  double speed_limit = INFINITY;
+  if (c.models.unguarded_stability_study) {
+    const double wt = TerminalVelocity(c.rho_s, c.rho_g, c.d_p, c.mu_g, c.gravity);
+    speed_limit = 100.0 * std::max({wt, std::hypot(c.release_u, c.release_v), 1.0});
+  }
   track.reserve(steps + 1);
   track.push_back({0.0, p.x[0], p.y[0], p.u[0], p.v[0], p.omega[0]});
   for (std::uint64_t s = 0; s < steps; ++s) {
     const double t = static_cast<double>(s) * dt;
     const double h = std::min(dt, c.end_time_s - t);
-    push.Step(p, f, h, s, t);
+    // ParcelPush::Step in its parts, so that the speed is checked after the move and before the
+    // outflow can remove a parcel that a diverging step threw out of the column.
+    push.Move(p, f, h, s, t);
+    const double speed = std::hypot(p.u[0], p.v[0]);
+    if (!(speed <= speed_limit)) {
+      std::ostringstream os;
+      os.precision(6);
+      os << "the parcel's speed " << speed << " m/s exceeds the bound " << speed_limit
+         << " m/s = 100 max(w_t, release speed, 1 m/s) (drag integration "
+         << (c.models.drag_integration == DragIntegration::kExplicitEuler ? "EXPLICIT_EULER"
+                                                                          : "EXPONENTIAL")
+         << " at dt = " << dt << " s = " << dt / StokesRelaxationTime(c.rho_s, c.d_p, c.mu_g)
+         << " tau_p): the drag step diverged";
+      throw DivergenceError(os.str(), s, t);  // the step that diverged, as the gas solver
+    }
+    push.DepositDrag(f, h);
+    push.Exchange(p, h, s);
+    push.DepositSolids(p, f);
     if (p.size() == 0) break;  // left through the top or the bottom
     track.push_back({t + h, p.x[0], p.y[0], p.u[0], p.v[0], p.omega[0]});
   }

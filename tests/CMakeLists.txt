@@ -81,6 +81,20 @@ if(RISER_WITH_SERVICE)
   set_tests_properties(SpeedAccuracy.TinyLadderThroughLocalService PROPERTIES
     TIMEOUT 600 LABELS speed_accuracy
     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};RISER_CLI_BIN=$<TARGET_FILE:riser>;RISER_SERVER_BIN=$<TARGET_FILE:riser-server>;RISER_WORKER_BIN=$<TARGET_FILE:riser-worker>;RISER_SA_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/speed_accuracy")
+  # Stability from service runs (issue 8, docs/stability.md): the DSMC expectations and failure
+  # parsing of tools/stability_service.py, then its short sweeps (drag step, DSMC, gas step with
+  # models.unguarded_stability_study, and the guarded refusals) through riser-server + 2
+  # riser-workers started by the tool, and `plot` into the build tree.
+  add_test(NAME StabilityService.Arithmetic
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stability_service_test.py Arithmetic)
+  set_tests_properties(StabilityService.Arithmetic PROPERTIES
+    TIMEOUT 60 LABELS stability ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  add_test(NAME StabilityService.ShortSweepThroughLocalService
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stability_service_test.py
+                   ShortSweepThroughLocalService)
+  set_tests_properties(StabilityService.ShortSweepThroughLocalService PROPERTIES
+    TIMEOUT 600 LABELS stability
+    ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};RISER_CLI_BIN=$<TARGET_FILE:riser>;RISER_SERVER_BIN=$<TARGET_FILE:riser-server>;RISER_WORKER_BIN=$<TARGET_FILE:riser-worker>;RISER_STAB_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/stability_service")
   # The validation (issue 8) in short: the small e2e riser at Ug 4.9 and 8.0 x 2 seeds through a
   # local service started by the tool, then the document, its table, figures and convergence rows
   # into the build tree (the real document comes from the full run, docs/validation.md).

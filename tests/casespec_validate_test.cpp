@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "casespec/case_file.h"
+#include "casespec/translate.h"
 #include "casespec/validate.h"
 #include "casespec_test_util.h"
 
@@ -345,6 +346,71 @@ TEST(CaseValidation, EveryRuleTheValidatorChecksHasABadCase) {
     EXPECT_TRUE(covered.count(id)) << "rule " << id << " has no bad case in this test";
   }
   EXPECT_GE(evaluated.size(), 90u);
+}
+
+// models.unguarded_stability_study: the step-limit rules become warnings (same rule id and
+// message), every other rule still refuses, and the switch reaches the solver's parameters.
+TEST(CaseValidation, StabilityStudyTurnsStepLimitRulesIntoWarnings) {
+  struct StepCase {
+    std::string base;
+    std::vector<std::string> overrides;
+    std::string rule_id;
+    std::string message;
+  };
+  // single_parcel: 0.1 s > 2 m / f'(w_t) = 0.0715 s (1.1351 tau_p); gas_channel: a fixed step of
+  // 0.01 s at U_g = 0.05 m/s gives 1.5 x 0.05 x 0.01 / 6.25e-4 = 1.2 > 1; adaptive cfl 2 > 1.
+  const std::vector<StepCase> cases = {
+      {"single_parcel",
+       {"models.drag_integration=EXPLICIT_EULER", "time.fixed_dt_s=0.1", "time.sample_rate_hz=10"},
+       "models.drag_integration.step",
+       "models.drag_integration = EXPLICIT_EULER: needs the time step 0.1 s (time.fixed_dt_s)"},
+      {"gas_channel",
+       {"time.fixed_dt_s=0.01"},
+       "time.fixed_dt_s.cfl",
+       "time.fixed_dt_s = 0.01: gives a CFL number 1.2"},
+      {"gas_channel", {"time.adaptive.cfl=2"}, "time.adaptive.cfl.max", "must be <= 1"},
+  };
+  for (const auto& sc : cases) {
+    Case c = LoadExample(sc.base);
+    for (const auto& o : sc.overrides) ASSERT_TRUE(ApplyOverride(c, o).empty()) << o;
+    const auto refused = Validate(c);
+    ASSERT_EQ(refused.size(), 1u) << sc.rule_id;
+    EXPECT_EQ(refused[0].rule_id, sc.rule_id);
+    EXPECT_NE(refused[0].ToString().find(sc.message), std::string::npos) << refused[0].ToString();
+    EXPECT_TRUE(IsStepLimitRule(sc.rule_id));
+    EXPECT_FALSE(ToSolverParams(c).models.unguarded_stability_study);
+
+    ASSERT_TRUE(ApplyOverride(c, "models.unguarded_stability_study=true").empty());
+    std::vector<Violation> warnings;
+    const auto errors = Validate(c, nullptr, &warnings);
+    EXPECT_TRUE(errors.empty()) << sc.rule_id << ": " << errors[0].ToString();
+    ASSERT_EQ(warnings.size(), 1u) << sc.rule_id;
+    EXPECT_EQ(warnings[0].rule_id, sc.rule_id);
+    EXPECT_EQ(warnings[0].ToString(), refused[0].ToString());
+    EXPECT_TRUE(Validate(c).empty());  // without a warnings list they are dropped, not errors
+    EXPECT_TRUE(ToSolverParams(c).models.unguarded_stability_study);
+
+    // Any other rule still refuses the study case, and its step warning is still reported.
+    ASSERT_TRUE(ApplyOverride(c, "grid.nx=0").empty());
+    warnings.clear();
+    const auto still = Validate(c, nullptr, &warnings);
+    ASSERT_FALSE(still.empty()) << sc.rule_id;
+    bool nx = false;
+    for (const auto& v : still) {
+      EXPECT_FALSE(IsStepLimitRule(v.rule_id)) << v.ToString();
+      nx |= v.rule_id == "grid.nx.min";
+    }
+    EXPECT_TRUE(nx);
+  }
+  // Explicitly false is the default: the guard refuses.
+  Case c = LoadExample("single_parcel");
+  for (const auto& o : {"models.drag_integration=EXPLICIT_EULER", "time.fixed_dt_s=0.1",
+                        "time.sample_rate_hz=10", "models.unguarded_stability_study=false"}) {
+    ASSERT_TRUE(ApplyOverride(c, o).empty()) << o;
+  }
+  const auto v = Validate(c);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].rule_id, "models.drag_integration.step");
 }
 
 }  // namespace

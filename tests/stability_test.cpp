@@ -386,6 +386,95 @@ TEST(GasStability, UnguardedPredictorBlowsUpBeyondCflOne) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The case switch models.unguarded_stability_study (stability studies through the service,
+// tools/stability_service.py): the same three guards lifted from the case, divergence still
+// detected.
+
+TEST(StabilityStudy, CaseSwitchLiftsTheGasStepCheckAndTheVelocityBoundStillStopsTheRun) {
+  // The channel of FixedStepBeyondCflIsRefusedByTheValidatorAndStoppedByTheSolver (CFL 3 at the
+  // inlet, 11.25 by the validator's estimate) with the switch: the validator only warns, the
+  // solver computes the step, and the blow-up of full upwind at Courant 3 (|1 - 2c| = 5 per step
+  // at the grid scale) reaches the velocity bound 100 U_g within tens of steps.
+  const v1::Case c =
+      LoadCase("gas_channel", {"gas.superficial_velocity_m_s=1", "time.fixed_dt_s=4.6875e-3",
+                               "models.unguarded_stability_study=true"});
+  std::vector<casespec::Violation> warnings;
+  const auto errors = casespec::Validate(c, nullptr, &warnings);
+  EXPECT_TRUE(errors.empty()) << errors[0].ToString();
+  ASSERT_FALSE(Find(warnings, "time.fixed_dt_s.cfl").rule_id.empty());
+  const CaseParams p = casespec::ToSolverParams(c);
+  ASSERT_TRUE(p.models.unguarded_stability_study);
+  GasFields f(GridOfCase(p));
+  GasSolver gas(p, f);  // default options: the case lifts the check
+  std::uint64_t s = 0;
+  std::string why;
+  try {
+    for (; s < 400; ++s) gas.Step(p.fixed_dt_s, s, s * p.fixed_dt_s);
+  } catch (const DivergenceError& e) {
+    why = e.what();
+  }
+  std::printf("study switch, channel at CFL 3: stopped at step %llu: %s\n",
+              static_cast<unsigned long long>(s), why.c_str());
+  EXPECT_GT(s, 0u);  // step 0 was computed, not refused
+  EXPECT_LT(s, 400u);
+  EXPECT_EQ(why.find("CFL number"), std::string::npos) << why;
+  EXPECT_TRUE(why.find("gas velocity") != std::string::npos ||
+              why.find("non-finite") != std::string::npos)
+      << why;
+}
+
+TEST(StabilityStudy, CaseSwitchTurnsDsmcSubcyclingOff) {
+  // The eps_s = 0.4 box of WithoutSubcyclingNanbuUndercountsOnceNpPExceedsOne (nu dt = 3.25) with
+  // default DsmcSettings and the switch in the case: no cell-step is sub-cycled and the count is
+  // Nanbu's single-step clip, erf(sqrt(pi) / (2 a)) ~ 0.30 of kinetic theory (< 0.4).
+  const double dt = FixedDt();
+  const double eps = 0.4;
+  const double ell = testing::MeanFreePath(eps, RadialDistributionG0(eps, 0.63));
+  CaseParams p =
+      testing::BoxCase(eps, 4, 4, 0.5 * ell, 400, 1, CollisionScheme::kModifiedNanbu, true, 1.0);
+  p.models.unguarded_stability_study = true;
+  BoxCooling box(p);
+  double kinetic = 0;
+  for (int s = 0; s < 10; ++s) {
+    const double theta = GranularTemperature(box.parcels());
+    box.Step(dt);
+    kinetic += testing::ExpectedStepCollisions(box.dsmc(), p, theta, dt, false);
+  }
+  const DsmcTotals& t = box.dsmc().totals();
+  EXPECT_EQ(t.subcycled_cell_steps, 0u);
+  EXPECT_GT(t.unguarded_cell_steps, 0u);
+  EXPECT_LT(static_cast<double>(t.parcel_collisions) / kinetic, 0.4);
+}
+
+TEST(StabilityStudy, CaseSwitchStopsADivergingSingleParcelAtItsSpeedBound) {
+  // Explicit Euler at 2.5 tau_p (the validator's limit is 1.1351 tau_p): without the switch the
+  // parcel leaves the column at > 100 m/s (NonlinearSettlingExponentialStableAtHundredTauEuler-
+  // ThrownOut); with it the scene stops the run once the speed exceeds 100 max(w_t, 0, 1 m/s) =
+  // 100 m/s, naming the bound, the scheme and dt / tau_p. The error more than doubles per step
+  // from 3.7 w_t = 1.54 m/s: 100 m/s within 2-9 steps.
+  const double tau_p = StokesRelaxationTime(1700, 1e-4, 1.5e-5);
+  CaseParams c =
+      testing::SettlingCase(2.5 * tau_p, 400 * tau_p, DragIntegration::kExplicitEuler, 100.0);
+  c.models.unguarded_stability_study = true;
+  try {
+    RunSingleParcel(c);
+    FAIL() << "no DivergenceError";
+  } catch (const DivergenceError& e) {
+    const std::string what = e.what();
+    std::printf("study switch, Euler at 2.5 tau_p: %s\n", what.c_str());
+    EXPECT_NE(what.find("exceeds the bound 100 m/s"), std::string::npos) << what;
+    EXPECT_NE(what.find("EXPLICIT_EULER at dt"), std::string::npos) << what;
+    EXPECT_NE(what.find("= 2.5 tau_p"), std::string::npos) << what;
+    EXPECT_GE(e.step(), 2u);
+    EXPECT_LT(e.step(), 10u);
+  }
+  // The exponential step at the same dt settles to w_t: the bound never fires.
+  c.models.drag_integration = DragIntegration::kExponential;
+  const auto track = RunSingleParcel(c);
+  EXPECT_EQ(track.size(), 161u);  // 400 tau_p / 2.5 tau_p = 160 steps and t = 0
+}
+
+// ---------------------------------------------------------------------------------------------
 // The default run.
 
 TEST(RiserStability, DemoRiserAdaptiveStepKeepsCflAndCollisionProbabilityWithinBounds) {

@@ -843,6 +843,13 @@ def cmd_doc(a):
         "Manyele: 0-10 Hz centre, 5-20 Hz wall; 6-12 Hz in the riser",
         f"{fmt_ci(fc, 1, '.2f')} / {fmt_ci(fw, 1, '.2f')} Hz",
         f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre")
+    dc = averaged(p8, "mean_duration_s", c8, skip_empty=True)
+    dw = averaged(p8, "mean_duration_s", w8, skip_empty=True)
+    add(f"mean cluster duration (Eq. 34), centre / wall (Ug {p8['ug']:g}); the probe sample "
+        f"interval is {1000 / p8['runs'][0]['rate']:.2g} ms",
+        "not stated; time fraction / frequency implies 10-60 ms (7-18% at 3-7 Hz)", "-",
+        f"{fmt_ci(dc, 1000, '.3g')} / {fmt_ci(dw, 1000, '.3g')} ms",
+        verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060))
     lowest = lambda p, names: ci([r["clusters"][names[0]]["frequency_hz"] for r in p["runs"]])  # noqa
     add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
         f"Fig. 16)", "rises at the bottom", "-",
@@ -927,8 +934,8 @@ def cmd_doc(a):
         low = ce <= 0.02
         add(f"collision frequency: with g0 / with g0 = 1 at the densest bin (Ug {p49['ug']:g}, "
             f"Fig. 13)", "g0 above g0 = 1, the gap grows with eps_s", "-",
-            f"{f1[-1] / f0[-1]:.3g} at eps_s {ce[-1]:.3g} (Eq. 3 g0 there: "
-            f"{g0_eq3(ce[-1]):.3g}); {f1[0] / f0[0]:.3g} at {ce[0]:.3g}",
+            f"{f1[-1] / f0[-1]:.3g} at eps_s {ce[-1]:.3g}; {f1[0] / f0[0]:.3g} at {ce[0]:.3g} "
+            f"(Eq. 3 there: {g0_eq3(ce[0]):.3g})",
             "above" if f1[-1] > f0[-1] else "not above")
         ratio = f1[low] / fk[low] if low.any() else np.array([np.nan])
         add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 (Ug {p49['ug']:g}, "
@@ -963,7 +970,7 @@ def cmd_doc(a):
              f"{man.get('service')}, {man.get('workers')} worker(s) × {man.get('threads')} "
              f"thread(s) on a {man.get('nproc')}-core machine).\n")
     L.append("Rebuild the runs and this document:\n")
-    L.append("```sh\n/usr/bin/python3 tools/validation.py run --local-service /tmp/riser-val-svc "
+    L.append("```sh\n/usr/bin/python3 tools/validation.py run --local-service out/validation-service "
              "--out out/validation      # about 35 min on 2 cores\n/usr/bin/python3 "
              "tools/validation.py doc out/validation\n```\n")
     L.append("## What was run\n")
@@ -1030,6 +1037,12 @@ def cmd_doc(a):
     with open(os.path.join(out, "table.json"), "w") as f:
         json.dump([dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r))
                    for r in rows], f, indent=1)
+    # Provenance beside the figures (small, so it can be kept with the document): what was run
+    # and the table as data.
+    sa.write_json(os.path.join(figdir, "manifest.json"), man)
+    sa.write_json(os.path.join(figdir, "table.json"),
+                  [dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r))
+                   for r in rows])
     sa.write_json(os.path.join(out, "summary.json"), {
         "doc": doc, "figures": [os.path.join(figdir, f) for f in figs], "seeds": seeds,
         "ug": [p["ug"] for p in points], "analyze_mismatch": worst, "end_s": end_s,
