@@ -181,13 +181,16 @@ SubModelReport AssessSubModels(const sv::CaseParams& p, const Derived& d) {
     // LES. Eq. (11) with Yoshizawa's closure is a Smagorinsky model, nu_t = C_v^1.5 C_eps^-0.5
     // Delta^2 |S| (sgs_yoshizawa.h). With the strain rate of the mean flow |S| ~ U_g / W the
     // ratio r = nu_t / nu says how much of the viscous stress at the filter scale the model
-    // carries; dropping it changes that stress by r / (1 + r). The particles feel the change only
-    // through the gas motion at the scales the model damps (a few Delta), which they follow with
-    // the first-order response 1 / (1 + St_Delta), St_Delta = tau_p U_g / Delta (eddies of size
-    // Delta pass a particle in Delta / U_g). So the effect on the eps_s profile is
-    // r / (1 + r) / (1 + St_Delta); in the gas channel the gas is the result (weight 1). Crude:
-    // |S| from the mean flow underestimates the near-wall shear, and a changed gas viscosity also
-    // shifts the mean profile, which heavy particles do follow (St based on W, not Delta).
+    // carries; dropping it changes that stress by r / (1 + r). That changes the mean gas profile
+    // across the riser (the wall shear layers), and the particles follow a change on the scale W
+    // with the first-order response 1 / (1 + St_W), St_W = tau_p U_g / W. So the effect on the
+    // eps_s profile is r / (1 + r) / (1 + St_W); in the gas channel the gas is the result
+    // (weight 1). Crude: |S| from the mean flow underestimates the near-wall shear.
+    // Measured (docs/speed_accuracy.md, the 4 s ladder of riser_demo, LES off against the case as
+    // written): 0.10 with a noise floor of 0.046. This estimate gives 0.117 there. The first
+    // version weighted with the filter-scale response 1 / (1 + St_Delta), St_Delta = 57, and gave
+    // 0.0072, below the measured effect: the subgrid viscosity acts on the particles through the
+    // mean profile, not through eddies of size Delta.
     SubModelEstimate les;
     les.model = SubModel::kLes;
     les.name = "LES";
@@ -198,7 +201,10 @@ SubModelReport AssessSubModels(const sv::CaseParams& p, const Derived& d) {
     const double nu_t = std::pow(c_v, 1.5) / std::sqrt(sv::kYoshizawaCeps) * delta * delta * strain;
     r.eddy_viscosity_ratio = nu > 0 ? nu_t / nu : 0.0;
     les.number_dilute = les.number_dense = r.eddy_viscosity_ratio;
-    const double weight = channel ? 1.0 : 1.0 / (1.0 + r.filter_stokes_number);
+    const double stokes_w = p.width_m > 0 && d.tau_p_drag_s > 0
+                                ? d.tau_p_drag_s * p.superficial_velocity / p.width_m
+                                : 0.0;
+    const double weight = channel ? 1.0 : 1.0 / (1.0 + stokes_w);
     les.effect = les.effect_dilute = les.effect_dense = Share(r.eddy_viscosity_ratio) * weight;
     r.estimates.push_back(les);
 

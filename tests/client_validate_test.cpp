@@ -32,9 +32,15 @@ TEST(RiserValidate, SubModelSectionGivesNumberEffectAndAutoPick) {
   EXPECT_NE(s.find("collision probability / step, bottom"), std::string::npos);
   EXPECT_NE(s.find("collisions        N_c = nu_c T_ref"), std::string::npos) << s;
   EXPECT_NE(s.find("models.auto at 0.05"), std::string::npos);
-  // LES (effect 0.0072) is dropped; the models line shows the resolved switch.
-  EXPECT_NE(s.find("models: gas on, LES off"), std::string::npos) << s;
-  EXPECT_NE(s.find("models.auto chose: collisions on, g0 on, rotation on, LES off, two-way "
+  // At 0.15 LES (effect 0.117) and rotation (0.098) are dropped; the models line shows the
+  // resolved switches.
+  std::ostringstream out2, err2;
+  EXPECT_EQ(RunValidate(CasePath("riser_table1"), {"models.auto_tolerance=0.15"}, false, out2,
+                        err2),
+            kExitOk);
+  EXPECT_NE(out2.str().find("models: gas on, LES off, rotation off"), std::string::npos)
+      << out2.str();
+  EXPECT_NE(s.find("models.auto chose: collisions on, g0 on, rotation on, LES on, two-way "
                    "coupling on"),
             std::string::npos)
       << s;

@@ -59,8 +59,9 @@ double Rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 //   two-way coupling at the bottom: phi = 0.029415 x 1700 / (0.970585 x 1.2) = 42.93, 0.9772.
 //   LES: Delta^2 = dx dy = 0.002 x 0.0066667 = 1.33333e-5 m2, nu_t = 0.05^1.5 Delta^2 Ug/W =
 //     0.0111803 x 1.33333e-5 x 61.25 = 9.1306e-6 m2/s, nu = 1.25e-5, r = 0.73045;
-//     St_Delta = tau_p Ug / Delta = 0.042652 x 4.9 / 0.0036515 = 57.235;
-//     effect = (0.73045/1.73045) / 58.235 = 0.0072486.
+//     St_Delta = tau_p Ug / Delta = 0.042652 x 4.9 / 0.0036515 = 57.235 (printed);
+//     St_W = tau_p Ug / W = 0.042652 x 4.9 / 0.08 = 2.6124;
+//     effect = (0.73045/1.73045) / 3.6124 = 0.42212 / 3.6124 = 0.11685.
 //   collision probability per step at dt_max = 2e-4 s: 210.65 x 2e-4 = 0.04213 (dilute),
 //     1153.1 x 2e-4 = 0.2306 (bottom).
 TEST(SubModels, Table1RiserNumbersMatchHandDerivation) {
@@ -86,7 +87,7 @@ TEST(SubModels, Table1RiserNumbersMatchHandDerivation) {
   EXPECT_NEAR(Find(r, SubModel::kRadialDistribution).effect, 0.35288, 3e-4);
   EXPECT_NEAR(Find(r, SubModel::kRotation).effect, 0.09801, 2e-5);
   EXPECT_NEAR(Find(r, SubModel::kTwoWayCoupling).effect, 0.9772, 2e-4);
-  EXPECT_NEAR(Find(r, SubModel::kLes).effect, 0.0072486, 3e-5);
+  EXPECT_NEAR(Find(r, SubModel::kLes).effect, 0.11685, 3e-4);
 }
 
 // cases/box_cooling: eps_s = 0.05, theta0 = 0.01 m2/s2, end 0.1 s, dt 1e-4 s, no gas.
@@ -108,7 +109,8 @@ TEST(SubModels, BoxCoolingNumbersMatchHandDerivation) {
 }
 
 // At tolerance 0.05 the Table 1 riser keeps collisions (N_c = 49 at the dense bottom), g0 (0.35),
-// rotation (0.098) and two-way coupling (0.98) and drops LES (0.0072); explicit switches stay.
+// rotation (0.098), LES (0.117) and two-way coupling (0.98); at 0.15 it drops LES and rotation;
+// explicit switches stay.
 TEST(SubModels, AutoKeepsCollisionsAtTheDenseRiserBottomAndKeepsExplicitSwitches) {
   auto c = WithOverrides("riser_table1", {"models.auto_tolerance=0.05"});
   auto p = ToSolverParams(c);
@@ -116,16 +118,23 @@ TEST(SubModels, AutoKeepsCollisionsAtTheDenseRiserBottomAndKeepsExplicitSwitches
   EXPECT_TRUE(p.models.radial_distribution);
   EXPECT_TRUE(p.models.rotation);
   EXPECT_TRUE(p.models.two_way_coupling);
-  EXPECT_FALSE(p.models.les);
+  EXPECT_TRUE(p.models.les);
   EXPECT_DOUBLE_EQ(p.models_auto.tolerance, 0.05);
   ASSERT_EQ(p.models_auto.chosen.size(), 5u);
   EXPECT_EQ(p.models_auto.chosen[3].model, "LES");
-  EXPECT_FALSE(p.models_auto.chosen[3].on);
+  EXPECT_TRUE(p.models_auto.chosen[3].on);
 
-  c.mutable_models()->set_les(true);
+  auto loose = WithOverrides("riser_table1", {"models.auto_tolerance=0.15"});
+  const auto q = ToSolverParams(loose);
+  EXPECT_FALSE(q.models.les);       // 0.117 < 0.15
+  EXPECT_FALSE(q.models.rotation);  // 0.098 < 0.15
+  EXPECT_TRUE(q.models.radial_distribution);  // 0.35
+  EXPECT_EQ(q.models.collisions, sv::CollisionScheme::kModifiedNanbu);
+
+  c.mutable_models()->set_les(false);
   c.mutable_models()->set_rotation(false);
   p = ToSolverParams(c);
-  EXPECT_TRUE(p.models.les);        // explicit, although negligible
+  EXPECT_FALSE(p.models.les);       // explicit, although needed
   EXPECT_FALSE(p.models.rotation);  // explicit, although needed
   EXPECT_EQ(p.models_auto.chosen.size(), 3u);
   EXPECT_TRUE(Validate(c).empty());
