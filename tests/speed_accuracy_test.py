@@ -274,7 +274,15 @@ def kill_listed(pid_file):
     return left
 
 
-class TinyLadderThroughLocalService(unittest.TestCase):
+class ToolThroughServiceCase(unittest.TestCase):
+    """Base of the tests that run a tool (TOOL) which starts its own local service: the built
+    binaries, a scratch folder (the DIR_ENV folder under ctest, else a new temporary one) and
+    tool(), which runs the tool and stops it with SIGTERM (it then stops its service) if it hangs.
+    tests/validation_test.py and tests/stability_service_test.py use it too."""
+
+    TOOL = None
+    DIR_ENV = None
+    PREFIX = "tool_service_"
 
     @classmethod
     def setUpClass(cls):
@@ -285,16 +293,16 @@ class TinyLadderThroughLocalService(unittest.TestCase):
                 if os.environ.get("RISER_CLI_BIN"):
                     raise AssertionError(f"{k} binary {p} is not an executable")
                 raise unittest.SkipTest(f"{k} binary {p} not built")
-        base = os.environ.get("RISER_SA_TEST_DIR")
+        base = os.environ.get(cls.DIR_ENV) if cls.DIR_ENV else None
         if base:
             shutil.rmtree(base, ignore_errors=True)
             os.makedirs(base)
             cls.dir = base
         else:
-            cls.dir = tempfile.mkdtemp(prefix="sa_service_")
+            cls.dir = tempfile.mkdtemp(prefix=cls.PREFIX)
 
     def tool(self, args, timeout):
-        cmd = [PYTHON, TOOL] + args
+        cmd = [PYTHON, self.TOOL] + args
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              start_new_session=True)
         try:
@@ -308,6 +316,13 @@ class TinyLadderThroughLocalService(unittest.TestCase):
                 out, err = p.communicate()
             self.fail(f"{' '.join(cmd)} did not finish in {timeout} s:\n{err}")
         return p.returncode, out, err
+
+
+class TinyLadderThroughLocalService(ToolThroughServiceCase):
+
+    TOOL = TOOL
+    DIR_ENV = "RISER_SA_TEST_DIR"
+    PREFIX = "sa_service_"
 
     def bin_args(self):
         return ["--riser", self.bins["riser"], "--server-bin", self.bins["server"],

@@ -19,11 +19,8 @@ import csv
 import json
 import math
 import os
-import shutil
-import signal
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
@@ -34,7 +31,7 @@ PYTHON = "/usr/bin/python3"
 sys.path.insert(0, os.path.join(SOURCE_DIR, "tools"))
 sys.path.insert(0, HERE)
 import stability_service as ss  # noqa: E402
-from speed_accuracy_test import binaries, kill_listed  # noqa: E402
+from speed_accuracy_test import ToolThroughServiceCase, kill_listed  # noqa: E402
 
 
 def read_csv(path):
@@ -88,39 +85,11 @@ class Arithmetic(unittest.TestCase):
         self.assertEqual(sw["gas"][3][1][1], ss.fmt(2.0 * 0.2 / 128 / 1.5))
 
 
-class ShortSweepThroughLocalService(unittest.TestCase):
+class ShortSweepThroughLocalService(ToolThroughServiceCase):
 
-    @classmethod
-    def setUpClass(cls):
-        cls.bins = binaries()
-        for k, p in cls.bins.items():
-            if not os.access(p, os.X_OK):
-                if os.environ.get("RISER_CLI_BIN"):
-                    raise AssertionError(f"{k} binary {p} is not an executable")
-                raise unittest.SkipTest(f"{k} binary {p} not built")
-        base = os.environ.get("RISER_STAB_TEST_DIR")
-        if base:
-            shutil.rmtree(base, ignore_errors=True)
-            os.makedirs(base)
-            cls.dir = base
-        else:
-            cls.dir = tempfile.mkdtemp(prefix="stab_service_")
-
-    def tool(self, args, timeout):
-        cmd = [PYTHON, TOOL] + args
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             start_new_session=True)
-        try:
-            out, err = p.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGTERM)  # the tool stops its service on SIGTERM
-            try:
-                out, err = p.communicate(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                out, err = p.communicate()
-            self.fail(f"{' '.join(cmd)} did not finish in {timeout} s:\n{err}")
-        return p.returncode, out, err
+    TOOL = TOOL
+    DIR_ENV = "RISER_STAB_TEST_DIR"
+    PREFIX = "stab_service_"
 
     def test_switch_off_refuses_the_unstable_case_naming_the_rule(self):
         # Explicit Euler at 3 tau_p = 0.18889 s > 2 m / f'(w_t) = 0.0714689 s.

@@ -16,8 +16,6 @@ import json
 import math
 import os
 import shutil
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,7 +27,7 @@ TOOL = os.path.join(SOURCE_DIR, "tools", "validation.py")
 PYTHON = "/usr/bin/python3"
 sys.path.insert(0, os.path.join(SOURCE_DIR, "tools"))
 import validation as val  # noqa: E402
-from speed_accuracy_test import binaries, kill_listed  # noqa: E402
+from speed_accuracy_test import ToolThroughServiceCase, kill_listed  # noqa: E402
 
 # The small riser of tests/e2e_test.cpp, 0.6 s so that the probe signals hold ~66 samples.
 SMALL = ["grid.nx=10", "grid.ny=30", "geometry.height_m=0.3", "time.end_s=0.6",
@@ -97,39 +95,11 @@ class Arithmetic(unittest.TestCase):
             shutil.rmtree(d)
 
 
-class TinyValidationThroughLocalService(unittest.TestCase):
+class TinyValidationThroughLocalService(ToolThroughServiceCase):
 
-    @classmethod
-    def setUpClass(cls):
-        cls.bins = binaries()
-        for k, p in cls.bins.items():
-            if not os.access(p, os.X_OK):
-                if os.environ.get("RISER_CLI_BIN"):
-                    raise AssertionError(f"{k} binary {p} is not an executable")
-                raise unittest.SkipTest(f"{k} binary {p} not built")
-        base = os.environ.get("RISER_VAL_TEST_DIR")
-        if base:
-            shutil.rmtree(base, ignore_errors=True)
-            os.makedirs(base)
-            cls.dir = base
-        else:
-            cls.dir = tempfile.mkdtemp(prefix="val_service_")
-
-    def tool(self, args, timeout):
-        cmd = [PYTHON, TOOL] + args
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             start_new_session=True)
-        try:
-            out, err = p.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGTERM)
-            try:
-                out, err = p.communicate(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                out, err = p.communicate()
-            self.fail(f"{' '.join(cmd)} did not finish in {timeout} s:\n{err}")
-        return p.returncode, out, err
+    TOOL = TOOL
+    DIR_ENV = "RISER_VAL_TEST_DIR"
+    PREFIX = "val_service_"
 
     def test_fewer_than_three_seeds_are_refused_before_anything_runs(self):
         svc = os.path.join(self.dir, "few-service")

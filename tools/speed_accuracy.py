@@ -292,6 +292,21 @@ class LocalService:
 
 # ------------------------------------------------------------------------------------- run
 
+def connect(a, bins):
+    """(service, env, address) for the `riser` CLI calls of a tool: with a.local_service a started
+    LocalService (a.workers workers x a.threads threads; the caller stops it), otherwise the
+    running server named by RISER_SERVER with RISER_TOKEN_FILE or RISER_TOKEN (service None)."""
+    if a.local_service:
+        service = LocalService(a.local_service, bins["riser-server"], bins["riser-worker"],
+                               a.workers, a.threads)
+        service.start()
+        return service, service.env(), service.address
+    if not os.environ.get("RISER_TOKEN") and not os.environ.get("RISER_TOKEN_FILE"):
+        raise LadderError("no server to use: give --local-service DIR, or set RISER_SERVER "
+                          "and RISER_TOKEN_FILE (or RISER_TOKEN) for a running riser-server")
+    return None, dict(os.environ), os.environ.get("RISER_SERVER", "127.0.0.1:50051")
+
+
 def end_time_from_case(case_text):
     """time.end_s of a resolved case in protobuf text format (the server's canonical text)."""
     m = re.search(r"time\s*\{[^{}]*?\bend_s:\s*([0-9.eE+-]+)", case_text, re.S)
@@ -350,18 +365,7 @@ def cmd_run(a):
     old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     ok = False
     try:
-        if a.local_service:
-            service = LocalService(a.local_service, bins["riser-server"], bins["riser-worker"],
-                                   a.workers, a.threads)
-            service.start()
-            env = service.env()
-            manifest["server"] = service.address
-        else:
-            if not os.environ.get("RISER_TOKEN") and not os.environ.get("RISER_TOKEN_FILE"):
-                raise LadderError("no server to use: give --local-service DIR, or set RISER_SERVER "
-                                  "and RISER_TOKEN_FILE (or RISER_TOKEN) for a running riser-server")
-            env = dict(os.environ)
-            manifest["server"] = os.environ.get("RISER_SERVER", "127.0.0.1:50051")
+        service, env, manifest["server"] = connect(a, bins)
 
         # 2. Submit every rung up front, so the workers never idle between rungs.
         for r in lad["rungs"]:

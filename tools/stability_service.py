@@ -227,16 +227,7 @@ def cmd_run(a):
 
     old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        if a.local_service:
-            service = sa.LocalService(a.local_service, bins["riser-server"], bins["riser-worker"],
-                                      a.workers, a.threads)
-            service.start()
-            env = service.env()
-        else:
-            if not os.environ.get("RISER_TOKEN") and not os.environ.get("RISER_TOKEN_FILE"):
-                raise StabilityError("no server to use: give --local-service DIR, or set RISER_SERVER "
-                                     "and RISER_TOKEN_FILE (or RISER_TOKEN)")
-            env = dict(os.environ)
+        service, env, _ = sa.connect(a, bins)
 
         # 2. Every sweep as one ensemble, submitted up front.
         for name, (case, sets, path, pts, xname) in sw.items():

@@ -32,9 +32,7 @@ Only the Python standard library, numpy, h5py and matplotlib (Debian packages) a
 """
 
 import argparse
-import csv
 import datetime
-import io
 import json
 import math
 import os
@@ -163,18 +161,7 @@ def cmd_run(a):
     sa.write_json(os.path.join(out, "manifest.json"), manifest)
     service, env, ens, ok = None, None, None, False
     try:
-        if a.local_service:
-            service = sa.LocalService(a.local_service, bins["riser-server"], bins["riser-worker"],
-                                      a.workers, a.threads)
-            service.start()
-            env = service.env()
-            manifest["server"] = service.address
-        else:
-            if not os.environ.get("RISER_TOKEN") and not os.environ.get("RISER_TOKEN_FILE"):
-                raise ValidationError("no server to use: give --local-service DIR, or set "
-                                      "RISER_SERVER and RISER_TOKEN_FILE (or RISER_TOKEN)")
-            env = dict(os.environ)
-            manifest["server"] = os.environ.get("RISER_SERVER", "127.0.0.1:50051")
+        service, env, manifest["server"] = sa.connect(a, bins)
         args = ([bins["riser"], "submit", case, "--seeds", str(a.seeds), "--label", "validation",
                  "--sweep", f"{UG_FIELD}=" + ",".join(f"{u:g}" for u in ugs)]
                 + sa.set_args(overrides) + ["--json"])
@@ -620,7 +607,6 @@ def pooled_hist(point, key):
 
 
 def hist_moments(edges, counts):
-    import numpy as np
     c = 0.5 * (edges[1:] + edges[:-1])
     w = counts / counts.sum()
     m = float((w * c).sum())
@@ -864,7 +850,6 @@ def cmd_doc(a):
     add("cluster frequency against Ug, all probes, wavelet (Fig. 18) [Hz]",
         "agrees with the experiments", "Sharma: 6-9 Hz", wv, "")
     _, _, wn = groups(p49["runs"][0])
-    pw = per_probe(p49, "frequency_hz", wn)
     W = geometry_of(p49["runs"][0]["case"], [])[0]
     px = lambda n: p49["runs"][0]["probes"][n][0] / W  # noqa: E731
     edge = [n for n in wn if px(n) < 0.05 or px(n) > 0.95]
