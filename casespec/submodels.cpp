@@ -201,10 +201,9 @@ SubModelReport AssessSubModels(const sv::CaseParams& p, const Derived& d) {
     const double nu_t = std::pow(c_v, 1.5) / std::sqrt(sv::kYoshizawaCeps) * delta * delta * strain;
     r.eddy_viscosity_ratio = nu > 0 ? nu_t / nu : 0.0;
     les.number_dilute = les.number_dense = r.eddy_viscosity_ratio;
-    const double stokes_w = p.width_m > 0 && d.tau_p_drag_s > 0
-                                ? d.tau_p_drag_s * p.superficial_velocity / p.width_m
-                                : 0.0;
-    const double weight = channel ? 1.0 : 1.0 / (1.0 + stokes_w);
+    // St_W is the riser's Stokes number of the derived quantities (the gas acts only in the
+    // riser and the gas channel).
+    const double weight = channel ? 1.0 : 1.0 / (1.0 + r.stokes_number);
     les.effect = les.effect_dilute = les.effect_dense = Share(r.eddy_viscosity_ratio) * weight;
     r.estimates.push_back(les);
 

@@ -35,9 +35,9 @@ TEST(RiserValidate, SubModelSectionGivesNumberEffectAndAutoPick) {
   // At 0.15 LES (effect 0.117) and rotation (0.098) are dropped; the models line shows the
   // resolved switches.
   std::ostringstream out2, err2;
-  EXPECT_EQ(RunValidate(CasePath("riser_table1"), {"models.auto_tolerance=0.15"}, false, out2,
-                        err2),
-            kExitOk);
+  EXPECT_EQ(
+      RunValidate(CasePath("riser_table1"), {"models.auto_tolerance=0.15"}, false, out2, err2),
+      kExitOk);
   EXPECT_NE(out2.str().find("models: gas on, LES off, rotation off"), std::string::npos)
       << out2.str();
   EXPECT_NE(s.find("models.auto chose: collisions on, g0 on, rotation on, LES on, two-way "

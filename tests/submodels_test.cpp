@@ -126,8 +126,8 @@ TEST(SubModels, AutoKeepsCollisionsAtTheDenseRiserBottomAndKeepsExplicitSwitches
 
   auto loose = WithOverrides("riser_table1", {"models.auto_tolerance=0.15"});
   const auto q = ToSolverParams(loose);
-  EXPECT_FALSE(q.models.les);       // 0.117 < 0.15
-  EXPECT_FALSE(q.models.rotation);  // 0.098 < 0.15
+  EXPECT_FALSE(q.models.les);                 // 0.117 < 0.15
+  EXPECT_FALSE(q.models.rotation);            // 0.098 < 0.15
   EXPECT_TRUE(q.models.radial_distribution);  // 0.35
   EXPECT_EQ(q.models.collisions, sv::CollisionScheme::kModifiedNanbu);
 

@@ -292,6 +292,25 @@ class LocalService:
 
 # ------------------------------------------------------------------------------------- run
 
+def add_service_arguments(parser, what):
+    """The options that resolve_bins() and connect() read, for every tool that runs through the
+    service (speed_accuracy, validation, stability_service); `what` names what --max-wait bounds."""
+    parser.add_argument("--local-service", metavar="DIR",
+                        help="start riser-server and workers here (an empty or new folder; else "
+                             "use RISER_SERVER/RISER_TOKEN_FILE)")
+    parser.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="solver threads per local worker (default 1)")
+    parser.add_argument("--bin-dir", default=os.path.join(ROOT, "build"),
+                        help="build folder holding client/riser, server/riser-server, "
+                             "worker/riser-worker")
+    parser.add_argument("--riser", help="path of the riser CLI (overrides --bin-dir)")
+    parser.add_argument("--server-bin", help="path of riser-server (overrides --bin-dir)")
+    parser.add_argument("--worker-bin", help="path of riser-worker (overrides --bin-dir)")
+    parser.add_argument("--max-wait", type=float, default=0,
+                        help=f"give up on {what} after this many seconds of waiting (0: no limit)")
+
+
 def connect(a, bins):
     """(service, env, address) for the `riser` CLI calls of a tool: with a.local_service a started
     LocalService (a.workers workers x a.threads threads; the caller stops it), otherwise the
@@ -1016,17 +1035,7 @@ def main(argv=None):
                    help="override applied to every rung (before the rung's own), repeatable")
     r.add_argument("--seeds", type=int, default=3, help="seeds per rung (default 3; >= 2 for noise)")
     r.add_argument("--out", required=True, help="folder for the stored results")
-    r.add_argument("--local-service", metavar="DIR",
-                   help="start riser-server and workers here (else use RISER_SERVER/RISER_TOKEN_FILE)")
-    r.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
-    r.add_argument("--threads", type=int, default=1, help="solver threads per local worker (default 1)")
-    r.add_argument("--bin-dir", default=os.path.join(ROOT, "build"),
-                   help="build folder holding client/riser, server/riser-server, worker/riser-worker")
-    r.add_argument("--riser", help="path of the riser CLI (overrides --bin-dir)")
-    r.add_argument("--server-bin", help="path of riser-server (overrides --bin-dir)")
-    r.add_argument("--worker-bin", help="path of riser-worker (overrides --bin-dir)")
-    r.add_argument("--max-wait", type=float, default=0,
-                   help="give up on a rung after this many seconds of waiting (0: no limit)")
+    add_service_arguments(r, "a rung")
     an = sub.add_parser("analyze", help="errors, noise, Pareto front, table and chart from OUT")
     an.add_argument("out")
     an.add_argument("--baseline", default="default",

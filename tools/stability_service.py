@@ -673,16 +673,7 @@ def main(argv=None):
     r = sub.add_parser("run", help="run the sweeps through the service")
     r.add_argument("--out", required=True, help="folder for the stored results")
     r.add_argument("--short", action="store_true", help="two points per sweep (CI, < 1 min)")
-    r.add_argument("--local-service", metavar="DIR",
-                   help="start riser-server and workers here (an empty or new folder)")
-    r.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
-    r.add_argument("--threads", type=int, default=1, help="solver threads per local worker")
-    r.add_argument("--bin-dir", default=os.path.join(ROOT, "build"),
-                   help="build folder with client/riser, server/riser-server, worker/riser-worker")
-    r.add_argument("--riser", help="path of the riser CLI (overrides --bin-dir)")
-    r.add_argument("--server-bin", help="path of riser-server (overrides --bin-dir)")
-    r.add_argument("--worker-bin", help="path of riser-worker (overrides --bin-dir)")
-    r.add_argument("--max-wait", type=float, default=0, help="riser watch --max-wait per ensemble")
+    sa.add_service_arguments(r, "an ensemble")
     p = sub.add_parser("plot", help="CSV files and charts from the stored results")
     p.add_argument("out")
     p.add_argument("figdir")

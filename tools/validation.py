@@ -89,10 +89,8 @@ def probe_set(width, height, nx):
 
 def geometry_of(text, overrides):
     """width_m, height_m and grid.nx of the case with its --set overrides applied."""
-    vals = {}
-    for key, field in (("width", "width_m"), ("height", "height_m"), ("nx", "nx")):
-        m = re.search(r"\b" + field + r":\s*([0-9.eE+-]+)", text)
-        vals[key] = float(m.group(1)) if m else float("nan")
+    vals = {key: case_number(text, field)
+            for key, field in (("width", "width_m"), ("height", "height_m"), ("nx", "nx"))}
     for o in overrides:
         path, _, v = o.partition("=")
         for key, full in (("width", "geometry.width_m"), ("height", "geometry.height_m"),
@@ -259,9 +257,8 @@ def attr_str(v):
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
-def case_number(text, block, field):
-    """A scalar of the case text by its field name (the names used here are unique in case.proto;
-    `block` only documents where it lives)."""
+def case_number(text, field):
+    """A scalar of the case text by its field name (the names used here are unique in case.proto)."""
     m = re.search(r"\b" + field + r":\s*([0-9.eE+-]+)", text)
     return float(m.group(1)) if m else float("nan")
 
@@ -274,7 +271,7 @@ def load_run(path):
         r["case"] = attr_str(f.attrs["case_textproto"])
         r["wall_time_s"] = float(f.attrs["wall_time_s"])
         r["steps"] = int(f.attrs["steps"])
-        r["rate"] = case_number(r["case"], "time", "sample_rate_hz")
+        r["rate"] = case_number(r["case"], "sample_rate_hz")
         r["t"] = f["probes/time"][:]
         r["probes"], r["clusters"], r["spectra"], r["wavelet"] = {}, {}, {}, {}
         for name in f["probes"]:
@@ -335,38 +332,28 @@ def groups(run):
     return c, w, width
 
 
-def per_probe(point, metric, names, source="clusters"):
+def probe_values(run, metric, names, source="clusters", skip_empty=False):
+    """A run's values at the probes `names`: a /clusters metric, the stored dominant PSD
+    frequency (source "dominant") or the wavelet cluster frequency ("wavelet"). With skip_empty,
+    probes without a cluster are left out (the mean eps_s inside clusters is undefined there)."""
+    if source == "dominant":
+        return [run["spectra"][n][2] for n in names]
+    if source == "wavelet":
+        return [run["wavelet"][n]["hz"] for n in names]
+    return [run["clusters"][n][metric] for n in names
+            if not (skip_empty and run["clusters"][n]["count"] == 0)]
+
+
+def per_probe(point, metric, names, source="clusters", skip_empty=False):
     """{name: ci over seeds} of a per-probe metric."""
-    out = {}
-    for n in names:
-        if source == "clusters":
-            vals = [r["clusters"][n][metric] for r in point["runs"]]
-        elif source == "dominant":
-            vals = [r["spectra"][n][2] for r in point["runs"]]
-        else:
-            vals = [r["wavelet"][n]["hz"] for r in point["runs"]]
-        out[n] = ci(vals)
-    return out
+    return {n: ci([v for r in point["runs"]
+                   for v in probe_values(r, metric, [n], source, skip_empty)]) for n in names}
 
 
 def averaged(point, metric, names, source="clusters", skip_empty=False):
-    """CI over seeds of the per-run average of a metric over the probes `names`. With
-    skip_empty, probes without a cluster in that run are left out (the mean eps_s inside
-    clusters is undefined there)."""
-    vals = []
-    for r in point["runs"]:
-        v = []
-        for n in names:
-            if source == "clusters":
-                if skip_empty and r["clusters"][n]["count"] == 0:
-                    continue
-                v.append(r["clusters"][n][metric])
-            elif source == "dominant":
-                v.append(r["spectra"][n][2])
-            else:
-                v.append(r["wavelet"][n]["hz"])
-        vals.append(sum(v) / len(v) if v else float("nan"))
-    return ci(vals)
+    """CI over seeds of the per-run average of a metric over the probes `names`."""
+    return averaged_values([probe_values(r, metric, names, source, skip_empty)
+                            for r in point["runs"]])
 
 
 def slope(point, metric, names):
@@ -398,25 +385,20 @@ def analyze_windows(riser, run, names, tmpdir):
             for row in cols:
                 f.write(",".join(repr(float(v)) for v in row) + "\n")
         levels = max(1, min(7, int(math.floor(math.log2(n / 7.0)))))
-        p = subprocess.run([riser, "analyze", path, "--rate", repr(run["rate"]), "--levels",
-                            str(levels), "--json"], capture_output=True, text=True)
+        args = [riser, "analyze", path, "--rate", repr(run["rate"]), "--levels", str(levels)]
+        if frac == 1.0:
+            # The whole signal as one periodogram (the paper's FFT, resolution 1 / T) beside the
+            # stored Welch estimate (8 segments); the cluster statistics do not depend on it.
+            args += ["--segment", str(n)]
+        p = subprocess.run(args + ["--json"], capture_output=True, text=True)
         if p.returncode != 0:
-            raise ValidationError(f"riser analyze {path}: exit {p.returncode}: {p.stderr.strip()}")
+            raise ValidationError(f"{sa.fmt_cmd(args)}: exit {p.returncode}: {p.stderr.strip()}")
         d = json.loads(p.stdout)
         res[d["observation_s"]] = {c["name"]: c["clusters"] for c in d["columns"]}
         if frac == 1.0:
-            # The paper's FFT of the whole signal (one periodogram, resolution 1 / T) beside the
-            # stored Welch estimate (8 segments, resolution 8 / T).
-            p = subprocess.run([riser, "analyze", path, "--rate", repr(run["rate"]), "--levels",
-                                str(levels), "--segment", str(n), "--json"], capture_output=True,
-                               text=True)
-            if p.returncode != 0:
-                raise ValidationError(f"riser analyze --segment {n} {path}: exit {p.returncode}: "
-                                      f"{p.stderr.strip()}")
-            d1 = json.loads(p.stdout)
             run["periodogram_dominant"] = {c["name"]: c["spectrum"]["dominant_hz"]
-                                           for c in d1["columns"]}
-            run["periodogram_resolution_hz"] = d1["psd_resolution_hz"]
+                                           for c in d["columns"]}
+            run["periodogram_resolution_hz"] = d["psd_resolution_hz"]
         os.remove(path)
     full = res[max(res)]
     worst = 0.0
@@ -430,13 +412,27 @@ def analyze_windows(riser, run, names, tmpdir):
 
 # ------------------------------------------------------------------------------------- figures
 
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def save(fig, figdir, fname):
+    """Writes fig as figdir/fname (110 dpi) and closes it; returns fname."""
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, fname), dpi=110)
+    pyplot().close(fig)
+    return fname
+
+
 def fig_profiles(points, figdir):
     """Figs. 8 and 10: lateral profiles of the time-mean eps_s and axial particle velocity at three
     heights, ensemble mean with the 95% CI band (the server's ensemble HDF5), at every Ug."""
     import h5py
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     files = []
     for field, label, fname in (("eps_s", r"time-mean $\varepsilon_s$", "fig08_eps_profile.png"),
                                 ("vp_y", r"time-mean axial particle velocity [m/s]",
@@ -457,10 +453,7 @@ def fig_profiles(points, figdir):
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(os.path.join(figdir, fname), dpi=110)
-        plt.close(fig)
-        files.append(fname)
+        files.append(save(fig, figdir, fname))
     return files
 
 
@@ -474,9 +467,7 @@ def errbar(ax, xs, cis, label, scale=1.0, **kw):
 def fig_height(points, figdir):
     """Figs. 15-17: cluster time fraction, frequency and mean eps_s in clusters against height,
     centre and wall, every Ug (mean over seeds, 95% CI bars)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     spec = (("time_fraction", "cluster time fraction [%]", 100, "fig15_time_fraction.png",
              (7, 11, 13, 18)),
             ("frequency_hz", "cluster frequency [Hz]", 1, "fig16_frequency.png", (3, 7, None, None)),
@@ -490,12 +481,9 @@ def fig_height(points, figdir):
             c, w, _ = groups(p["runs"][0])
             for names, lab in ((c, "centre"), (w, "wall cell")):
                 hs = [p["runs"][0]["probes"][n][1] for n in names]
-                vals = []
-                for n in names:
-                    v = [r["clusters"][n][metric] for r in p["runs"]
-                         if metric != "mean_eps_s_in_cluster" or r["clusters"][n]["count"] > 0]
-                    vals.append(ci(v))
-                errbar(ax, hs, vals, lab, scale)
+                pp = per_probe(p, metric, names,
+                               skip_empty=metric == "mean_eps_s_in_cluster")
+                errbar(ax, hs, [pp[n] for n in names], lab, scale)
             ax.axhspan(band[0], band[1], color="0.85", zorder=0, label="seed paper (centre)"
                        if band[2] else "seed paper")
             if band[2]:
@@ -505,18 +493,13 @@ def fig_height(points, figdir):
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(os.path.join(figdir, fname), dpi=110)
-        plt.close(fig)
-        files.append(fname)
+        files.append(save(fig, figdir, fname))
     return files
 
 
 def fig_ug(points, figdir):
     """Fig. 18: cluster frequency against Ug, Soong's criterion and the wavelet estimate."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.6))
     ugs = [p["ug"] for p in points]
     for src, lab in (("clusters", "Soong 2σ, all probes"), ("wavelet", "wavelet band, all probes")):
@@ -528,17 +511,12 @@ def fig_ug(points, figdir):
     ax.set_ylabel("cluster frequency [Hz]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig18_frequency_ug.png"), dpi=110)
-    plt.close(fig)
-    return ["fig18_frequency_ug.png"]
+    return [save(fig, figdir, "fig18_frequency_ug.png")]
 
 
 def fig_width(points, figdir):
     """Fig. 21: cluster frequency across the width at mid-height."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.6))
     for p in points:
         _, _, wn = groups(p["runs"][0])
@@ -548,19 +526,14 @@ def fig_width(points, figdir):
     ax.set_ylabel("cluster frequency [Hz]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig21_frequency_width.png"), dpi=110)
-    plt.close(fig)
-    return ["fig21_frequency_width.png"]
+    return [save(fig, figdir, "fig21_frequency_width.png")]
 
 
 def fig_spectra_wavelet(point, figdir):
     """Fig. 19: PSD at three heights (mean over seeds); Fig. 20: wavelet MRA of run 1 at mid-height."""
     import h5py
     import numpy as np
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for n in ("centre_y20", "centre_y50", "wall_y50", "centre_y80"):
         f = point["runs"][0]["spectra"][n][0]
@@ -572,9 +545,7 @@ def fig_spectra_wavelet(point, figdir):
     ax.set_title(f"Ug = {point['ug']:g} m/s, mean of {len(point['runs'])} seeds")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig19_psd.png"), dpi=110)
-    plt.close(fig)
+    save(fig, figdir, "fig19_psd.png")
     r = point["runs"][0]
     with h5py.File(r["path"], "r") as f:
         w = f["wavelet/centre_y50"]
@@ -593,9 +564,7 @@ def fig_spectra_wavelet(point, figdir):
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(f"db4 MRA of eps_s at centre_y50, Ug = {point['ug']:g} m/s, {r['run_id']}",
                       fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig20_wavelet.png"), dpi=110)
-    plt.close(fig)
+    save(fig, figdir, "fig20_wavelet.png")
     return ["fig19_psd.png", "fig20_wavelet.png"]
 
 
@@ -620,9 +589,7 @@ def fig_hist_theta_coll(point, figdir):
     """Figs. 11-13 at one Ug: velocity histograms with Gaussians of the same mean and sigma, the
     granular temperature and the collision frequency binned by eps_s (pooled over seeds)."""
     import numpy as np
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4))
     for ax, key, lab in ((axes[0], "vp_x", "lateral"), (axes[1], "vp_y", "axial")):
         e, c = pooled_hist(point, key)
@@ -637,18 +604,14 @@ def fig_hist_theta_coll(point, figdir):
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     fig.suptitle(f"Ug = {point['ug']:g} m/s, {len(point['runs'])} seeds pooled", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig11_histograms.png"), dpi=110)
-    plt.close(fig)
+    save(fig, figdir, "fig11_histograms.png")
     g = granular_pooled(point)
     fig, ax = plt.subplots(figsize=(5, 3.6))
     ax.semilogx(g[0], g[1], "o-", ms=4)
     ax.set_xlabel(r"$\varepsilon_s$ (bin centre)")
     ax.set_ylabel(r"granular temperature $\theta$ [m²/s²] (Eq. 32)")
     ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig12_granular.png"), dpi=110)
-    plt.close(fig)
+    save(fig, figdir, "fig12_granular.png")
     e, f1, f0, fk = collisions_pooled(point)
     fig, ax = plt.subplots(figsize=(5, 3.6))
     ax.loglog(e, f1, "o-", ms=4, label="DSMC, Eq. 2 with g0")
@@ -658,9 +621,7 @@ def fig_hist_theta_coll(point, figdir):
     ax.set_ylabel("collision frequency per particle [1/s]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "fig13_collisions.png"), dpi=110)
-    plt.close(fig)
+    save(fig, figdir, "fig13_collisions.png")
     return ["fig11_histograms.png", "fig12_granular.png", "fig13_collisions.png"]
 
 
@@ -689,9 +650,7 @@ def collisions_pooled(point, min_share=0.002):
 
 
 def fig_convergence(conv, figdir):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4))
     for ax, metric, lab, scale in ((axes[0], "time_fraction", "cluster time fraction [%]", 100),
                                    (axes[1], "frequency_hz", "cluster frequency [Hz]", 1)):
@@ -704,10 +663,7 @@ def fig_convergence(conv, figdir):
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(os.path.join(figdir, "convergence.png"), dpi=110)
-    plt.close(fig)
-    return ["convergence.png"]
+    return [save(fig, figdir, "convergence.png")]
 
 
 
@@ -794,8 +750,8 @@ def cmd_doc(a):
     rel = os.path.relpath(figdir, os.path.dirname(doc))
 
     r0 = points[0]["runs"][0]
-    end_s = case_number(r0["case"], "time", "end_s")
-    avg_s = case_number(r0["case"], "time", "averaging_start_s")
+    end_s = case_number(r0["case"], "end_s")
+    avg_s = case_number(r0["case"], "averaging_start_s")
     obs_s = float(r0["t"][-1] - r0["t"][0]) if len(r0["t"]) > 1 else 0.0
     seeds = min(len(p["runs"]) for p in points)
     rows = []  # (quantity, paper, experiments, riser, verdict)
@@ -836,10 +792,9 @@ def cmd_doc(a):
         "not stated; time fraction / frequency implies 10-60 ms (7-18% at 3-7 Hz)", "-",
         f"{fmt_ci(dc, 1000, '.3g')} / {fmt_ci(dw, 1000, '.3g')} ms",
         verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060))
-    lowest = lambda p, names: ci([r["clusters"][names[0]]["frequency_hz"] for r in p["runs"]])  # noqa
     add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
         f"Fig. 16)", "rises at the bottom", "-",
-        f"{fmt_ci(lowest(p8, c8), 1, '.2f')} against {fmt_ci(fc, 1, '.2f')} Hz", "")
+        f"{fmt_ci(per_probe(p8, 'frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against {fmt_ci(fc, 1, '.2f')} Hz", "")
     allp = lambda p: list(p["runs"][0]["probes"])  # noqa
     vals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p)), 1, '.2f')}"
                      for p in points)
@@ -1019,15 +974,12 @@ def cmd_doc(a):
     with open(tmpdoc, "w") as f:
         f.write(text)
     os.replace(tmpdoc, doc)
-    with open(os.path.join(out, "table.json"), "w") as f:
-        json.dump([dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r))
-                   for r in rows], f, indent=1)
-    # Provenance beside the figures (small, so it can be kept with the document): what was run
-    # and the table as data.
+    # The table as data, in OUT and, with what was run, beside the figures (small, so it can be
+    # kept with the document as its provenance).
+    table = [dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r)) for r in rows]
+    for folder in (out, figdir):
+        sa.write_json(os.path.join(folder, "table.json"), table)
     sa.write_json(os.path.join(figdir, "manifest.json"), man)
-    sa.write_json(os.path.join(figdir, "table.json"),
-                  [dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r))
-                   for r in rows])
     sa.write_json(os.path.join(out, "summary.json"), {
         "doc": doc, "figures": [os.path.join(figdir, f) for f in figs], "seeds": seeds,
         "ug": [p["ug"] for p in points], "analyze_mismatch": worst, "end_s": end_s,
@@ -1056,14 +1008,7 @@ def main(argv=None):
     r.add_argument("--allow-few-seeds", action="store_true", help=argparse.SUPPRESS)
     r.add_argument("--reading", choices=sorted(READINGS), default="literal")
     r.add_argument("--set", action="append", help="extra override path=value (repeatable)")
-    r.add_argument("--local-service", metavar="DIR")
-    r.add_argument("--workers", type=int, default=2)
-    r.add_argument("--threads", type=int, default=1)
-    r.add_argument("--bin-dir", default=os.path.join(ROOT, "build"))
-    r.add_argument("--riser", help=argparse.SUPPRESS)
-    r.add_argument("--server-bin", help=argparse.SUPPRESS)
-    r.add_argument("--worker-bin", help=argparse.SUPPRESS)
-    r.add_argument("--max-wait", type=float, default=0, help="give up after S seconds (0: never)")
+    sa.add_service_arguments(r, "the ensemble")
     r.add_argument("--out", required=True)
     d = sub.add_parser("doc", help="figures, convergence and the table from OUT; writes the doc")
     d.add_argument("out")
