@@ -80,7 +80,7 @@ void BM_RiserCoupledStep(benchmark::State& state) {
 // Demo weight (1e4 real per parcel, ~2e3 parcels), and 10x, 100x more parcels (100x = Table 1's
 // weight, ~2e5 parcels); 1 and 2 threads.
 BENCHMARK(BM_RiserCoupledStep)
-    ->ArgsProduct({{1, 10, 100}, {1, 2}})
+    ->ArgsProduct({{1, 10, 40, 100}, {1, 2}})
     ->ArgNames({"parcel_scale", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -57,13 +57,32 @@ inline int FloorToInt(double t) {
   return k - (t < static_cast<double>(k) ? 1 : 0);
 }
 
+// Position of coordinate s [m] in node units of axis a (node k at t = k).
+inline double NodeUnits(double s, const LatticeAxis& a) { return s * a.inv_h - a.offset; }
+
+// The weights between two interior nodes, t in [0, n - 1): nodes floor(t) and floor(t) + 1 with
+// weights 1 - f and f, f = t - floor(t). Every edge rule gives exactly these there (the rules
+// differ only in the half-cell strips and beyond), so lattice axes of one spacing, offset and node
+// count share them. Returns false, leaving w alone, outside that range (and for a NaN or n = 1).
+inline bool InteriorWeights(double t, int n, AxisWeights& w) {
+  if (!(t >= 0.0 && t < static_cast<double>(n - 1))) return false;
+  const int k = static_cast<int>(t);  // t >= 0: truncation is floor
+  const double f = t - k;
+  w.k0 = k;
+  w.k1 = k + 1;
+  w.w0 = 1.0 - f;
+  w.w1 = f;
+  return true;
+}
+
 // Linear weights along one axis for coordinate s [m], by the axis' edge rule.
 inline AxisWeights WeightsOnAxis(double s, const LatticeAxis& a) {
   if (a.n == 1) return {0, 0, 1.0, 0.0};
+  const double t_raw = NodeUnits(s, a);
+  AxisWeights w;
+  if (InteriorWeights(t_raw, a.n, w)) return w;  // the common case, the same for every rule
   // Position in node units, clamped so that the int conversion is safe for any input (a NaN
   // becomes the lower bound; the driver reports non-finite parcels separately).
-  const double t_raw = s * a.inv_h - a.offset;
-  AxisWeights w;
   if (a.rule == EdgeRule::kPeriodic) {
     // One wrap suffices for parcels inside [0, n h] (offset <= 1/2); further images by fmod.
     double t = t_raw;
@@ -127,13 +146,11 @@ struct Stencil {
   double w[4];         // weights summing to 1 (kNoSlipGhost: to less near the wall)
 };
 
-// Eq. (27): the stencil of a parcel at (px, py) on lattice L.
-inline Stencil StencilAt(double px, double py, const Lattice& L) {
-  const AxisWeights ax = WeightsOnAxis(px, L.x);
-  const AxisWeights ay = WeightsOnAxis(py, L.y);
+// Eq. (27): the stencil of the axis weights ax, ay on a lattice with the given row stride.
+inline Stencil StencilOf(const AxisWeights& ax, const AxisWeights& ay, std::size_t stride) {
   Stencil s;
-  const std::size_t r0 = static_cast<std::size_t>(ay.k0) * L.stride;
-  const std::size_t r1 = static_cast<std::size_t>(ay.k1) * L.stride;
+  const std::size_t r0 = static_cast<std::size_t>(ay.k0) * stride;
+  const std::size_t r1 = static_cast<std::size_t>(ay.k1) * stride;
   s.idx[0] = r0 + ax.k0;
   s.idx[1] = r0 + ax.k1;
   s.idx[2] = r1 + ax.k0;
@@ -143,6 +160,11 @@ inline Stencil StencilAt(double px, double py, const Lattice& L) {
   s.w[2] = ax.w0 * ay.w1;
   s.w[3] = ax.w1 * ay.w1;
   return s;
+}
+
+// Eq. (27): the stencil of a parcel at (px, py) on lattice L.
+inline Stencil StencilAt(double px, double py, const Lattice& L) {
+  return StencilOf(WeightsOnAxis(px, L.x), WeightsOnAxis(py, L.y), L.stride);
 }
 
 // Eq. (27) gather of a nodal field q at a stencil.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstddef>
 #include <numbers>
+#include <stdexcept>
 #include <string>
 
 #include "solver/drag_difelice.h"
@@ -15,6 +16,27 @@
 #include "solver/rng.h"
 
 namespace riser::solver {
+
+namespace {
+
+// Two lattice axes with the same nodes (spacing, offset, count); they may differ in edge rule.
+bool SameNodes(const LatticeAxis& a, const LatticeAxis& b) {
+  return a.h == b.h && a.inv_h == b.inv_h && a.offset == b.offset && a.n == b.n;
+}
+
+// The node rows [lo, hi] that the cell-lattice stencils of py[k0..k1) touch (as StencilAt).
+void RowsTouched(const double* py, std::size_t k0, std::size_t k1, const LatticeAxis& a, int& lo,
+                 int& hi) {
+  lo = a.n;
+  hi = -1;
+  for (std::size_t k = k0; k < k1; ++k) {
+    const AxisWeights w = WeightsOnAxis(py[k], a);
+    lo = std::min(lo, std::min(w.k0, w.k1));
+    hi = std::max(hi, std::max(w.k0, w.k1));
+  }
+}
+
+}  // namespace
 
 ParcelPushConfig ParcelPushConfig::FromCase(const CaseParams& c) {
   ParcelPushConfig p;
@@ -62,6 +84,13 @@ ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint6
         {dx, 0.5, nx, EdgeRule::kExtrapolate}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate}, sx};
     lat_c_ = {{dx, 0.5, nx, EdgeRule::kFold}, {dy, 0.5, ny, EdgeRule::kFold}, sx};
   }
+  // Move evaluates shared axes once: the y-faces, dp/dy faces and cells have the same x nodes,
+  // the y-faces and dp/dy faces the same y axis, the x-faces and cells the same y nodes.
+  if (!SameNodes(lat_v_.x, lat_gy_.x) || !SameNodes(lat_v_.x, lat_c_.x) ||
+      !SameNodes(lat_v_.y, lat_gy_.y) || lat_v_.y.rule != lat_gy_.y.rule ||
+      !SameNodes(lat_u_.y, lat_c_.y) || lat_v_.stride != lat_gy_.stride) {
+    throw std::logic_error("ParcelPush: staggered lattices do not share their nodes");
+  }
   particle_mass_ = cfg.rho_s * std::numbers::pi / 6.0 * cfg.d_p * cfg.d_p * cfg.d_p;
   parcel_mass_ = particle_mass_ * cfg.real_per_parcel;
   cell_volume_ = dx * dy * (cfg.depth_model == DepthModel::kSlab ? cfg.depth_m : cfg.d_p);
@@ -106,15 +135,30 @@ void ParcelPush::ComputePressureGradient(const GasFields& f) {
   }
 }
 
+void ParcelPush::ChunkBands::Open(std::size_t chunk, int row0, int rows, std::size_t stride,
+                                  int fields) {
+  Chunk& c = chunks[chunk];
+  c.row0 = row0;
+  c.rows = rows > 0 ? rows : 0;
+  c.band = static_cast<std::size_t>(c.rows) * stride;
+  c.values.assign(static_cast<std::size_t>(fields) * c.band, 0.0);
+}
+
+void ParcelPush::ChunkBands::AddTo(double* const* fields, int count, std::size_t stride) const {
+  for (const Chunk& c : chunks) {
+    const std::size_t shift = static_cast<std::size_t>(c.row0) * stride;
+    for (int q = 0; q < count; ++q) {
+      double* dst = fields[q] + shift;
+      const double* src = c.values.data() + q * c.band;
+      for (std::size_t i = 0; i < c.band; ++i) dst[i] += src[i];
+    }
+  }
+}
+
 void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t step,
                       double time_s) {
   ComputePressureGradient(f);
   const std::size_t n = P.size();
-  x0_.resize(n);
-  y0_.resize(n);
-  jx_.resize(n);
-  k_.resize(n);
-  jy_.resize(n);
 
   const double width = grid_.width_m;
   const double height = grid_.height_m;
@@ -127,6 +171,12 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   const DennisSpinStep spin_step = MakeSpinStep(spin_, dt);
   const double gravity_net =
       cfg_.gravity * (cfg_.implied_hydrostatic_buoyancy ? 1.0 - cfg_.rho_g / cfg_.rho_s : 1.0);
+  // Reverse Eq. (27) of the drag (Eq. 10): the step-averaged drag J / dt of each real particle,
+  // times the particles in the parcel, per cell volume, at the start-of-step position where the
+  // gas was sampled; and the drag coefficient K likewise.
+  const bool deposit = cfg_.two_way_coupling && dt > 0.0;
+  const double j_scale = deposit ? cfg_.real_per_parcel / (cell_volume_ * dt) : 0.0;
+  const double k_scale = cfg_.real_per_parcel / cell_volume_;
   const double* ug_faces = f.u.data();
   const double* vg_faces = f.v.data();
   const double* eps_cells = f.eps_g.data();
@@ -137,187 +187,159 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   double* pu = P.u.data();
   double* pv = P.v.data();
   double* pw = P.omega.data();
-  double* sx0 = x0_.data();
-  double* sy0 = y0_.data();
-  double* sjx = jx_.data();
-  double* sjy = jy_.data();
-  double* sk = k_.data();
   std::uint64_t impacts = 0;
   std::uint64_t bad = 0;
-  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
 
-  // Blocks of kDragBlock parcels: (a) the Eq. (27) gathers of each parcel, (b) the drag law for
-  // the whole block with vectorised log/exp (drag_difelice.h), (c) each parcel's step, spin and
-  // walls. A parcel's result depends on its own data only, never on its block or thread.
-  const std::ptrdiff_t blocks = (count + kDragBlock - 1) / kDragBlock;
-#pragma omp parallel for schedule(static) reduction(+ : impacts, bad) if (count > 2048)
-  for (std::ptrdiff_t b = 0; b < blocks; ++b) {
-    const std::ptrdiff_t first = b * kDragBlock;
-    const int nb = static_cast<int>(std::min<std::ptrdiff_t>(kDragBlock, count - first));
-    alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
-    alignas(16) double b_eps[kDragBlock], b_slip[kDragBlock], b_k[kDragBlock], b_log[kDragBlock];
-    for (int q = 0; q < nb; ++q) {
-      const std::ptrdiff_t k = first + q;
-      const double x = px[k];
-      const double y = py[k];
-      // Eq. (27) gathers: u and dp/dx from the x-faces, v and dp/dy from the y-faces (the nodes
-      // where the MAC solver holds them), eps_g from the cell centres.
-      const Stencil su = StencilAt(x, y, lat_u_);
-      const Stencil sv = StencilAt(x, y, lat_v_);
-      const Stencil sg = StencilAt(x, y, lat_gy_);
-      const Stencil sc = StencilAt(x, y, lat_c_);
-      const double ug = Gather(su, ug_faces);
-      const double vg = Gather(sv, vg_faces);
-      const double eps_raw = Gather(sc, eps_cells);
-      b_ug[q] = ug;
-      b_vg[q] = vg;
-      // Eq. (12) per unit mass: buoyancy -grad p / rho_s and gravity.
-      b_ax[q] = -Gather(su, dpdx) * inv_rho_s;
-      b_ay[q] = -Gather(sg, dpdy) * inv_rho_s - gravity_net;
-      b_eps[q] = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
-      const double wx = ug - pu[k], wy = vg - pv[k];
-      b_slip[q] = std::sqrt(wx * wx + wy * wy);
+  const std::size_t chunks = (n + kDepositChunk - 1) / kDepositChunk;
+  drag_bands_.chunks.resize(chunks);
+  chunk_jx_.assign(chunks, 0.0);
+  chunk_jy_.assign(chunks, 0.0);
+  const std::size_t stride = lat_c_.stride;
+  const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
+
+  // Chunks of kDepositChunk parcels (threads take whole chunks); in a chunk, blocks of kDragBlock
+  // parcels: (a) the Eq. (27) gathers of each parcel, (b) the drag law for the whole block with
+  // vectorised log/exp (drag_difelice.h), (c) each parcel's step, spin and walls, and the drag
+  // scattered into the chunk's band of cell rows, in parcel order (DepositDrag adds the bands up
+  // in chunk order). A parcel's motion depends on its own data only, never
+  // on its block, chunk or thread.
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : impacts, bad) if (n > 2 * kDepositChunk)
+  for (std::ptrdiff_t c = 0; c < nc; ++c) {
+    const std::size_t c0 = static_cast<std::size_t>(c) * kDepositChunk;
+    const std::size_t c1 = std::min(n, c0 + kDepositChunk);
+    double* band[3] = {nullptr, nullptr, nullptr};
+    std::size_t shift = 0;
+    if (deposit) {
+      int lo = 0, hi = -1;
+      RowsTouched(py, c0, c1, lat_c_.y, lo, hi);
+      drag_bands_.Open(static_cast<std::size_t>(c), lo, hi - lo + 1, stride, 3);
+      ChunkBands::Chunk& ch = drag_bands_.chunks[static_cast<std::size_t>(c)];
+      for (int q = 0; q < 3; ++q) band[q] = ch.values.data() + q * ch.band;
+      shift = static_cast<std::size_t>(lo) * stride;
     }
-    for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip[q] = 1.0;  // unused slots
-    DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip, b_k, b_log);
-    for (int q = 0; q < nb; ++q) {
-      const std::ptrdiff_t k = first + q;
-      const double x = px[k];
-      const double y = py[k];
-      const double u = pu[k];
-      const double v = pv[k];
-      const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
-      double inv_tau = inv_m * b_k[q];
-      TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
-      if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
-        // Picard corrector: K at the step-averaged slip of the previous pass.
-        for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
-          const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
-          inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
-                                                    b_log[q], std::sqrt(bx * bx + by * by));
-          s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+    double sum_jx = 0, sum_jy = 0;
+    for (std::size_t first = c0; first < c1; first += kDragBlock) {
+      const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
+      alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
+      alignas(16) double b_eps[kDragBlock], b_slip[kDragBlock], b_k[kDragBlock], b_log[kDragBlock];
+      Stencil b_sc[kDragBlock];
+      for (int q = 0; q < nb; ++q) {
+        const std::size_t k = first + q;
+        const double x = px[k];
+        const double y = py[k];
+        // Eq. (27) stencils: u and dp/dx on the x-faces, v on the y-faces, dp/dy on the y-faces
+        // (extrapolated at the walls), eps_g on the cell centres. The lattices share nodes axis by
+        // axis (constructor), so away from the edges one axis evaluation serves several of them.
+        AxisWeights xu = WeightsOnAxis(x, lat_u_.x), xv, xg, xc;
+        const bool x_inside = InteriorWeights(NodeUnits(x, lat_v_.x), lat_v_.x.n, xv);
+        if (x_inside) {
+          xg = xv;
+          xc = xv;
+        } else {
+          xv = WeightsOnAxis(x, lat_v_.x);
+          xg = WeightsOnAxis(x, lat_gy_.x);
+          xc = WeightsOnAxis(x, lat_c_.x);
+        }
+        const AxisWeights yv = WeightsOnAxis(y, lat_v_.y);  // lat_gy_.y is the same axis
+        AxisWeights yu, yc;
+        if (InteriorWeights(NodeUnits(y, lat_u_.y), lat_u_.y.n, yu)) {
+          yc = yu;
+        } else {
+          yu = WeightsOnAxis(y, lat_u_.y);
+          yc = WeightsOnAxis(y, lat_c_.y);
+        }
+        const Stencil su = StencilOf(xu, yu, lat_u_.stride);
+        const Stencil sv = StencilOf(xv, yv, lat_v_.stride);
+        const Stencil sg = x_inside ? sv : StencilOf(xg, yv, lat_gy_.stride);
+        b_sc[q] = StencilOf(xc, yc, stride);
+        const double ug = Gather(su, ug_faces);
+        const double vg = Gather(sv, vg_faces);
+        const double eps_raw = Gather(b_sc[q], eps_cells);
+        b_ug[q] = ug;
+        b_vg[q] = vg;
+        // Eq. (12) per unit mass: buoyancy -grad p / rho_s and gravity.
+        b_ax[q] = -Gather(su, dpdx) * inv_rho_s;
+        b_ay[q] = -Gather(sg, dpdy) * inv_rho_s - gravity_net;
+        b_eps[q] = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
+        const double wx = ug - pu[k], wy = vg - pv[k];
+        b_slip[q] = std::sqrt(wx * wx + wy * wy);
+      }
+      for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip[q] = 1.0;  // unused slots
+      DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip, b_k, b_log);
+      for (int q = 0; q < nb; ++q) {
+        const std::size_t k = first + q;
+        const double x = px[k];
+        const double y = py[k];
+        const double u = pu[k];
+        const double v = pv[k];
+        const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
+        double inv_tau = inv_m * b_k[q];
+        TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+        if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
+          // Picard corrector: K at the step-averaged slip of the previous pass.
+          for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
+            const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
+            inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
+                                                      b_log[q], std::sqrt(bx * bx + by * by));
+            s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+          }
+        }
+
+        double w = pw[k];
+        if (cfg_.rotation) w = SpinAfter(w, spin_step);
+        if (periodic) {
+          s.x = WrapPeriodic(s.x, width);
+          s.y = WrapPeriodic(s.y, height);
+        } else {
+          const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
+          if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+          impacts += static_cast<std::uint64_t>(hits);
+        }
+        if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
+            !std::isfinite(s.v) || !std::isfinite(w)) {
+          ++bad;
+        }
+        px[k] = s.x;
+        py[k] = s.y;
+        pu[k] = s.u;
+        pv[k] = s.v;
+        pw[k] = w;
+        sum_jx += s.jx;
+        sum_jy += s.jy;
+        if (deposit) {
+          Stencil sc = b_sc[q];
+          for (std::size_t& i : sc.idx) i -= shift;
+          Scatter(sc, s.jx * j_scale, band[0]);
+          Scatter(sc, s.jy * j_scale, band[1]);
+          Scatter(sc, inv_tau * m * k_scale, band[2]);
         }
       }
-
-      double w = pw[k];
-      if (cfg_.rotation) w = SpinAfter(w, spin_step);
-      if (periodic) {
-        s.x = WrapPeriodic(s.x, width);
-        s.y = WrapPeriodic(s.y, height);
-      } else {
-        const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
-        if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
-        impacts += static_cast<std::uint64_t>(hits);
-      }
-      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
-          !std::isfinite(s.v) || !std::isfinite(w)) {
-        ++bad;
-      }
-      px[k] = s.x;
-      py[k] = s.y;
-      pu[k] = s.u;
-      pv[k] = s.v;
-      pw[k] = w;
-      sx0[k] = x;
-      sy0[k] = y;
-      sjx[k] = s.jx;
-      sjy[k] = s.jy;
-      sk[k] = inv_tau * m;
     }
+    chunk_jx_[static_cast<std::size_t>(c)] = sum_jx;
+    chunk_jy_[static_cast<std::size_t>(c)] = sum_jy;
   }
+  drag_deposited_ = deposit;
   state_.counters.wall_impacts += impacts;
   if (bad > 0) {
     throw DivergenceError(std::to_string(bad) + " parcel(s) with a non-finite state", step, time_s);
   }
-  // Serial, in parcel order: the same sum for any thread count.
+  // In chunk order: the same sum for any thread count.
   double tx = 0, ty = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    tx += jx_[k];
-    ty += jy_[k];
+  for (std::size_t c = 0; c < chunks; ++c) {
+    tx += chunk_jx_[c];
+    ty += chunk_jy_[c];
   }
   last_jx_total_ = tx * cfg_.real_per_parcel;
   last_jy_total_ = ty * cfg_.real_per_parcel;
-}
-
-template <int F, class Value>
-void ParcelPush::DepositChunked(std::size_t n, const double* px, const double* py,
-                                const Value& value, double* const (&fields)[F]) {
-  const Lattice& L = lat_c_;
-  const std::size_t stride = L.stride;
-  const std::size_t chunks = (n + kDepositChunk - 1) / kDepositChunk;
-  chunk_row0_.resize(chunks);
-  chunk_rows_.resize(chunks);
-  chunk_offset_.resize(chunks + 1);
-  const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
-  // 1. The node rows each chunk touches (the y half of the stencil, as StencilAt computes it).
-#pragma omp parallel for schedule(static) if (n > 2 * kDepositChunk)
-  for (std::ptrdiff_t c = 0; c < nc; ++c) {
-    const std::size_t k0 = static_cast<std::size_t>(c) * kDepositChunk;
-    const std::size_t k1 = std::min(n, k0 + kDepositChunk);
-    int lo = L.y.n, hi = -1;
-    for (std::size_t k = k0; k < k1; ++k) {
-      const AxisWeights ay = WeightsOnAxis(py[k], L.y);
-      lo = std::min(lo, std::min(ay.k0, ay.k1));
-      hi = std::max(hi, std::max(ay.k0, ay.k1));
-    }
-    chunk_row0_[c] = lo;
-    chunk_rows_[c] = hi >= lo ? hi - lo + 1 : 0;
-  }
-  chunk_offset_[0] = 0;
-  for (std::size_t c = 0; c < chunks; ++c) {
-    chunk_offset_[c + 1] = chunk_offset_[c] + F * static_cast<std::size_t>(chunk_rows_[c]) * stride;
-  }
-  chunk_bands_.assign(chunk_offset_[chunks], 0.0);
-  // 2. Each chunk into its own band, in parcel order.
-#pragma omp parallel for schedule(static) if (n > 2 * kDepositChunk)
-  for (std::ptrdiff_t c = 0; c < nc; ++c) {
-    const std::size_t k0 = static_cast<std::size_t>(c) * kDepositChunk;
-    const std::size_t k1 = std::min(n, k0 + kDepositChunk);
-    const std::size_t band = static_cast<std::size_t>(chunk_rows_[c]) * stride;
-    const std::size_t shift = static_cast<std::size_t>(chunk_row0_[c]) * stride;
-    double* out = chunk_bands_.data() + chunk_offset_[c];
-    double v[F];
-    for (std::size_t k = k0; k < k1; ++k) {
-      Stencil s = StencilAt(px[k], py[k], L);
-      for (std::size_t& i : s.idx) i -= shift;
-      value(k, v);
-      for (int q = 0; q < F; ++q) Scatter(s, v[q], out + q * band);
-    }
-  }
-  // 3. The bands into the fields, chunk after chunk.
-  for (std::size_t c = 0; c < chunks; ++c) {
-    const std::size_t band = static_cast<std::size_t>(chunk_rows_[c]) * stride;
-    const std::size_t shift = static_cast<std::size_t>(chunk_row0_[c]) * stride;
-    const double* in = chunk_bands_.data() + chunk_offset_[c];
-    for (int q = 0; q < F; ++q) {
-      double* dst = fields[q] + shift;
-      const double* src = in + q * band;
-      for (std::size_t i = 0; i < band; ++i) dst[i] += src[i];
-    }
-  }
 }
 
 void ParcelPush::DepositDrag(GasFields& f, double dt) {
   std::fill(f.drag_x.begin(), f.drag_x.end(), 0.0);
   std::fill(f.drag_y.begin(), f.drag_y.end(), 0.0);
   std::fill(f.drag_coeff.begin(), f.drag_coeff.end(), 0.0);
-  if (!cfg_.two_way_coupling || !(dt > 0.0)) return;
-  // Step-averaged drag J / dt of each real particle, times the particles in the parcel, per cell
-  // volume: Eq. (10).
-  const double scale = cfg_.real_per_parcel / (cell_volume_ * dt);
-  const double k_scale = cfg_.real_per_parcel / cell_volume_;
-  const double* jx = jx_.data();
-  const double* jy = jy_.data();
-  const double* kk = k_.data();
+  if (!cfg_.two_way_coupling || !(dt > 0.0) || !drag_deposited_) return;
   double* const out[3] = {f.drag_x.data(), f.drag_y.data(), f.drag_coeff.data()};
-  DepositChunked<3>(
-      x0_.size(), x0_.data(), y0_.data(),
-      [&](std::size_t k, double* v) {
-        v[0] = jx[k] * scale;
-        v[1] = jy[k] * scale;
-        v[2] = kk[k] * k_scale;
-      },
-      out);
+  drag_bands_.AddTo(out, 3, lat_c_.stride);
 }
 
 void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
@@ -360,11 +382,34 @@ void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
 
 void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
   if (!cfg_.deposit_solids) return;
-  std::fill(solids_count_.begin(), solids_count_.end(), 0.0);
+  // Real particles per cell by reverse Eq. (27), in fixed chunks of parcels, each into its band of
+  // cell rows in parcel order, the bands added up in chunk order (see Move and ChunkBands).
+  const std::size_t n = P.size();
   const double weight = cfg_.real_per_parcel;
-  double* const out[1] = {solids_count_.data()};
-  DepositChunked<1>(
-      P.size(), P.x.data(), P.y.data(), [weight](std::size_t, double* v) { v[0] = weight; }, out);
+  const double* px = P.x.data();
+  const double* py = P.y.data();
+  const std::size_t stride = lat_c_.stride;
+  const std::size_t chunks = (n + kDepositChunk - 1) / kDepositChunk;
+  solids_bands_.chunks.resize(chunks);
+  const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
+#pragma omp parallel for schedule(dynamic, 1) if (n > 2 * kDepositChunk)
+  for (std::ptrdiff_t c = 0; c < nc; ++c) {
+    const std::size_t c0 = static_cast<std::size_t>(c) * kDepositChunk;
+    const std::size_t c1 = std::min(n, c0 + kDepositChunk);
+    int lo = 0, hi = -1;
+    RowsTouched(py, c0, c1, lat_c_.y, lo, hi);
+    solids_bands_.Open(static_cast<std::size_t>(c), lo, hi - lo + 1, stride, 1);
+    double* out = solids_bands_.chunks[static_cast<std::size_t>(c)].values.data();
+    const std::size_t shift = static_cast<std::size_t>(lo) * stride;
+    for (std::size_t k = c0; k < c1; ++k) {
+      Stencil s = StencilAt(px[k], py[k], lat_c_);
+      for (std::size_t& i : s.idx) i -= shift;
+      Scatter(s, weight, out);
+    }
+  }
+  std::fill(solids_count_.begin(), solids_count_.end(), 0.0);
+  double* const count[1] = {solids_count_.data()};
+  solids_bands_.AddTo(count, 1, stride);
   const double area = grid_.dx() * grid_.dy();
   std::uint64_t hits = 0;
   for (std::size_t c = 0; c < solids_count_.size(); ++c) {

@@ -104,24 +104,25 @@ class ParcelPush {
   // Throws DivergenceError if a parcel state becomes non-finite.
   void Step(Parcels& parcels, GasFields& fields, double dt, std::uint64_t step, double time_s);
 
-  // Eq. (27) gathers and Eq. (12)-(17) plus walls or wrap for every parcel; keeps each parcel's
-  // start position and drag impulse for DepositDrag, which must run before the parcels are
-  // reordered or removed. Parcels keep their order.
+  // Eq. (27) gathers and Eq. (12)-(17) plus walls or wrap for every parcel. Each parcel's drag
+  // impulse and coefficient are scattered, at its start position where the gas was sampled, into
+  // per-chunk bands (ChunkBands) that DepositDrag adds to the fields; the parcels may be reordered
+  // or removed in between. Parcels keep their order.
   void Move(Parcels& parcels, const GasFields& fields, double dt, std::uint64_t step,
             double time_s);
   // Reverse Eq. (27) of the impulses recorded by the last Move: drag_x, drag_y = sum of
   // w J real_per_parcel / (V_cell dt) [N/m^3], and drag_coeff = sum of w K real_per_parcel / V_cell
-  // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. In fixed chunks of
-  // parcels (see DepositChunked).
+  // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. The sums run over
+  // fixed chunks of parcels (see ChunkBands).
   void DepositDrag(GasFields& fields, double dt);
   // Outflow at the top (and through the inlet), then inflow at the bottom (kRiser only).
   void Exchange(Parcels& parcels, double dt, std::uint64_t step);
   // Eq. (28)-(29) or slab solids fraction from the parcels' current positions, bounded below by
-  // 1 - eps_s_max (counted). In fixed chunks of parcels (see DepositChunked).
+  // 1 - eps_s_max (counted). In fixed chunks of parcels (see ChunkBands).
   void DepositSolids(const Parcels& parcels, GasFields& fields);
 
   // Parcels per deposit chunk: a fixed number, never derived from the thread count, so that the
-  // deposited sums are the same bits on any number of threads (DepositChunked).
+  // deposited sums are the same bits on any number of threads (ChunkBands).
   static constexpr std::size_t kDepositChunk = 8192;
 
   // Total drag impulse [N s] on the real particles in the last Move (x, y).
@@ -150,16 +151,25 @@ class ParcelPush {
   const std::vector<double>& dpdy_faces() const { return dpdy_; }
 
  private:
-  // Scatters F values per parcel (value(k, out) fills out[0..F)) with the cell-lattice stencil of
-  // (px[k], py[k]) into the F fields, which the caller has zeroed. Parcels go in fixed chunks of
-  // kDepositChunk; each chunk scatters, in parcel order, into a private band of the node rows its
-  // parcels touch (threads take whole chunks), and the bands are then added to the fields one
-  // chunk after the other. Every sum therefore has the same order, hence the same bits, for any
-  // thread count; with one chunk it is the serial parcel-order sum. After the DSMC sort the
-  // parcels are in cell order, so a chunk's band is a few rows and the merge costs little.
-  template <int F, class Value>
-  void DepositChunked(std::size_t n, const double* px, const double* py, const Value& value,
-                      double* const (&fields)[F]);
+  // Deposits in fixed chunks of kDepositChunk parcels: each chunk scatters, in parcel order, into a
+  // private band of the cell rows its parcels touch (threads take whole chunks), and the bands are
+  // then added to the fields one chunk after the other. Every sum therefore has the same order,
+  // hence the same bits, for any thread count; with one chunk it is the serial parcel-order sum.
+  // After the DSMC sort the parcels are in cell order, so a chunk's band is a few rows and the
+  // merge costs little.
+  struct ChunkBands {
+    struct Chunk {
+      int row0 = 0;                // first cell row of the band
+      int rows = 0;                // rows in the band
+      std::size_t band = 0;        // values per field: rows * stride
+      std::vector<double> values;  // the fields' bands, back to back
+    };
+    std::vector<Chunk> chunks;
+    // Sizes chunk `chunk` for `fields` fields over rows [row0, row0 + rows) and zeroes it.
+    void Open(std::size_t chunk, int row0, int rows, std::size_t stride, int fields);
+    // Adds every chunk's bands to the `count` fields, in chunk order.
+    void AddTo(double* const* fields, int count, std::size_t stride) const;
+  };
 
   ParcelPushConfig cfg_;
   Grid grid_;
@@ -170,15 +180,14 @@ class ParcelPush {
   double eps_g_min_ = 0.37;   // 1 - eps_s_max
   DennisSpinRates spin_;
   ParcelPushState state_;
-  std::vector<double> dpdx_, dpdy_;        // face pressure gradients [Pa/m]
-  std::vector<double> x0_, y0_, jx_, jy_;  // per-parcel start position and drag impulse
-  std::vector<double> k_;                  // per-parcel drag coefficient K of the step [kg/s]
-  std::vector<double> solids_count_;       // scratch: real particles per cell
-  // Scratch of the chunked deposits (DepositChunked): per chunk its first node row and row count,
-  // and the chunks' row bands of the deposited fields, back to back.
-  std::vector<int> chunk_row0_, chunk_rows_;
-  std::vector<std::size_t> chunk_offset_;
-  std::vector<double> chunk_bands_;
+  std::vector<double> dpdx_, dpdy_;  // face pressure gradients [Pa/m]
+  // The last Move's drag deposit (drag_x, drag_y, drag_coeff per chunk; DepositDrag adds them up)
+  // and its per-chunk drag impulse sums (x, y) in parcel order.
+  ChunkBands drag_bands_;
+  bool drag_deposited_ = false;
+  std::vector<double> chunk_jx_, chunk_jy_;
+  ChunkBands solids_bands_;           // DepositSolids' chunks
+  std::vector<double> solids_count_;  // scratch: real particles per cell
   double last_jx_total_ = 0, last_jy_total_ = 0;
 };
 
