@@ -52,10 +52,15 @@ void BM_RiserCoupledStep(benchmark::State& state) {
   const double t0 = sim->time_s();
   std::size_t parcel_steps = 0;
   double sampling = 0;
+  double pressure_iterations = 0, refactorizations = 0, pressure_s = 0;
   for (auto _ : state) {
     parcel_steps += sim->parcels().size();
     const double dt = sim->NextDt();
     sim->Step(dt);
+    const auto& g = sim->gas().last_stats();
+    pressure_iterations += g.pressure_iterations;
+    refactorizations += g.pressure_refactorized ? 1 : 0;
+    pressure_s += g.pressure_seconds;
     const auto s0 = std::chrono::steady_clock::now();
     sampler.AfterStep(sim->time_s(), dt, sim->fields(), sim->parcels(), &sim->dsmc());
     sampling += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
@@ -75,10 +80,17 @@ void BM_RiserCoupledStep(benchmark::State& state) {
   state.counters["share_deposit"] = deposit / total;
   state.counters["share_sample"] = sampling / total;
   state.counters["sim_s_per_wall_s"] = (sim->time_s() - t0) / total;
+  // The gas share in detail: CG iterations and LDLT refactorisations of the pressure system per
+  // step, and the pressure solve's part of the gas time.
+  const double steps = static_cast<double>(state.iterations());
+  state.counters["gas_cg_iterations"] = pressure_iterations / steps;
+  state.counters["gas_refactorizations"] = refactorizations / steps;
+  state.counters["gas_pressure_share"] = gas > 0 ? pressure_s / gas : 0.0;
 }
 
-// Demo weight (1e4 real per parcel, ~2e3 parcels), and 10x, 100x more parcels (100x = Table 1's
-// weight, ~2e5 parcels); 1 and 2 threads.
+// The demo's weight (100 real particles per parcel, ~2.5e3 parcels), and 10x, 40x (~1e5 parcels,
+// the count of the SPARTA reference) and 100x (every real particle a parcel, ~2.5e5
+// parcels) more parcels; 1 and 2 threads.
 BENCHMARK(BM_RiserCoupledStep)
     ->ArgsProduct({{1, 10, 40, 100}, {1, 2}})
     ->ArgNames({"parcel_scale", "threads"})

@@ -29,6 +29,7 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
     if (np < 2) continue;
     const double npd = static_cast<double>(np);
     const double p_per_g = in.rate_dt / (npd - 1.0);  // P_ik / |g_ik|
+    const double inv_np_p = 1.0 / (npd * p_per_g);    // |g| at which N_p P_ik = 1
     for (std::size_t i = b; i < e; ++i) {
       const double r = in.partner->Uniform(in.step, cell.id[i], in.substep);
       const double x = r * npd;
@@ -41,7 +42,7 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
       const double gy = v[i] - v[k];
       const double gsq = gx * gx + gy * gy;
       // Cheap rejection before the square root: frac > 1 - N_p P needs N_p P > 1 - frac.
-      const double need = (1.0 - frac) / (npd * p_per_g);
+      const double need = (1.0 - frac) * inv_np_p;
       if (gsq <= need * need) continue;
       double nx = 0, ny = 0;
       if (!ImpactNormal(gx, gy, in.normal->Uniform(in.step, cell.id[i], in.substep), nx, ny)) {

@@ -60,14 +60,15 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
 // of libm's, so K agrees to ~1e-15 relative (tests/drag_test.cpp). Every element of the block goes
 // through the packet path (kDragBlock is a multiple of the packet size, no scalar tail), so a
 // parcel's K does not depend on where in a block it falls: callers fill unused slots with any
-// finite eps_g in (0, 1] and slip >= 0.
+// finite eps_g in (0, 1] and slip >= 0. The slip comes in squared, |u_g - v|^2, so that its square
+// root is taken here in packets too (sqrt is correctly rounded: the same bits either way).
 inline constexpr int kDragBlock = 64;
 inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, const double* eps_g_in,
-                                         const double* slip_in, double* k_out,
+                                         const double* slip_sq_in, double* k_out,
                                          double* log_eps_out) {
   using Block = Eigen::Array<double, kDragBlock, 1>;
   const Eigen::Map<const Block> eps_g(eps_g_in);
-  const Eigen::Map<const Block> slip(slip_in);
+  const Block slip = Eigen::Map<const Block>(slip_sq_in).sqrt();
   constexpr double kPiOver8 = 0.39269908169872415481;
   constexpr double kInvLn10 = 0.43429448190325182765;
   const Block log_eps = eps_g.log();

@@ -28,9 +28,11 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
   const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
   const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
   const auto n = static_cast<Eigen::Index>(grid_.cells());
-  std::vector<Eigen::Triplet<double>> t;
+  std::vector<Eigen::Triplet<double>>& t = triplets_;
+  t.clear();
   t.reserve(static_cast<std::size_t>(n) * 5);
-  std::vector<double> diag(static_cast<std::size_t>(n), 0.0);
+  std::vector<double>& diag = diag_;
+  diag.assign(static_cast<std::size_t>(n), 0.0);
   auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
   auto couple = [&](std::size_t a, std::size_t b, double c) {
@@ -59,9 +61,23 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
   }
   if (periodic_y_) diag[0] += eps_g[0] * (idx2 + idy2);  // pins p_00 = 0 (see header)
   for (Eigen::Index k = 0; k < n; ++k) t.emplace_back(k, k, diag[static_cast<std::size_t>(k)]);
-  a_.resize(n, n);
-  a_.setFromTriplets(t.begin(), t.end());
-  a_.makeCompressed();
+  if (value_slot_.size() == t.size()) {
+    // The pattern depends on the grid only: after the first assembly the triplets (the same list
+    // in the same order) go straight to their slots in A's value array, summed in triplet order
+    // as setFromTriplets sums duplicates, so A has the same bits without the sort.
+    double* values = a_.valuePtr();
+    for (const std::size_t slot : value_slot_) values[slot] = 0.0;
+    for (std::size_t k = 0; k < t.size(); ++k) values[value_slot_[k]] += t[k].value();
+  } else {
+    a_.resize(n, n);
+    a_.setFromTriplets(t.begin(), t.end());
+    a_.makeCompressed();
+    value_slot_.resize(t.size());
+    const double* values = a_.valuePtr();
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      value_slot_[k] = static_cast<std::size_t>(&a_.coeffRef(t[k].row(), t[k].col()) - values);
+    }
+  }
 
   switch (method_) {
     case PressureMethod::kLdlt:

@@ -92,6 +92,11 @@ class GasPressureSystem {
   std::vector<double> eps_assembled_;   // eps_g that A was built from (empty before the first)
   std::vector<double> eps_factorized_;  // eps_g of the A that ldlt_ factorised (empty: none yet)
   Eigen::SparseMatrix<double> a_;       // the operator A, both triangles stored
+  // Assembly scratch, and the slot in a_'s value array of each triplet (set by the first assembly;
+  // the pattern never changes).
+  std::vector<Eigen::Triplet<double>> triplets_;
+  std::vector<double> diag_;
+  std::vector<std::size_t> value_slot_;
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve
   bool refactor_next_ = true;     // kCgLaggedLdlt: refactorise before the next solve

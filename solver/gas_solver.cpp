@@ -14,7 +14,13 @@ namespace riser::solver {
 
 namespace {
 
-int Wrap(int k, int n) { return ((k % n) + n) % n; }
+// k mod n in [0, n); the accessors ask for at most one period outside, which needs no division.
+inline int Wrap(int k, int n) {
+  if (k >= 0 && k < n) return k;
+  if (k < 0 && k >= -n) return k + n;
+  if (k >= n && k < 2 * n) return k - n;
+  return ((k % n) + n) % n;
+}
 
 double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -48,6 +54,7 @@ GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptio
       c_eps_(options.les_c_eps > 0 ? options.les_c_eps : kYoshizawaCeps),
       velocity_limit_(options.velocity_limit_factor *
                       std::max(std::abs(params.superficial_velocity), 1.0)),
+      parallel_rows_(fields.grid.nx * fields.grid.ny >= kParallelRowsMinCells),
       pressure_(fields.grid, periodic_x_, periodic_y_, options.pressure_method,
                 options.pressure_max_iterations),
       eps_now_(fields.eps_g),
@@ -95,14 +102,18 @@ double GasSolver::GaugeOffset() const { return periodic_y_ ? 0.0 : p_.outlet_pre
 // wall to second order. Inlet: v prescribed on the face, u mirrored (u = 0 on the boundary).
 // Outlet: zero-gradient u and v. Periodic: wrapped indices.
 
-double GasSolver::U(int i, int j) const {
+// The accessors are inline and free of recursion (the ghost rules set a sign and an index):
+// Predict and the stress loops call them about twenty times per face.
+inline double GasSolver::U(int i, int j) const {
+  double sign = 1.0;
   if (j < 0 || j >= ny_) {
     if (periodic_y_) {
       j = Wrap(j, ny_);
     } else if (j < 0) {
-      return -U(i, 0);
+      sign = -1.0;  // inlet: the mirror of the first row
+      j = 0;
     } else {
-      return U(i, ny_ - 1);
+      j = ny_ - 1;  // outlet: zero gradient
     }
   }
   if (i < 0 || i > nx_) {
@@ -112,15 +123,18 @@ double GasSolver::U(int i, int j) const {
       i = i < 0 ? 0 : nx_;
     }
   }
-  return f_.u[f_.u_index(i, j)];
+  const double u = f_.u[f_.u_index(i, j)];
+  return sign < 0.0 ? -u : u;
 }
 
-double GasSolver::V(int i, int j) const {
+inline double GasSolver::V(int i, int j) const {
+  double sign = 1.0;
   if (i < 0 || i >= nx_) {
     if (periodic_x_) {
       i = Wrap(i, nx_);
     } else {
-      return -V(i < 0 ? 0 : nx_ - 1, j);
+      sign = -1.0;  // wall: the mirror of the outermost column
+      i = i < 0 ? 0 : nx_ - 1;
     }
   }
   if (j < 0 || j > ny_) {
@@ -130,10 +144,11 @@ double GasSolver::V(int i, int j) const {
       j = j < 0 ? 0 : ny_;
     }
   }
-  return f_.v[f_.v_index(i, j)];
+  const double v = f_.v[f_.v_index(i, j)];
+  return sign < 0.0 ? -v : v;
 }
 
-double GasSolver::C(const std::vector<double>& a, int i, int j) const {
+inline double GasSolver::C(const std::vector<double>& a, int i, int j) const {
   i = periodic_x_ ? Wrap(i, nx_) : std::clamp(i, 0, nx_ - 1);
   j = periodic_y_ ? Wrap(j, ny_) : std::clamp(j, 0, ny_ - 1);
   return a[f_.grid.cell(i, j)];
@@ -202,6 +217,7 @@ void GasSolver::ResetVoidFractionReference() {
 // the face velocities, second order) and S_xy^2 the mean of its four corner values.
 std::vector<double> GasSolver::StrainRateMagnitude() const {
   std::vector<double> g2((static_cast<std::size_t>(nx_) + 1) * (ny_ + 1), 0.0);
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
     for (int i = 0; i <= nx_; ++i) {
       const double g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
@@ -209,6 +225,7 @@ std::vector<double> GasSolver::StrainRateMagnitude() const {
     }
   }
   std::vector<double> s(f_.grid.cells(), 0.0);
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i < nx_; ++i) {
       const double sxx = (U(i + 1, j) - U(i, j)) / dx_;
@@ -228,8 +245,11 @@ void GasSolver::UpdateEddyViscosity() {
     return;
   }
   const std::vector<double> s = StrainRateMagnitude();
-  for (std::size_t c = 0; c < s.size(); ++c) {
-    f_.mu_t[c] = YoshizawaEddyViscosity(p_.rho_g, delta_, s[c], c_v_, c_eps_);
+  const std::ptrdiff_t cells = static_cast<std::ptrdiff_t>(s.size());
+#pragma omp parallel for schedule(static) if (parallel_rows_)
+  for (std::ptrdiff_t c = 0; c < cells; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    f_.mu_t[k] = YoshizawaEddyViscosity(p_.rho_g, delta_, s[k], c_v_, c_eps_);
   }
 }
 
@@ -237,6 +257,7 @@ void GasSolver::UpdateEddyViscosity() {
 // cell corners where du/dy and dv/dx are both central differences (standard MAC placement).
 void GasSolver::ComputeStresses() {
   auto mu = [&](int i, int j) { return p_.mu_g + (p_.models.les ? C(f_.mu_t, i, j) : 0.0); };
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i < nx_; ++i) {
       const std::size_t c = f_.grid.cell(i, j);
@@ -249,6 +270,7 @@ void GasSolver::ComputeStresses() {
       tau_yy_[c] = 2.0 * m * dvdy - (2.0 / 3.0) * m * div;
     }
   }
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
     for (int i = 0; i <= nx_; ++i) {
       const double m = 0.25 * (mu(i - 1, j - 1) + mu(i, j - 1) + mu(i - 1, j) + mu(i, j));
@@ -286,6 +308,7 @@ void GasSolver::Predict(double dt, double gamma) {
 
   // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
   const int i0 = periodic_x_ ? 0 : 1;
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
     for (int i = i0; i < nx_; ++i) {
       const double uc = U(i, j);
@@ -325,6 +348,7 @@ void GasSolver::Predict(double dt, double gamma) {
   const int j0 = periodic_y_ ? 0 : 1;
   const int j1 = periodic_y_ ? ny_ - 1 : ny_;
   const double gy = periodic_y_ ? 0.0 : -p_.gravity;
+#pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = j0; j <= j1; ++j) {
     for (int i = 0; i < nx_; ++i) {
       const double vc = V(i, j);

@@ -158,6 +158,11 @@ class GasSolver {
   double delta_;           // LES filter width [m]
   double c_v_, c_eps_;     // closure constants
   double velocity_limit_;  // [m/s]
+  // The explicit cell and face loops (strain rate, eddy viscosity, stresses, predictor) run their
+  // rows on the OpenMP threads from this many cells on. Every value they write depends on the old
+  // fields only, so the thread count changes no bit.
+  static constexpr int kParallelRowsMinCells = 2048;
+  bool parallel_rows_ = false;
   GasPressureSystem pressure_;
   std::vector<double> eps_now_;     // eps_g of the last step (n+1) [-]
   std::vector<double> eps_before_;  // eps_g of the step before (n): d eps/dt = (now - before)/dt

@@ -221,7 +221,8 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
     for (std::size_t first = c0; first < c1; first += kDragBlock) {
       const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
       alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
-      alignas(16) double b_eps[kDragBlock], b_slip[kDragBlock], b_k[kDragBlock], b_log[kDragBlock];
+      alignas(16) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock],
+          b_log[kDragBlock];
       Stencil b_sc[kDragBlock];
       for (int q = 0; q < nb; ++q) {
         const std::size_t k = first + q;
@@ -262,10 +263,10 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         b_ay[q] = -Gather(sg, dpdy) * inv_rho_s - gravity_net;
         b_eps[q] = eps_raw < eps_g_min_ ? eps_g_min_ : (eps_raw > 1.0 ? 1.0 : eps_raw);
         const double wx = ug - pu[k], wy = vg - pv[k];
-        b_slip[q] = std::sqrt(wx * wx + wy * wy);
+        b_slip_sq[q] = wx * wx + wy * wy;
       }
-      for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip[q] = 1.0;  // unused slots
-      DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip, b_k, b_log);
+      for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip_sq[q] = 1.0;  // unused slots
+      DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip_sq, b_k, b_log);
       for (int q = 0; q < nb; ++q) {
         const std::size_t k = first + q;
         const double x = px[k];
@@ -295,10 +296,9 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
           if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
           impacts += static_cast<std::uint64_t>(hits);
         }
-        if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.u) ||
-            !std::isfinite(s.v) || !std::isfinite(w)) {
-          ++bad;
-        }
+        // One test for the five components: a NaN or infinity in any makes the sum non-finite
+        // (it also flags a state whose components reach 1e308, which has diverged too).
+        if (!std::isfinite(s.x + s.y + s.u + s.v + w)) ++bad;
         px[k] = s.x;
         py[k] = s.y;
         pu[k] = s.u;

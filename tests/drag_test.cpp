@@ -51,15 +51,18 @@ TEST(Drag, DallavalleAndDiFeliceValues) {
 // At eps_g = 1 the voidage factor is exactly 1 and at zero slip delta is exactly 3.7 in both.
 TEST(Drag, BlockDragLawEqualsTheScalarLawToRounding) {
   const double d = 1e-4, rho_g = 1.2, mu = 1.5e-5;
-  alignas(16) double eps[kDragBlock], slip[kDragBlock], k[kDragBlock], log_eps[kDragBlock];
+  alignas(16) double eps[kDragBlock], slip[kDragBlock], slip_sq[kDragBlock], k[kDragBlock],
+      log_eps[kDragBlock];
   int checked = 0;
   for (int pass = 0; pass < 40; ++pass) {
     for (int q = 0; q < kDragBlock; ++q) {
       const double t = (pass * kDragBlock + q) / (40.0 * kDragBlock);  // in [0, 1)
       eps[q] = q % 7 == 0 ? 1.0 : 0.37 + 0.63 * std::fmod(t * 7.31, 1.0);
-      slip[q] = q % 11 == 0 ? 0.0 : 10.0 * std::pow(std::fmod(t * 3.17, 1.0), 3);
+      // The block takes |slip|^2 and its sqrt (correctly rounded) is the slip the scalar law gets.
+      slip_sq[q] = q % 11 == 0 ? 0.0 : 100.0 * std::pow(std::fmod(t * 3.17, 1.0), 6);
+      slip[q] = std::sqrt(slip_sq[q]);
     }
-    DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip, k, log_eps);
+    DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip_sq, k, log_eps);
     for (int q = 0; q < kDragBlock; ++q) {
       const double ref = DiFeliceDragCoefficient(d, rho_g, mu, eps[q], slip[q]);
       ASSERT_GT(ref, 0.0);
