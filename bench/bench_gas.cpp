@@ -8,9 +8,11 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
+#include "solver/gas_pressure.h"
 #include "solver/gas_solver.h"
 
 namespace riser::solver {
@@ -109,6 +111,60 @@ void Args(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(BM_GasStep)->Apply(Args);
+
+// What sets GasPressureSystem::kFactorizationCostIterations: the time of one numeric LDLT
+// factorisation of the pressure operator (40 x 150 and 80 x 300, the riser's eps_g) against one
+// preconditioned CG iteration (the sparse product, the two triangular solves and the vector
+// updates), and their ratio.
+void BM_PressureFactorizationInIterations(benchmark::State& state) {
+  using Clock = std::chrono::steady_clock;
+  const int nx = static_cast<int>(state.range(0));
+  const CaseParams p = RiserCase(nx, nx * 15 / 4);
+  Grid g;
+  g.nx = p.nx;
+  g.ny = p.ny;
+  g.width_m = p.width_m;
+  g.height_m = p.height_m;
+  GasFields f(g);
+  FillEps(f, 0.3);
+  GasPressureSystem sys(g, false, false, PressureMethod::kCgLaggedLdlt, 100);
+  sys.SetVoidFraction(f.eps_g);
+  const Eigen::SparseMatrix<double>& a = sys.matrix();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  ldlt.analyzePattern(a);
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(a.rows(), -1.0, 1.0);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(a.rows()), d = b;
+  double factor_s = 0, iteration_s = 0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    ldlt.factorize(a);
+    const auto t1 = Clock::now();
+    for (int k = 0; k < 10; ++k) {  // what LaggedCg does per iteration
+      const Eigen::VectorXd ad = a * d;
+      const double alpha = d.dot(b) / d.dot(ad);
+      x += alpha * d;
+      const Eigen::VectorXd r = b - alpha * ad;
+      benchmark::DoNotOptimize(r.lpNorm<Eigen::Infinity>());
+      const Eigen::VectorXd z = ldlt.solve(r);
+      d = z + (r.dot(z) / (1.0 + b.dot(b))) * d;
+    }
+    const auto t2 = Clock::now();
+    factor_s += std::chrono::duration<double>(t1 - t0).count();
+    iteration_s += std::chrono::duration<double>(t2 - t1).count() / 10;
+    benchmark::DoNotOptimize(x.data());
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["cells"] = static_cast<double>(g.cells());
+  state.counters["nnz_L"] = static_cast<double>(ldlt.matrixL().nestedExpression().nonZeros());
+  state.counters["factorize_ms"] = 1e3 * factor_s / n;
+  state.counters["iteration_ms"] = 1e3 * iteration_s / n;
+  state.counters["factorize_in_iterations"] = factor_s / iteration_s;
+}
+BENCHMARK(BM_PressureFactorizationInIterations)
+    ->Arg(40)
+    ->Arg(80)
+    ->ArgName("nx")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace riser::solver

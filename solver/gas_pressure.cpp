@@ -107,7 +107,7 @@ void GasPressureSystem::Factorize() {
 }
 
 PressureSystemState GasPressureSystem::State() const {
-  return {eps_assembled_, eps_factorized_, refactor_next_, just_factorized_};
+  return {eps_assembled_, eps_factorized_, refactor_next_, just_factorized_, stale_iterations_};
 }
 
 void GasPressureSystem::Restore(const PressureSystemState& s) {
@@ -123,6 +123,7 @@ void GasPressureSystem::Restore(const PressureSystemState& s) {
   }
   refactor_next_ = s.refactor_next;
   just_factorized_ = s.just_factorized;
+  stale_iterations_ = s.stale_iterations;
 }
 
 // Preconditioned CG with M^-1 = the lagged LDLT solve. Stops on the max-norm of the recursive
@@ -187,7 +188,11 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
       s.solver_ok = ldlt_.info() == Eigen::Success;
       if (s.solver_ok) {
         s.iterations = LaggedCg(b, p, 0.1 * target_residual);
-        refactor_next_ = s.iterations > kLaggedRefactorIterations;
+        // The amortised rule (header): iterations beyond one are the lagged factor's cost.
+        if (just_factorized_) stale_iterations_ = 0;
+        stale_iterations_ += std::max(0, s.iterations - 1);
+        refactor_next_ = stale_iterations_ >= kFactorizationCostIterations ||
+                         s.iterations > kLaggedRefactorIterations;
       }
       break;
   }

@@ -29,9 +29,9 @@ namespace riser::solver {
 //  kCgIncompleteCholesky: conjugate gradients, IncompleteCholesky preconditioner (rebuilt with A).
 //  kCgDiagonal:      conjugate gradients, Jacobi preconditioner.
 //  kCgLaggedLdlt:    conjugate gradients preconditioned by the LDLT factorisation of an earlier
-//                    operator (eps_g drifts little per step); refactorised when a solve needs more
-//                    than kLaggedRefactorIterations iterations. Exact in one iteration while eps_g
-//                    holds.
+//                    operator (eps_g drifts little per step); refactorised by the amortised rule
+//                    of GasPressureSystem (kFactorizationCostIterations). Exact in one iteration
+//                    while eps_g holds.
 enum class PressureMethod { kLdlt, kCgIncompleteCholesky, kCgDiagonal, kCgLaggedLdlt };
 
 struct PressureSolveStats {
@@ -49,11 +49,22 @@ struct PressureSystemState {
   std::vector<double> eps_factorized;  // empty before the first factorisation
   bool refactor_next = true;
   bool just_factorized = false;
+  int stale_iterations = 0;  // kCgLaggedLdlt: iterations charged to the lagged factor so far
 };
 
 class GasPressureSystem {
  public:
-  static constexpr int kLaggedRefactorIterations = 6;
+  // kCgLaggedLdlt refactorises by an amortised (rent-or-buy) rule. A solve with the exact factor
+  // takes one iteration; every iteration beyond that is charged to the lagged factor's age. Once
+  // the charged iterations since the last factorisation reach the cost of a factorisation, counted
+  // in iterations, the next solve refactorises: the total is then at most twice that of the best
+  // schedule in hindsight, whatever the drift of eps_g. bench_gas
+  // (BM_PressureFactorizationInIterations) measures a factorisation at 9.3 iterations on 40 x 150
+  // and 12.7 on 80 x 300. The rule counts iterations, not seconds, so the schedule and the bits
+  // are the same on every machine.
+  static constexpr int kFactorizationCostIterations = 10;
+  // ... and a solve needing more than this many iterations refactorises at once.
+  static constexpr int kLaggedRefactorIterations = 24;
 
   // grid fixes the boundary kinds: periodic_x or walls in x; periodic_y or inlet (bottom,
   // Neumann) plus pressure outlet (top, Dirichlet) in y.
@@ -100,6 +111,7 @@ class GasPressureSystem {
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve
   bool refactor_next_ = true;     // kCgLaggedLdlt: refactorise before the next solve
+  int stale_iterations_ = 0;      // kCgLaggedLdlt: iterations charged since the last factorisation
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
   // Natural (grid) ordering: with Eigen's default AMD ordering IC needed 450 iterations, not 150.
   using IncompleteCholesky =

@@ -129,7 +129,8 @@ void RiserSimulation::Save(StateWriter& w) const {
   w.PutDoubles(s + "gas/pressure/eps_assembled", g.pressure.eps_assembled);
   w.PutDoubles(s + "gas/pressure/eps_factorized", g.pressure.eps_factorized);
   w.PutDoubles(s + "gas/pressure/flags",
-               {g.pressure.refactor_next ? 1.0 : 0.0, g.pressure.just_factorized ? 1.0 : 0.0});
+               {g.pressure.refactor_next ? 1.0 : 0.0, g.pressure.just_factorized ? 1.0 : 0.0,
+                static_cast<double>(g.pressure.stale_iterations)});
   const ParcelPushState& ps = push_.state();
   const ParcelCounters& pc = ps.counters;
   w.PutU64s(s + "push/ids", {ps.next_id, pc.parcels_in, pc.parcels_out_top, pc.parcels_out_bottom,
@@ -173,6 +174,8 @@ void RiserSimulation::Load(const StateReader& r) {
   const auto flags = r.GetDoubles(s + "gas/pressure/flags");
   g.pressure.refactor_next = flags.at(0) != 0;
   g.pressure.just_factorized = flags.at(1) != 0;
+  // Checkpoints written before the amortised refactorisation rule hold two flags.
+  g.pressure.stale_iterations = flags.size() > 2 ? static_cast<int>(flags[2]) : 0;
   gas_.Restore(g);
   const auto ids = r.GetU64s(s + "push/ids");
   const auto mass = r.GetDoubles(s + "push/mass");

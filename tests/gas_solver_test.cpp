@@ -2,12 +2,15 @@
 // with a prescribed non-uniform eps_g and drag source, divergence guards, pressure solvers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "gas_test_util.h"
 #include "solver/errors.h"
+#include "solver/gas_pressure.h"
 #include "solver/gas_solver.h"
 #include "solver/scene_gas_channel.h"
 
@@ -454,6 +457,99 @@ TEST(Gas, PeriodicBoxKeepsDuplicateFacesEqualAndMomentum) {
   // 10 steps of 1 ms: du = -0.6 / 1.2 * 0.01 = -5e-3 m/s, dv = +1.2 / 1.2 * 0.01 = 1e-2 m/s.
   for (double u : f.u) EXPECT_NEAR(u, -5e-3, 1e-12);
   for (double v : f.v) EXPECT_NEAR(v, 1e-2, 1e-12);
+}
+
+}  // namespace
+}  // namespace riser::solver
+
+namespace riser::solver {
+namespace {
+
+// The lagged-LDLT pressure solve refactorises by the amortised rule of GasPressureSystem: the
+// iterations beyond the single one an exact factor needs are charged to the factor's age, and the
+// solve after the charge reaches kFactorizationCostIterations refactorises (or the solve after one
+// needing more than kLaggedRefactorIterations). With eps_g fixed the factor stays exact: every
+// solve takes one iteration and none refactorises. A restored state continues the same schedule.
+TEST(GasPressure, LaggedFactorIsRenewedOnceStaleIterationsPayForAFactorization) {
+  const Grid g = testing::MakeGrid(20, 60, 0.04, 0.3, false, false);
+  const auto eps_at = [&](double phase) {
+    std::vector<double> e(g.cells());
+    for (int j = 0; j < g.ny; ++j) {
+      for (int i = 0; i < g.nx; ++i) {
+        e[g.cell(i, j)] = 0.8 + 0.15 * std::sin(0.4 * j - phase) * std::cos(0.3 * i + phase);
+      }
+    }
+    return e;
+  };
+  Eigen::VectorXd b(static_cast<Eigen::Index>(g.cells()));
+  for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::sin(0.01 * static_cast<double>(k));
+  const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
+
+  GasPressureSystem sys(g, false, false, PressureMethod::kCgLaggedLdlt, 200);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
+  sys.SetVoidFraction(eps_at(0.0));
+  const PressureSolveStats first = sys.Solve(b, p, target);
+  EXPECT_TRUE(first.refactorized);
+  EXPECT_EQ(first.iterations, 1);  // the exact factor
+  for (int k = 0; k < 5; ++k) {    // eps_g fixed: the factor stays exact
+    p.setZero();
+    const PressureSolveStats s = sys.Solve(b, p, target);
+    EXPECT_FALSE(s.refactorized);
+    EXPECT_EQ(s.iterations, 1);
+  }
+
+  // eps_g drifting: the charge since the last factorisation decides every refactorisation.
+  struct Record {
+    int iterations;
+    bool refactorized;
+    bool operator==(const Record&) const = default;
+  };
+  const auto run = [&](GasPressureSystem& s, Eigen::VectorXd& x, int from, int to,
+                       std::vector<Record>& out) {
+    for (int step = from; step <= to; ++step) {
+      s.SetVoidFraction(eps_at(0.05 * step));
+      const PressureSolveStats st = s.Solve(b, x, target);
+      ASSERT_TRUE(st.solver_ok);
+      ASSERT_LT(st.residual_norm, target);
+      out.push_back({st.iterations, st.refactorized});
+    }
+  };
+  const Eigen::VectorXd p_start = p;
+  const PressureSystemState start = sys.State();
+  std::vector<Record> whole;
+  run(sys, p, 1, 60, whole);
+  int charged = 0, refactorizations = 0, most = 0;
+  bool cap_hit = false;
+  for (std::size_t k = 0; k < whole.size(); ++k) {
+    const Record& r = whole[k];
+    if (r.refactorized) {
+      EXPECT_TRUE(charged >= GasPressureSystem::kFactorizationCostIterations || cap_hit)
+          << "solve " << k << ": refactorised with only " << charged << " stale iterations";
+      EXPECT_EQ(r.iterations, 1);  // a fresh factor of this very operator
+      charged = 0;
+      ++refactorizations;
+    } else {
+      EXPECT_LT(charged, GasPressureSystem::kFactorizationCostIterations) << "solve " << k;
+      EXPECT_FALSE(cap_hit) << "solve " << k;
+    }
+    charged += std::max(0, r.iterations - 1);
+    cap_hit = r.iterations > GasPressureSystem::kLaggedRefactorIterations;
+    most = std::max(most, r.iterations);
+  }
+  // The drift ages the factor several times over, and a stale factor still preconditions well.
+  EXPECT_GE(refactorizations, 3);
+  EXPECT_LE(most, GasPressureSystem::kLaggedRefactorIterations);
+
+  // The same 60 solves with a restart after the 30th: the restored system repeats the schedule.
+  GasPressureSystem first_half(g, false, false, PressureMethod::kCgLaggedLdlt, 200);
+  first_half.Restore(start);
+  Eigen::VectorXd x = p_start;
+  std::vector<Record> split;
+  run(first_half, x, 1, 30, split);
+  GasPressureSystem second_half(g, false, false, PressureMethod::kCgLaggedLdlt, 200);
+  second_half.Restore(first_half.State());
+  run(second_half, x, 31, 60, split);
+  EXPECT_TRUE(split == whole);
 }
 
 }  // namespace
