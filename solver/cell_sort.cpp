@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <utility>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -88,11 +89,37 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
 }
 
 void CellSort::ApplyToParcels(Parcels& p, Parcels& scratch) {
-  if (!identity_) {
-    p.permute(order_, scratch);
-    std::iota(order_.begin(), order_.end(), std::size_t{0});
-    identity_ = true;
+  if (identity_) return;
+  // Slot s takes parcel order_[s], into the scratch arrays, which then swap in. Every slot is
+  // written once from the old arrays, so the threads (from kParallelSortMinParcels on) change
+  // nothing in the result.
+  const std::size_t n = p.size();
+  scratch.x.resize(n);
+  scratch.y.resize(n);
+  scratch.u.resize(n);
+  scratch.v.resize(n);
+  scratch.omega.resize(n);
+  scratch.id.resize(n);
+  const std::size_t* perm = order_.data();
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel for schedule(static) if (n >= kParallelSortMinParcels)
+  for (std::ptrdiff_t s = 0; s < count; ++s) {
+    const std::size_t k = perm[s];
+    scratch.x[s] = p.x[k];
+    scratch.y[s] = p.y[k];
+    scratch.u[s] = p.u[k];
+    scratch.v[s] = p.v[k];
+    scratch.omega[s] = p.omega[k];
+    scratch.id[s] = p.id[k];
   }
+  std::swap(p.x, scratch.x);
+  std::swap(p.y, scratch.y);
+  std::swap(p.u, scratch.u);
+  std::swap(p.v, scratch.v);
+  std::swap(p.omega, scratch.omega);
+  std::swap(p.id, scratch.id);
+  std::iota(order_.begin(), order_.end(), std::size_t{0});
+  identity_ = true;
 }
 
 }  // namespace riser::solver

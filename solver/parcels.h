@@ -5,7 +5,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <utility>
 #include <vector>
 
 namespace riser::solver {
@@ -56,32 +55,6 @@ struct Parcels {
     v.pop_back();
     omega.pop_back();
     id.pop_back();
-  }
-
-  // Reorders all components by perm: new slot s takes old parcel perm[s] (used by the cell sort).
-  void permute(const std::vector<std::size_t>& perm, Parcels& scratch) {
-    const std::size_t n = size();
-    scratch.x.resize(n);
-    scratch.y.resize(n);
-    scratch.u.resize(n);
-    scratch.v.resize(n);
-    scratch.omega.resize(n);
-    scratch.id.resize(n);
-    for (std::size_t s = 0; s < n; ++s) {
-      const std::size_t k = perm[s];
-      scratch.x[s] = x[k];
-      scratch.y[s] = y[k];
-      scratch.u[s] = u[k];
-      scratch.v[s] = v[k];
-      scratch.omega[s] = omega[k];
-      scratch.id[s] = id[k];
-    }
-    std::swap(x, scratch.x);
-    std::swap(y, scratch.y);
-    std::swap(u, scratch.u);
-    std::swap(v, scratch.v);
-    std::swap(omega, scratch.omega);
-    std::swap(id, scratch.id);
   }
 };
 
