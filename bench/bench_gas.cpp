@@ -35,6 +35,15 @@ CaseParams RiserCase(int nx, int ny) {
   return p;
 }
 
+Grid GridOf(const CaseParams& p) {
+  Grid g;
+  g.nx = p.nx;
+  g.ny = p.ny;
+  g.width_m = p.width_m;
+  g.height_m = p.height_m;
+  return g;
+}
+
 // A solids-laden-looking void fraction, 0.95 .. 0.99, drifting with the phase.
 void FillEps(GasFields& f, double phase) {
   const Grid& g = f.grid;
@@ -52,11 +61,7 @@ void BM_GasStep(benchmark::State& state) {
   const auto method = static_cast<PressureMethod>(state.range(1));
   const bool varying = state.range(2) != 0;
   const CaseParams p = RiserCase(nx, nx * 15 / 4);
-  Grid g;
-  g.nx = p.nx;
-  g.ny = p.ny;
-  g.width_m = p.width_m;
-  g.height_m = p.height_m;
+  const Grid g = GridOf(p);
   GasFields f(g);
   FillEps(f, 0.0);
   GasSolverOptions o;
@@ -120,11 +125,7 @@ void BM_PressureFactorizationInIterations(benchmark::State& state) {
   using Clock = std::chrono::steady_clock;
   const int nx = static_cast<int>(state.range(0));
   const CaseParams p = RiserCase(nx, nx * 15 / 4);
-  Grid g;
-  g.nx = p.nx;
-  g.ny = p.ny;
-  g.width_m = p.width_m;
-  g.height_m = p.height_m;
+  const Grid g = GridOf(p);
   GasFields f(g);
   FillEps(f, 0.3);
   GasPressureSystem sys(g, false, false, PressureMethod::kCgLaggedLdlt, 100);

@@ -60,6 +60,9 @@ inline int FloorToInt(double t) {
 // Position of coordinate s [m] in node units of axis a (node k at t = k).
 inline double NodeUnits(double s, const LatticeAxis& a) { return s * a.inv_h - a.offset; }
 
+// Nodes k and k + 1 with weights 1 - f and f.
+inline AxisWeights Between(int k, double f) { return {k, k + 1, 1.0 - f, f}; }
+
 // The weights between two interior nodes, t in [0, n - 1): nodes floor(t) and floor(t) + 1 with
 // weights 1 - f and f, f = t - floor(t). Every edge rule gives exactly these there (the rules
 // differ only in the half-cell strips and beyond), so lattice axes of one spacing, offset and node
@@ -67,11 +70,7 @@ inline double NodeUnits(double s, const LatticeAxis& a) { return s * a.inv_h - a
 inline bool InteriorWeights(double t, int n, AxisWeights& w) {
   if (!(t >= 0.0 && t < static_cast<double>(n - 1))) return false;
   const int k = static_cast<int>(t);  // t >= 0: truncation is floor
-  const double f = t - k;
-  w.k0 = k;
-  w.k1 = k + 1;
-  w.w0 = 1.0 - f;
-  w.w1 = f;
+  w = Between(k, t - k);
   return true;
 }
 
@@ -81,8 +80,6 @@ inline AxisWeights WeightsOnAxis(double s, const LatticeAxis& a) {
   const double t_raw = NodeUnits(s, a);
   AxisWeights w;
   if (InteriorWeights(t_raw, a.n, w)) return w;  // the common case, the same for every rule
-  // Position in node units, clamped so that the int conversion is safe for any input (a NaN
-  // becomes the lower bound; the driver reports non-finite parcels separately).
   if (a.rule == EdgeRule::kPeriodic) {
     // One wrap suffices for parcels inside [0, n h] (offset <= 1/2); further images by fmod.
     double t = t_raw;
@@ -99,17 +96,14 @@ inline AxisWeights WeightsOnAxis(double s, const LatticeAxis& a) {
     w.w1 = f;
     return w;
   }
+  // Position in node units, clamped so that the int conversion is safe for any input (a NaN
+  // becomes the lower bound; the driver reports non-finite parcels separately).
   const double hi = static_cast<double>(a.n) + 1.0;
   const double t = !(t_raw >= -2.0) ? -2.0 : (t_raw > hi ? hi : t_raw);  // NaN -> -2
   if (a.rule == EdgeRule::kExtrapolate) {
     int k = FloorToInt(t);
     k = k < 0 ? 0 : (k > a.n - 2 ? a.n - 2 : k);
-    const double f = t - k;
-    w.k0 = k;
-    w.k1 = k + 1;
-    w.w0 = 1.0 - f;
-    w.w1 = f;
-    return w;
+    return Between(k, t - k);
   }
   // kFold and kNoSlipGhost: the stencil may reach one ghost node at k = -1 or k = n.
   int k = FloorToInt(t);
