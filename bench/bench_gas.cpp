@@ -14,6 +14,7 @@
 
 #include "solver/gas_pressure.h"
 #include "solver/gas_solver.h"
+#include "solver/riser_simulation.h"
 
 namespace riser::solver {
 namespace {
@@ -35,15 +36,6 @@ CaseParams RiserCase(int nx, int ny) {
   return p;
 }
 
-Grid GridOf(const CaseParams& p) {
-  Grid g;
-  g.nx = p.nx;
-  g.ny = p.ny;
-  g.width_m = p.width_m;
-  g.height_m = p.height_m;
-  return g;
-}
-
 // A solids-laden-looking void fraction, 0.95 .. 0.99, drifting with the phase.
 void FillEps(GasFields& f, double phase) {
   const Grid& g = f.grid;
@@ -61,7 +53,7 @@ void BM_GasStep(benchmark::State& state) {
   const auto method = static_cast<PressureMethod>(state.range(1));
   const bool varying = state.range(2) != 0;
   const CaseParams p = RiserCase(nx, nx * 15 / 4);
-  const Grid g = GridOf(p);
+  const Grid g = GridOfCase(p);
   GasFields f(g);
   FillEps(f, 0.0);
   GasSolverOptions o;
@@ -125,7 +117,7 @@ void BM_PressureFactorizationInIterations(benchmark::State& state) {
   using Clock = std::chrono::steady_clock;
   const int nx = static_cast<int>(state.range(0));
   const CaseParams p = RiserCase(nx, nx * 15 / 4);
-  const Grid g = GridOf(p);
+  const Grid g = GridOfCase(p);
   GasFields f(g);
   FillEps(f, 0.3);
   GasPressureSystem sys(g, false, false, PressureMethod::kCgLaggedLdlt, 100);
