@@ -135,13 +135,16 @@ void ParcelPush::ComputePressureGradient(const GasFields& f) {
   }
 }
 
-void ParcelPush::ChunkBands::Open(std::size_t chunk, int row0, int rows, std::size_t stride,
-                                  int fields) {
+std::size_t ParcelPush::ChunkBands::Open(std::size_t chunk, const double* py, std::size_t k0,
+                                         std::size_t k1, const LatticeAxis& row_axis,
+                                         std::size_t stride, int fields) {
+  int lo = 0, hi = -1;
+  RowsTouched(py, k0, k1, row_axis, lo, hi);
   Chunk& c = chunks[chunk];
-  c.row0 = row0;
-  c.rows = rows > 0 ? rows : 0;
-  c.band = static_cast<std::size_t>(c.rows) * stride;
+  c.row0 = lo;
+  c.band = static_cast<std::size_t>(hi >= lo ? hi - lo + 1 : 0) * stride;
   c.values.assign(static_cast<std::size_t>(fields) * c.band, 0.0);
+  return static_cast<std::size_t>(lo) * stride;
 }
 
 void ParcelPush::ChunkBands::AddTo(double* const* fields, int count, std::size_t stride) const {
@@ -210,12 +213,9 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
     double* band[3] = {nullptr, nullptr, nullptr};
     std::size_t shift = 0;
     if (deposit) {
-      int lo = 0, hi = -1;
-      RowsTouched(py, c0, c1, lat_c_.y, lo, hi);
-      drag_bands_.Open(static_cast<std::size_t>(c), lo, hi - lo + 1, stride, 3);
-      ChunkBands::Chunk& ch = drag_bands_.chunks[static_cast<std::size_t>(c)];
-      for (int q = 0; q < 3; ++q) band[q] = ch.values.data() + q * ch.band;
-      shift = static_cast<std::size_t>(lo) * stride;
+      const std::size_t chunk = static_cast<std::size_t>(c);
+      shift = drag_bands_.Open(chunk, py, c0, c1, lat_c_.y, stride, 3);
+      for (int q = 0; q < 3; ++q) band[q] = drag_bands_.Field(chunk, q);
     }
     double sum_jx = 0, sum_jy = 0;
     for (std::size_t first = c0; first < c1; first += kDragBlock) {
@@ -396,11 +396,9 @@ void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
   for (std::ptrdiff_t c = 0; c < nc; ++c) {
     const std::size_t c0 = static_cast<std::size_t>(c) * kDepositChunk;
     const std::size_t c1 = std::min(n, c0 + kDepositChunk);
-    int lo = 0, hi = -1;
-    RowsTouched(py, c0, c1, lat_c_.y, lo, hi);
-    solids_bands_.Open(static_cast<std::size_t>(c), lo, hi - lo + 1, stride, 1);
-    double* out = solids_bands_.chunks[static_cast<std::size_t>(c)].values.data();
-    const std::size_t shift = static_cast<std::size_t>(lo) * stride;
+    const std::size_t chunk = static_cast<std::size_t>(c);
+    const std::size_t shift = solids_bands_.Open(chunk, py, c0, c1, lat_c_.y, stride, 1);
+    double* out = solids_bands_.Field(chunk, 0);
     for (std::size_t k = c0; k < c1; ++k) {
       Stencil s = StencilAt(px[k], py[k], lat_c_);
       for (std::size_t& i : s.idx) i -= shift;

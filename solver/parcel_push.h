@@ -160,13 +160,18 @@ class ParcelPush {
   struct ChunkBands {
     struct Chunk {
       int row0 = 0;                // first cell row of the band
-      int rows = 0;                // rows in the band
       std::size_t band = 0;        // values per field: rows * stride
       std::vector<double> values;  // the fields' bands, back to back
     };
     std::vector<Chunk> chunks;
-    // Sizes chunk `chunk` for `fields` fields over rows [row0, row0 + rows) and zeroes it.
-    void Open(std::size_t chunk, int row0, int rows, std::size_t stride, int fields);
+    // Sizes chunk `chunk` for `fields` fields over the cell rows that the stencils of
+    // py[k0..k1) on the row axis touch, and zeroes it. Returns the field index of the band's first
+    // value (subtract it from a stencil's indices to scatter into the band).
+    std::size_t Open(std::size_t chunk, const double* py, std::size_t k0, std::size_t k1,
+                     const LatticeAxis& row_axis, std::size_t stride, int fields);
+    double* Field(std::size_t chunk, int q) {
+      return chunks[chunk].values.data() + q * chunks[chunk].band;
+    }
     // Adds every chunk's bands to the `count` fields, in chunk order.
     void AddTo(double* const* fields, int count, std::size_t stride) const;
   };
