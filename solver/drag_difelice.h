@@ -53,35 +53,43 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
   return kPiOver8 * d * d * rho_g * s * s * voidage;
 }
 
-// DiFeliceDragCoefficient for a block of kDragBlock parcels at once, with Eigen's vectorised
-// log, exp and sqrt (SSE2 packets of two) in place of four libm calls per parcel, which took a
-// fifth of a riser step. Writes K [kg/s] and ln(eps_g) (for the Picard corrector) per parcel.
-// The same formula as the scalar function, term by term; Eigen's log and exp are within a few ulp
-// of libm's, so K agrees to ~1e-15 relative (tests/drag_test.cpp). Every element of the block goes
-// through the packet path (kDragBlock is a multiple of the packet size, no scalar tail), so a
-// parcel's K does not depend on where in a block it falls: callers fill unused slots with any
-// finite eps_g in (0, 1] and slip >= 0. The slip comes in squared, |u_g - v|^2, so that its square
-// root is taken here in packets too (sqrt is correctly rounded: the same bits either way).
+// DiFeliceDragCoefficient for a block of kDragBlock parcels at once, vectorised with Eigen, in
+// place of four libm calls per parcel, which took a fifth of a riser step. Writes K [kg/s] per
+// parcel.
+//  - The Cd part, (pi d^2 / 8) rho_g s^2 with s = 0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g d)),
+//    is evaluated in double (SSE2 packets of two), term by term as the scalar function.
+//  - The voidage factor eps_g^(2 - delta(Re_s)) of Eq. (16) is evaluated in single precision
+//    (packets of four): its two logarithms and two exponentials were three quarters of the block's
+//    time in double, where Eigen's log and exp need a division per packet, and most of the rest
+//    is the conversion. Float gives the factor to ~1e-7 relative (the test bounds it), five orders
+//    below the scatter of Di Felice's fit (a few per cent), and the same bits on every x86-64
+//    machine: the packet operations are IEEE operations fixed at compile time. At eps_g = 1 the
+//    factor is exactly 1 (log 1 = 0, exp 0 = 1), so the dilute limit, the single-sphere law and
+//    the terminal-velocity test stay exact to double rounding.
+// Every element of the block goes through the packet path (kDragBlock is a multiple of both packet
+// sizes, no scalar tail), so a parcel's K does not depend on where in a block it falls: callers
+// fill unused slots with any finite eps_g in (0, 1] and slip >= 0. The slip comes in squared,
+// |u_g - v|^2, so that its square root is taken here in packets too (sqrt is correctly rounded:
+// the same bits either way).
 inline constexpr int kDragBlock = 64;
 inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, const double* eps_g_in,
-                                         const double* slip_sq_in, double* k_out,
-                                         double* log_eps_out) {
+                                         const double* slip_sq_in, double* k_out) {
   using Block = Eigen::Array<double, kDragBlock, 1>;
+  using BlockF = Eigen::Array<float, kDragBlock, 1>;
   const Eigen::Map<const Block> eps_g(eps_g_in);
   const Block slip = Eigen::Map<const Block>(slip_sq_in).sqrt();
   constexpr double kPiOver8 = 0.39269908169872415481;
-  constexpr double kInvLn10 = 0.43429448190325182765;
-  const Block log_eps = eps_g.log();
+  constexpr float kInvLn10 = 0.43429448190325182765f;
   const Block s = 0.63 * slip.sqrt() + 4.8 * (mu / (rho_g * d) / eps_g).sqrt();
-  // Re_s >= 1e-300 as in the scalar form: at zero slip delta -> 3.7 (exp of -45000 is 0).
-  const Block re_s = (eps_g * (rho_g * d / mu) * slip).max(1e-300);
-  const Block a = 1.5 - kInvLn10 * re_s.log();
-  const Block delta = 3.7 - 0.65 * (-0.5 * a * a).exp();
-  // eps_g = 1: log_eps = 0 and the factor is exp(0) = 1 exactly, as the scalar branch gives.
+  // Re_s >= 1e-30 (float's normal range): there exp(-a^2 / 2) with a = 31.5 underflows to 0 and
+  // delta = 3.7, the Re -> 0 limit of Eq. (16), as the scalar form's 1e-300 floor gives.
+  const BlockF log_eps = eps_g.cast<float>().log();
+  const BlockF re_s = (eps_g * (rho_g * d / mu) * slip).cast<float>().max(1e-30f);
+  const BlockF a = 1.5f - kInvLn10 * re_s.log();
+  const BlockF delta = 3.7f - 0.65f * (-0.5f * a * a).exp();
+  const BlockF voidage = ((2.0f - delta) * log_eps).exp();
   Eigen::Map<Block> k(k_out);
-  Eigen::Map<Block> log_eps_g(log_eps_out);
-  k = (kPiOver8 * d * d * rho_g) * s * s * ((2.0 - delta) * log_eps).exp();
-  log_eps_g = log_eps;
+  k = (kPiOver8 * d * d * rho_g) * s * s * voidage.cast<double>();
 }
 
 inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double eps_g,

@@ -221,8 +221,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
     for (std::size_t first = c0; first < c1; first += kDragBlock) {
       const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
       alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
-      alignas(16) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock],
-          b_log[kDragBlock];
+      alignas(16) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock];
       Stencil b_sc[kDragBlock];
       for (int q = 0; q < nb; ++q) {
         const std::size_t k = first + q;
@@ -266,7 +265,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         b_slip_sq[q] = wx * wx + wy * wy;
       }
       for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip_sq[q] = 1.0;  // unused slots
-      DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip_sq, b_k, b_log);
+      DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip_sq, b_k);
       for (int q = 0; q < nb; ++q) {
         const std::size_t k = first + q;
         const double x = px[k];
@@ -277,11 +276,13 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         double inv_tau = inv_m * b_k[q];
         TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
         if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
-          // Picard corrector: K at the step-averaged slip of the previous pass.
+          // Picard corrector: K at the step-averaged slip of the previous pass (scalar law, in
+          // double throughout).
+          const double log_eps = std::log(b_eps[q]);
           for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
             const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
             inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
-                                                      b_log[q], std::sqrt(bx * bx + by * by));
+                                                      log_eps, std::sqrt(bx * bx + by * by));
             s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
           }
         }

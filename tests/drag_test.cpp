@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace riser::solver {
@@ -49,11 +51,17 @@ TEST(Drag, DallavalleAndDiFeliceValues) {
 // riser's range (eps_g from the packing bound 0.37 to 1, slip from 0 to 10 m/s, Re_s from 0 to
 // ~80) K and ln(eps_g) agree to 1e-14 relative, a few ulp of each of the five transcendental steps.
 // At eps_g = 1 the voidage factor is exactly 1 and at zero slip delta is exactly 3.7 in both.
-TEST(Drag, BlockDragLawEqualsTheScalarLawToRounding) {
+TEST(Drag, BlockDragLawEqualsTheScalarLawToSinglePrecision) {
+  // The block evaluates the voidage factor f = eps_g^(2 - delta) in float (drag_difelice.h). Its
+  // exponent z = (2 - delta) ln eps_g has |z| <= 2.35 |ln 0.37| = 2.34 over eps_g in [0.37, 1];
+  // ln eps_g rounded to float (u = 2^-24 = 6e-8) and Eigen's float log and exp (a few ulp each)
+  // give z to about |z| * 4u + 4u, and f to e^(dz) - 1 ~ 2.3e-6 at worst, delta's own error
+  // (0.65 G times the error of a^2 / 2) adding below that. So 3e-6 relative bounds K; the
+  // Cd part is double and agrees to rounding, which the eps_g = 1 slots (f = 1 exactly) check.
   const double d = 1e-4, rho_g = 1.2, mu = 1.5e-5;
-  alignas(16) double eps[kDragBlock], slip[kDragBlock], slip_sq[kDragBlock], k[kDragBlock],
-      log_eps[kDragBlock];
+  alignas(16) double eps[kDragBlock], slip[kDragBlock], slip_sq[kDragBlock], k[kDragBlock];
   int checked = 0;
+  double worst = 0.0;
   for (int pass = 0; pass < 40; ++pass) {
     for (int q = 0; q < kDragBlock; ++q) {
       const double t = (pass * kDragBlock + q) / (40.0 * kDragBlock);  // in [0, 1)
@@ -62,18 +70,21 @@ TEST(Drag, BlockDragLawEqualsTheScalarLawToRounding) {
       slip_sq[q] = q % 11 == 0 ? 0.0 : 100.0 * std::pow(std::fmod(t * 3.17, 1.0), 6);
       slip[q] = std::sqrt(slip_sq[q]);
     }
-    DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip_sq, k, log_eps);
+    DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip_sq, k);
     for (int q = 0; q < kDragBlock; ++q) {
       const double ref = DiFeliceDragCoefficient(d, rho_g, mu, eps[q], slip[q]);
       ASSERT_GT(ref, 0.0);
-      EXPECT_NEAR(k[q] / ref, 1.0, 1e-14) << "eps_g " << eps[q] << " slip " << slip[q];
-      EXPECT_NEAR(log_eps[q], std::log(eps[q]), 1e-15);
+      const double rel = std::abs(k[q] / ref - 1.0);
+      worst = std::max(worst, rel);
+      EXPECT_LT(rel, 3e-6) << "eps_g " << eps[q] << " slip " << slip[q];
       if (eps[q] == 1.0) {
-        EXPECT_EQ(log_eps[q], 0.0);
+        EXPECT_NEAR(k[q] / ref, 1.0, 1e-15) << "eps_g = 1: no float factor, slip " << slip[q];
       }
       ++checked;
     }
   }
+  std::printf("block drag law against the double scalar law: worst relative difference %.3g\n",
+              worst);
   EXPECT_EQ(checked, 40 * kDragBlock);
 }
 
