@@ -9,6 +9,7 @@
 #include <omp.h>
 #endif
 
+#include "solver/drag_difelice.h"
 #include "solver/fields.h"
 #include "solver/parcel_push.h"
 #include "solver/parcels.h"
@@ -82,6 +83,35 @@ BENCHMARK(BM_ParcelStep)
     ->Arg(1000000)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// The drag law alone (DiFeliceDragCoefficientBlock) over riser-like inputs: eps_g in [0.37, 1),
+// slip up to 10 m/s. Reports nanoseconds per parcel.
+void BM_DragLawBlock(benchmark::State& state) {
+  constexpr int kBlocks = 64;
+  std::mt19937_64 gen(2);
+  std::uniform_real_distribution<double> ue(0.37, 1.0), us(0.0, 10.0);
+  alignas(16) double eps[kBlocks][kDragBlock], slip_sq[kBlocks][kDragBlock], k[kBlocks][kDragBlock];
+  for (int b = 0; b < kBlocks; ++b) {
+    for (int q = 0; q < kDragBlock; ++q) {
+      eps[b][q] = ue(gen);
+      const double w = us(gen);
+      slip_sq[b][q] = w * w;
+    }
+  }
+  std::int64_t processed = 0;
+  for (auto _ : state) {
+    for (int b = 0; b < kBlocks; ++b) {
+      DiFeliceDragCoefficientBlock(1.2e-4, 1.2, 1.8e-5, eps[b], slip_sq[b], k[b]);
+    }
+    benchmark::DoNotOptimize(k[0][0]);
+    processed += kBlocks * kDragBlock;
+  }
+  state.SetItemsProcessed(processed);
+  state.counters["ns_per_parcel"] =
+      benchmark::Counter(static_cast<double>(processed) * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_DragLawBlock);
 
 }  // namespace
 }  // namespace riser::solver

@@ -83,8 +83,12 @@ inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, cons
   const Block s = 0.63 * slip.sqrt() + 4.8 * (mu / (rho_g * d) / eps_g).sqrt();
   // Re_s >= 1e-30 (float's normal range): there exp(-a^2 / 2) with a = 31.5 underflows to 0 and
   // delta = 3.7, the Re -> 0 limit of Eq. (16), as the scalar form's 1e-300 floor gives.
-  const BlockF log_eps = eps_g.cast<float>().log();
-  const BlockF re_s = (eps_g * (rho_g * d / mu) * slip).cast<float>().max(1e-30f);
+  // The casts are materialised first: Eigen 3.4 does not vectorise a log of a cast expression
+  // (it fell back to a scalar logf per element).
+  const BlockF eps_f = eps_g.cast<float>();
+  const BlockF re_f = (eps_g * (rho_g * d / mu) * slip).cast<float>();
+  const BlockF log_eps = eps_f.log();
+  const BlockF re_s = re_f.max(1e-30f);
   const BlockF a = 1.5f - kInvLn10 * re_s.log();
   const BlockF delta = 3.7f - 0.65f * (-0.5f * a * a).exp();
   const BlockF voidage = ((2.0f - delta) * log_eps).exp();

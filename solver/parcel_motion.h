@@ -36,12 +36,18 @@ struct TranslationStep {
 // to k = 7: the first omitted terms are h^8 / 9! < 7e-16 and h^8 / 10! < 7e-17 relative to phi1 ~ 1
 // and phi2 ~ 1/2, i.e. below one rounding, and the polynomial avoids both the cancellation of the
 // closed forms at small h and a libm expm1 call per parcel and step (6% of a riser step).
+inline constexpr double kExponentialSeriesMaxH = 0.0625;
+
+inline void ExponentialPhiSeries(double h, double& phi1, double& phi2) {
+  constexpr double c2 = 1.0 / 2, c3 = 1.0 / 6, c4 = 1.0 / 24, c5 = 1.0 / 120, c6 = 1.0 / 720,
+                   c7 = 1.0 / 5040, c8 = 1.0 / 40320, c9 = 1.0 / 362880;
+  phi1 = 1.0 - h * (c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * c8))))));
+  phi2 = c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * (c8 - h * c9))))));
+}
+
 inline void ExponentialPhi(double h, double& phi1, double& phi2) {
-  if (h < 0.0625) {
-    constexpr double c2 = 1.0 / 2, c3 = 1.0 / 6, c4 = 1.0 / 24, c5 = 1.0 / 120, c6 = 1.0 / 720,
-                     c7 = 1.0 / 5040, c8 = 1.0 / 40320, c9 = 1.0 / 362880;
-    phi1 = 1.0 - h * (c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * c8))))));
-    phi2 = c2 - h * (c3 - h * (c4 - h * (c5 - h * (c6 - h * (c7 - h * (c8 - h * c9))))));
+  if (h < kExponentialSeriesMaxH) {
+    ExponentialPhiSeries(h, phi1, phi2);
     return;
   }
   const double one_minus_e = -std::expm1(-h);
@@ -49,27 +55,39 @@ inline void ExponentialPhi(double h, double& phi1, double& phi2) {
   phi2 = (h - one_minus_e) / (h * h);
 }
 
+// The kExponential step for given h = dt K / m and its phi1, phi2 (Translate below). Straight-line
+// arithmetic, so that ParcelPush can run it over a block of parcels in packets with the same bits
+// as one parcel at a time.
+inline TranslationStep TranslateExponential(double x, double y, double u, double v, double ug,
+                                            double vg, double ax, double ay, double h, double phi1,
+                                            double phi2, double m, double dt) {
+  TranslationStep s;
+  const double decay = 1.0 - h * phi1;  // e^-h, consistent with phi1
+  s.u = u * decay + ug * (h * phi1) + ax * dt * phi1;
+  s.v = v * decay + vg * (h * phi1) + ay * dt * phi1;
+  s.x = x + dt * (u * phi1 + ug * (1.0 - phi1)) + ax * dt * dt * phi2;
+  s.y = y + dt * (v * phi1 + vg * (1.0 - phi1)) + ay * dt * dt * phi2;
+  s.jx = m * ((s.u - u) - ax * dt);
+  s.jy = m * ((s.v - v) - ay * dt);
+  return s;
+}
+
 // Eq. (12) over dt for one particle of mass m [kg] at (x, y) with velocity (u, v), gas velocity
 // (ug, vg), non-drag acceleration (ax, ay) [m/s^2] and drag rate inv_tau = K / m [1/s].
 inline TranslationStep Translate(double x, double y, double u, double v, double ug, double vg,
                                  double ax, double ay, double inv_tau, double m, double dt,
                                  DragIntegration scheme) {
-  TranslationStep s;
   if (scheme == DragIntegration::kExponential) {
     const double h = dt * inv_tau;
     double phi1 = 1, phi2 = 0.5;
     ExponentialPhi(h, phi1, phi2);
-    const double decay = 1.0 - h * phi1;  // e^-h, consistent with phi1
-    s.u = u * decay + ug * (h * phi1) + ax * dt * phi1;
-    s.v = v * decay + vg * (h * phi1) + ay * dt * phi1;
-    s.x = x + dt * (u * phi1 + ug * (1.0 - phi1)) + ax * dt * dt * phi2;
-    s.y = y + dt * (v * phi1 + vg * (1.0 - phi1)) + ay * dt * dt * phi2;
-  } else {
-    s.u = u + dt * (inv_tau * (ug - u) + ax);
-    s.v = v + dt * (inv_tau * (vg - v) + ay);
-    s.x = x + dt * u;
-    s.y = y + dt * v;
+    return TranslateExponential(x, y, u, v, ug, vg, ax, ay, h, phi1, phi2, m, dt);
   }
+  TranslationStep s;
+  s.u = u + dt * (inv_tau * (ug - u) + ax);
+  s.v = v + dt * (inv_tau * (vg - v) + ay);
+  s.x = x + dt * u;
+  s.y = y + dt * v;
   s.jx = m * ((s.u - u) - ax * dt);
   s.jy = m * ((s.v - v) - ay * dt);
   return s;

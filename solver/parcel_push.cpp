@@ -171,6 +171,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   const double inv_m = 1.0 / m;
   const double inv_dt = 1.0 / dt;
   const double min_h = cfg_.drag_corrector_min_h;
+  const bool exponential = cfg_.integration == DragIntegration::kExponential;
   const DennisSpinStep spin_step = MakeSpinStep(spin_, dt);
   const double gravity_net =
       cfg_.gravity * (cfg_.implied_hydrostatic_buoyancy ? 1.0 - cfg_.rho_g / cfg_.rho_s : 1.0);
@@ -266,29 +267,64 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
       }
       for (int q = nb; q < kDragBlock; ++q) b_eps[q] = 1.0, b_slip_sq[q] = 1.0;  // unused slots
       DiFeliceDragCoefficientBlock(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps, b_slip_sq, b_k);
+      // (c1) Eq. (12) and the spin for the whole block in packets: the series branch of the
+      // exponential step (parcel_motion.h), straight-line and term by term as Translate, so the
+      // same bits as one parcel at a time. Parcels outside it (h >= 1/16, or h > min_h, which
+      // take the corrector) and the explicit scheme are redone one by one in (c2).
+      alignas(16) double t_x[kDragBlock], t_y[kDragBlock], t_u[kDragBlock], t_v[kDragBlock];
+      alignas(16) double t_jx[kDragBlock], t_jy[kDragBlock], t_w[kDragBlock];
+      if (exponential) {
+#pragma omp simd
+        for (int q = 0; q < nb; ++q) {
+          const std::size_t k = first + q;
+          const double h = dt * (inv_m * b_k[q]);
+          double phi1, phi2;
+          ExponentialPhiSeries(h, phi1, phi2);
+          const TranslationStep s = TranslateExponential(
+              px[k], py[k], pu[k], pv[k], b_ug[q], b_vg[q], b_ax[q], b_ay[q], h, phi1, phi2, m, dt);
+          t_x[q] = s.x;
+          t_y[q] = s.y;
+          t_u[q] = s.u;
+          t_v[q] = s.v;
+          t_jx[q] = s.jx;
+          t_jy[q] = s.jy;
+        }
+      }
+      if (cfg_.rotation) {
+#pragma omp simd
+        for (int q = 0; q < nb; ++q) t_w[q] = SpinAfter(pw[first + q], spin_step);
+      } else {
+        for (int q = 0; q < nb; ++q) t_w[q] = pw[first + q];
+      }
+      // (c2) per parcel: the parcels (c1) left, the walls, the state and the deposit.
       for (int q = 0; q < nb; ++q) {
         const std::size_t k = first + q;
-        const double x = px[k];
-        const double y = py[k];
-        const double u = pu[k];
-        const double v = pv[k];
-        const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
         double inv_tau = inv_m * b_k[q];
-        TranslationStep s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
-        if (cfg_.integration == DragIntegration::kExponential && inv_tau * dt > min_h) {
-          // Picard corrector: K at the step-averaged slip of the previous pass (scalar law, in
-          // double throughout).
-          const double log_eps = std::log(b_eps[q]);
-          for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
-            const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
-            inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
-                                                      log_eps, std::sqrt(bx * bx + by * by));
-            s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+        const double h = dt * inv_tau;
+        TranslationStep s;
+        if (exponential && h < kExponentialSeriesMaxH && !(inv_tau * dt > min_h)) {
+          s = {t_x[q], t_y[q], t_u[q], t_v[q], t_jx[q], t_jy[q]};
+        } else {
+          const double x = px[k];
+          const double y = py[k];
+          const double u = pu[k];
+          const double v = pv[k];
+          const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
+          s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+          if (exponential && inv_tau * dt > min_h) {
+            // Picard corrector: K at the step-averaged slip of the previous pass (scalar law, in
+            // double throughout).
+            const double log_eps = std::log(b_eps[q]);
+            for (int pass = 0; pass < cfg_.drag_corrector_passes; ++pass) {
+              const double bx = ug - (s.x - x) * inv_dt, by = vg - (s.y - y) * inv_dt;
+              inv_tau = inv_m * DiFeliceDragCoefficient(cfg_.d_p, cfg_.rho_g, cfg_.mu_g, b_eps[q],
+                                                        log_eps, std::sqrt(bx * bx + by * by));
+              s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
+            }
           }
         }
 
-        double w = pw[k];
-        if (cfg_.rotation) w = SpinAfter(w, spin_step);
+        double w = t_w[q];
         if (periodic) {
           s.x = WrapPeriodic(s.x, width);
           s.y = WrapPeriodic(s.y, height);

@@ -56,11 +56,12 @@ inline DennisSpinStep MakeSpinStep(const DennisSpinRates& r, double dt) {
 }
 
 // Angular velocity [rad/s] after one step of free decay under the corrected Eq. (17), exact.
+// Branch-free (a select at omega = 0, which returns +0), so that ParcelPush runs it in packets.
 inline double SpinAfter(double omega, const DennisSpinStep& st) {
-  if (omega == 0.0) return 0.0;
   const double s0 = std::sqrt(std::abs(omega));
   const double s = s0 * st.decay / (1.0 + st.q_per_sqrt_s * s0 * st.one_minus_e_over_k);
-  return std::copysign(s * s, omega);
+  const double after = std::copysign(s * s, omega);
+  return omega == 0.0 ? 0.0 : after;
 }
 
 // The same for a single dt.
