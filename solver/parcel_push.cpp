@@ -25,10 +25,31 @@ bool SameNodes(const LatticeAxis& a, const LatticeAxis& b) {
 }
 
 // The node rows [lo, hi] that the cell-lattice stencils of py[k0..k1) touch (as StencilAt).
+// Under every rule but kPeriodic the rows WeightsOnAxis picks, min(k0, k1) and max(k0, k1), never
+// decrease with y, so the band is that of the lowest and the highest parcel: one min/max pass
+// (in packets) and two evaluations instead of one per parcel. The same band, so the same bits.
+// Periodic wrapping, and a NaN among the positions, take the parcel-by-parcel scan.
 void RowsTouched(const double* py, std::size_t k0, std::size_t k1, const LatticeAxis& a, int& lo,
                  int& hi) {
   lo = a.n;
   hi = -1;
+  if (k1 <= k0) return;
+  if (a.rule != EdgeRule::kPeriodic) {
+    double y_min = py[k0], y_max = py[k0], nan = 0.0;
+#pragma omp simd reduction(min : y_min) reduction(max : y_max) reduction(+ : nan)
+    for (std::size_t k = k0; k < k1; ++k) {
+      y_min = py[k] < y_min ? py[k] : y_min;
+      y_max = py[k] > y_max ? py[k] : y_max;
+      nan += py[k] != py[k] ? 1.0 : 0.0;
+    }
+    if (nan == 0.0) {
+      const AxisWeights w_lo = WeightsOnAxis(y_min, a);
+      const AxisWeights w_hi = WeightsOnAxis(y_max, a);
+      lo = std::min(w_lo.k0, w_lo.k1);
+      hi = std::max(w_hi.k0, w_hi.k1);
+      return;
+    }
+  }
   for (std::size_t k = k0; k < k1; ++k) {
     const AxisWeights w = WeightsOnAxis(py[k], a);
     lo = std::min(lo, std::min(w.k0, w.k1));
