@@ -59,9 +59,10 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
 //  - The Cd part, (pi d^2 / 8) rho_g s^2 with s = 0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g d)),
 //    is evaluated in double (SSE2 packets of two), term by term as the scalar function.
 //  - The voidage factor eps_g^(2 - delta(Re_s)) of Eq. (16) is evaluated in single precision
-//    (packets of four): its two logarithms and two exponentials were three quarters of the block's
-//    time in double, where Eigen's log and exp need a division per packet, and most of the rest
-//    is the conversion. Float gives the factor to ~1e-7 relative (the test bounds it), five orders
+//    (packets of four): in double its two logarithms and two exponentials, where Eigen's log and
+//    exp need a division per packet, took about 21 of the block's 25 ns per parcel; in float the
+//    factor takes about 10 ns and the double part 4. Float gives it to ~1e-7 relative (the test
+//    bounds it), five orders
 //    below the scatter of Di Felice's fit (a few per cent), and the same bits on every x86-64
 //    machine: the packet operations are IEEE operations fixed at compile time. At eps_g = 1 the
 //    factor is exactly 1 (log 1 = 0, exp 0 = 1), so the dilute limit, the single-sphere law and

@@ -323,7 +323,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         double inv_tau = inv_m * b_k[q];
         const double h = dt * inv_tau;
         TranslationStep s;
-        if (exponential && h < kExponentialSeriesMaxH && !(inv_tau * dt > min_h)) {
+        if (exponential && h < kExponentialSeriesMaxH && !(h > min_h)) {
           s = {t_x[q], t_y[q], t_u[q], t_v[q], t_jx[q], t_jy[q]};
         } else {
           const double x = px[k];
@@ -332,7 +332,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
           const double v = pv[k];
           const double ug = b_ug[q], vg = b_vg[q], ax = b_ax[q], ay = b_ay[q];
           s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, m, dt, cfg_.integration);
-          if (exponential && inv_tau * dt > min_h) {
+          if (exponential && h > min_h) {
             // Picard corrector: K at the step-averaged slip of the previous pass (scalar law, in
             // double throughout).
             const double log_eps = std::log(b_eps[q]);
