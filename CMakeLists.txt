@@ -17,6 +17,19 @@ option(RISER_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RISER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RISER_WERROR "Treat warnings as errors" OFF)
 
+# Instruction set of the whole build (-march). The bits of a run depend on it, as on the compiler:
+# workers that must agree to the bit run builds of the same RISER_ISA. x86-64-v3 (AVX2, FMA, BMI2;
+# CPUs since 2013-2017, the baseline of RHEL 10) is about 10% faster than the x86-64 baseline at
+# 1e5 parcels (docs/riser.md). A program of this build stops at start-up with a message on a CPU
+# without it (solver/isa_check.cpp). -DRISER_ISA=x86-64 builds for any x86-64 CPU.
+set(RISER_ISA "x86-64-v3" CACHE STRING "x86-64 instruction-set level of the whole build (-march)")
+if(RISER_ISA)
+  add_compile_options(-march=${RISER_ISA})
+endif()
+# No contraction of a * b + c into one FMA: the packet loops and their scalar fallbacks must round
+# alike (docs/parcels.md), whatever the compiler would contract in one and not in the other.
+add_compile_options(-ffp-contract=off)
+
 # Warnings as an interface target, linked PRIVATE so they never leak into consumers' flags.
 add_library(riser_warnings INTERFACE)
 target_compile_options(riser_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -62,3 +75,19 @@ if(RISER_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# Every executable of the project checks the CPU for RISER_ISA before anything else runs.
+function(riser_link_isa_check dir)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(t IN LISTS targets)
+    get_target_property(type ${t} TYPE)
+    if(type STREQUAL "EXECUTABLE")
+      target_link_libraries(${t} PRIVATE riser_isa_check)
+    endif()
+  endforeach()
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(d IN LISTS subdirs)
+    riser_link_isa_check(${d})
+  endforeach()
+endfunction()
+riser_link_isa_check(${PROJECT_SOURCE_DIR})

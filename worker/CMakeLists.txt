@@ -8,6 +8,12 @@ add_library(riser_worker
   result_writer.cpp
 )
 target_include_directories(riser_worker PUBLIC ${PROJECT_SOURCE_DIR})
+# The instruction set of the build, written into every result (the bits depend on it).
+if(RISER_ISA)
+  target_compile_definitions(riser_worker PRIVATE RISER_BUILD_ISA="${RISER_ISA}")
+else()
+  target_compile_definitions(riser_worker PRIVATE RISER_BUILD_ISA="compiler default")
+endif()
 target_link_libraries(riser_worker PUBLIC riser_casespec riser_coupled riser_analysis riser_store
                       riser_rpc PRIVATE riser_warnings)
 

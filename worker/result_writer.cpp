@@ -17,6 +17,7 @@ void WriteIdentity(H5Writer& w, const RunIdentity& id) {
   w.SetAttribute("/", "case_sha256", id.case_sha256);
   w.SetAttribute("/", "seed", static_cast<std::int64_t>(id.seed));
   w.SetAttribute("/", "solver_version", std::string(kSolverVersion));
+  w.SetAttribute("/", "build_isa", std::string(RISER_BUILD_ISA));  // -march of the build
   w.SetAttribute("/", "wall_time_s", id.wall_time_s);
   w.SetAttribute("/", "steps", static_cast<std::int64_t>(id.steps));
 }

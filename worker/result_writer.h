@@ -1,5 +1,6 @@
 // Writes what a run measured into the HDF5 result layout (a public contract: names are only ever
-// added). Root attributes: case_textproto, case_sha256, seed, solver_version, wall_time_s, steps.
+// added). Root attributes: case_textproto, case_sha256, seed, solver_version, wall_time_s, steps;
+// also build_isa, the instruction set of the build (CMake's RISER_ISA), on which the bits depend.
 #pragma once
 
 #include <cstdint>
