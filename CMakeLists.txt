@@ -29,6 +29,11 @@ endif()
 # No contraction of a * b + c into one FMA: the packet loops and their scalar fallbacks must round
 # alike (docs/parcels.md), whatever the compiler would contract in one and not in the other.
 add_compile_options(-ffp-contract=off)
+# riser never traps on floating-point exceptions (non-finite states are tested for and reported).
+# Without the assumption that a comparison may trap, GCC if-converts the selects of the packet
+# loops (e.g. the interior test of the push's gathers) and vectorises them. It changes no value:
+# the value-changing relaxations (-fassociative-math, -ffinite-math-only, ...) stay off.
+add_compile_options(-fno-trapping-math)
 
 # Warnings as an interface target, linked PRIVATE so they never leak into consumers' flags.
 add_library(riser_warnings INTERFACE)

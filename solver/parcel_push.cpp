@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -112,6 +113,11 @@ ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint6
       !SameNodes(lat_u_.y, lat_c_.y) || lat_v_.stride != lat_gy_.stride) {
     throw std::logic_error("ParcelPush: staggered lattices do not share their nodes");
   }
+  // The packet gathers read the four nodes of a parcel with indices in int, also for parcels they
+  // leave to the scalar path (clamped to node 0), so every axis needs two nodes.
+  const double nodes = static_cast<double>(sx + 1) * (static_cast<double>(ny) + 1.0);
+  packet_gathers_ = cfg.packet_gathers && lat_u_.x.n >= 2 && lat_u_.y.n >= 2 && lat_v_.x.n >= 2 &&
+                    lat_v_.y.n >= 2 && nodes < 0.5 * std::numeric_limits<int>::max();
   particle_mass_ = cfg.rho_s * std::numbers::pi / 6.0 * cfg.d_p * cfg.d_p * cfg.d_p;
   parcel_mass_ = particle_mass_ * cfg.real_per_parcel;
   cell_volume_ = dx * dy * (cfg.depth_model == DepthModel::kSlab ? cfg.depth_m : cfg.d_p);
@@ -244,8 +250,84 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
       const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
       alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
       alignas(16) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock];
+      // The cell stencil of each parcel for the scatter in (c2): from (a0) its first node and
+      // weights, from (a) the whole stencil.
+      alignas(32) int a_ok[kDragBlock], a_c0[kDragBlock];
+      alignas(32) double a_cw0[kDragBlock], a_cw1[kDragBlock], a_cw2[kDragBlock], a_cw3[kDragBlock];
       Stencil b_sc[kDragBlock];
+      // (a0) Eq. (27) in packets for the parcels inside the interior nodes of all four axes (the
+      // common case): there every edge rule gives InteriorWeights' nodes k, k + 1 and weights
+      // 1 - f, f, and the four stencils are StencilOf's, so the same operations in the same order
+      // as (a) give the same bits. Parcels outside are clamped to node 0 here (their values are
+      // not used) and done in (a).
+      if (packet_gathers_) {
+        const double ux_inv = lat_u_.x.inv_h, ux_off = lat_u_.x.offset;
+        const double uy_inv = lat_u_.y.inv_h, uy_off = lat_u_.y.offset;
+        const double vx_inv = lat_v_.x.inv_h, vx_off = lat_v_.x.offset;
+        const double vy_inv = lat_v_.y.inv_h, vy_off = lat_v_.y.offset;
+        const double ux_last = lat_u_.x.n - 1, uy_last = lat_u_.y.n - 1;
+        const double vx_last = lat_v_.x.n - 1, vy_last = lat_v_.y.n - 1;
+        const int su_row = static_cast<int>(lat_u_.stride);
+        const int sv_row = static_cast<int>(lat_v_.stride);
+        const int sc_row = static_cast<int>(stride);
+        const double eps_min = eps_g_min_;
+#pragma omp simd
+        for (int q = 0; q < nb; ++q) {
+          const std::size_t k = first + q;
+          const double x = px[k];
+          const double y = py[k];
+          double tux = x * ux_inv - ux_off, tuy = y * uy_inv - uy_off;  // NodeUnits
+          double tvx = x * vx_inv - vx_off, tvy = y * vy_inv - vy_off;
+          // & rather than &&: no branches, so the loop vectorises.
+          const bool ok = (tux >= 0.0) & (tux < ux_last) & (tuy >= 0.0) & (tuy < uy_last) &
+                          (tvx >= 0.0) & (tvx < vx_last) & (tvy >= 0.0) & (tvy < vy_last);
+          tux = ok ? tux : 0.0;
+          tuy = ok ? tuy : 0.0;
+          tvx = ok ? tvx : 0.0;
+          tvy = ok ? tvy : 0.0;
+          const int kux = static_cast<int>(tux), kuy = static_cast<int>(tuy);
+          const int kvx = static_cast<int>(tvx), kvy = static_cast<int>(tvy);
+          const double fux = tux - kux, fuy = tuy - kuy, fvx = tvx - kvx, fvy = tvy - kvy;
+          const double gux = 1.0 - fux, guy = 1.0 - fuy, gvx = 1.0 - fvx, gvy = 1.0 - fvy;
+          // x-faces: x nodes of u, y nodes of u (u, dp/dx).
+          const int iu = kuy * su_row + kux;
+          const double su0 = gux * guy, su1 = fux * guy, su2 = gux * fuy, su3 = fux * fuy;
+          const double ug = su0 * ug_faces[iu] + su1 * ug_faces[iu + 1] +
+                            su2 * ug_faces[iu + su_row] + su3 * ug_faces[iu + su_row + 1];
+          const double gx = su0 * dpdx[iu] + su1 * dpdx[iu + 1] + su2 * dpdx[iu + su_row] +
+                            su3 * dpdx[iu + su_row + 1];
+          // y-faces: x nodes of v, y nodes of v (v, dp/dy: the same stencil).
+          const int iv = kvy * sv_row + kvx;
+          const double sv0 = gvx * gvy, sv1 = fvx * gvy, sv2 = gvx * fvy, sv3 = fvx * fvy;
+          const double vg = sv0 * vg_faces[iv] + sv1 * vg_faces[iv + 1] +
+                            sv2 * vg_faces[iv + sv_row] + sv3 * vg_faces[iv + sv_row + 1];
+          const double gy = sv0 * dpdy[iv] + sv1 * dpdy[iv + 1] + sv2 * dpdy[iv + sv_row] +
+                            sv3 * dpdy[iv + sv_row + 1];
+          // Cells: x nodes of v, y nodes of u (eps_g; the drag scatter in (c2)).
+          const int ic = kuy * sc_row + kvx;
+          const double sc0 = gvx * guy, sc1 = fvx * guy, sc2 = gvx * fuy, sc3 = fvx * fuy;
+          const double eps_raw = sc0 * eps_cells[ic] + sc1 * eps_cells[ic + 1] +
+                                 sc2 * eps_cells[ic + sc_row] + sc3 * eps_cells[ic + sc_row + 1];
+          a_ok[q] = ok ? 1 : 0;
+          a_c0[q] = ic;
+          a_cw0[q] = sc0;
+          a_cw1[q] = sc1;
+          a_cw2[q] = sc2;
+          a_cw3[q] = sc3;
+          b_ug[q] = ug;
+          b_vg[q] = vg;
+          b_ax[q] = -gx * inv_rho_s;
+          b_ay[q] = -gy * inv_rho_s - gravity_net;
+          b_eps[q] = eps_raw < eps_min ? eps_min : (eps_raw > 1.0 ? 1.0 : eps_raw);
+          const double wx = ug - pu[k], wy = vg - pv[k];
+          b_slip_sq[q] = wx * wx + wy * wy;
+        }
+      } else {
+        for (int q = 0; q < nb; ++q) a_ok[q] = 0;
+      }
+      // (a) The parcels (a0) left, one by one.
       for (int q = 0; q < nb; ++q) {
+        if (a_ok[q]) continue;
         const std::size_t k = first + q;
         const double x = px[k];
         const double y = py[k];
@@ -365,7 +447,14 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         sum_jx += s.jx;
         sum_jy += s.jy;
         if (deposit) {
-          Stencil sc = b_sc[q];
+          Stencil sc;
+          if (a_ok[q]) {
+            const std::size_t i0 = static_cast<std::size_t>(a_c0[q]);
+            sc = {{i0, i0 + 1, i0 + stride, i0 + stride + 1},
+                  {a_cw0[q], a_cw1[q], a_cw2[q], a_cw3[q]}};
+          } else {
+            sc = b_sc[q];
+          }
           for (std::size_t& i : sc.idx) i -= shift;
           Scatter(sc, s.jx * j_scale, band[0]);
           Scatter(sc, s.jy * j_scale, band[1]);

@@ -65,6 +65,9 @@ struct ParcelPushConfig {
   // (the gas solver drops gravity when periodic in y and keeps only the periodic part of p).
   bool implied_hydrostatic_buoyancy = false;
   bool buoyancy = true;  // the -(pi/6) d^3 grad p term of Eq. (12) (off only to isolate drag)
+  // Move's Eq. (27) gathers in packets where every axis is interior (the same bits as one parcel
+  // at a time; off only for the test that checks that).
+  bool packet_gathers = true;
   double inflow_parcels_per_s = 0;  // parcels injected per second at y = 0 (kRiser)
   double inlet_velocity = 0;        // vertical velocity of injected parcels [m/s]
   std::uint64_t seed = 0;           // keys the kInflow random stream
@@ -179,6 +182,9 @@ class ParcelPush {
   ParcelPushConfig cfg_;
   Grid grid_;
   Lattice lat_u_, lat_v_, lat_c_, lat_gy_;
+  // Move's Eq. (27) gathers in packets for parcels inside the interior nodes of all four axes
+  // (every axis has two nodes or more, and node indices fit an int).
+  bool packet_gathers_ = false;
   double particle_mass_ = 0;  // one real particle [kg]
   double parcel_mass_ = 0;    // one parcel [kg]
   double cell_volume_ = 0;    // [m^3]

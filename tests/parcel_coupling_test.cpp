@@ -116,7 +116,7 @@ std::vector<double> Snapshot(const Parcels& P, const GasFields& f) {
 }
 
 // 30 riser steps with inflow, walls, outflow, two-way coupling, on a sheared gas field.
-std::vector<double> RiserRun() {
+std::vector<double> RiserRun(bool packet_gathers = true) {
   Grid g;
   g.nx = 40;
   g.ny = 150;
@@ -127,6 +127,7 @@ std::vector<double> RiserRun() {
   cfg.inflow_parcels_per_s = 2e5;
   cfg.inlet_velocity = 1.0;
   cfg.seed = 99;
+  cfg.packet_gathers = packet_gathers;
   ParcelPush push(cfg, g, 50000);
   GasFields f(g);
   for (int j = 0; j <= g.ny; ++j) {
@@ -167,6 +168,31 @@ TEST(ParcelDeterminism, OneAndTwoThreadsGiveSameBits) {
 #else
   GTEST_SKIP() << "built without OpenMP: the driver is serial";
 #endif
+}
+
+// The packet gathers of Move (interior parcels, four axes at once) and the scalar Eq. (27) path
+// must agree to the bit: the same IEEE operations in the same order, only several parcels per
+// instruction. On the riser lattices (walls, extrapolated and no-slip ghost strips, inflow and
+// outflow, eps_g from the deposit) and on the periodic ones, where the wrap takes the scalar path.
+TEST(ParcelDeterminism, PacketGathersGiveTheBitsOfTheScalarEq27OnRiserAndPeriodicLattices) {
+  const auto packets = RiserRun(true);
+  const auto scalar = RiserRun(false);
+  ASSERT_EQ(packets.size(), scalar.size());
+  EXPECT_EQ(std::memcmp(packets.data(), scalar.data(), packets.size() * sizeof(double)), 0);
+
+  const Grid g = BoxGrid();
+  std::vector<double> box[2];
+  for (int mode = 0; mode < 2; ++mode) {
+    ParcelPushConfig cfg = BoxConfig();
+    cfg.packet_gathers = mode == 0;
+    ParcelPush push(cfg, g, 0);
+    GasFields f = SwirlingGas(g);
+    Parcels P = RandomParcels(g, 20000, 7);
+    for (int s = 0; s < 20; ++s) push.Step(P, f, 1e-3, s, s * 1e-3);
+    box[mode] = Snapshot(P, f);
+  }
+  ASSERT_EQ(box[0].size(), box[1].size());
+  EXPECT_EQ(std::memcmp(box[0].data(), box[1].data(), box[0].size() * sizeof(double)), 0);
 }
 
 }  // namespace
