@@ -22,6 +22,14 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
   const double* u = cell.u;
   const double* v = cell.v;
   const double* w = cell.w;
+  // The partner draws first, in a loop of their own. Each is a pure function of (step, id,
+  // sub-step), so they are the values the loop below would draw, and the Philox rounds of
+  // successive parcels overlap instead of queueing behind that loop's branches.
+  cell.draws.resize(cell.n);
+  double* draws = cell.draws.data();
+  for (std::size_t i = 0; i < cell.n; ++i) {
+    draws[i] = in.partner->Uniform(in.step, cell.id[i], in.substep);
+  }
   for (std::size_t g = 0; g < cell.groups(); ++g) {
     const std::size_t b = cell.group_begin[g];
     const std::size_t e = cell.group_begin[g + 1];
@@ -31,7 +39,7 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
     const double p_per_g = in.rate_dt / (npd - 1.0);  // P_ik / |g_ik|
     const double inv_np_p = 1.0 / (npd * p_per_g);    // |g| at which N_p P_ik = 1
     for (std::size_t i = b; i < e; ++i) {
-      const double r = in.partner->Uniform(in.step, cell.id[i], in.substep);
+      const double r = draws[i];
       const double x = r * npd;
       std::size_t kk = static_cast<std::size_t>(x);
       if (kk >= np) kk = np - 1;

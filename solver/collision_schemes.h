@@ -29,6 +29,7 @@ struct CellParcels {
   std::vector<double> bu, bv, bw;     // gathered copies (kIndexOnly)
   std::vector<std::uint64_t> bid;
   std::vector<NanbuUpdate> updates;      // Nanbu: changes of the sub-step
+  std::vector<double> draws;             // Nanbu: the sub-step's partner draw R of each slot
   std::vector<std::size_t> group_begin;  // groups: local [group_begin[g], group_begin[g+1])
   std::vector<std::uint64_t> group_key;  // global sub-cell key of a group's first sub-cell
   std::vector<double> group_gmax;        // bound c1 + c2 on |v_i - v_k| within the group
