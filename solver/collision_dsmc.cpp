@@ -168,21 +168,12 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   cell.group_begin.push_back(nc);  // a trailing single parcel extends the last group
   cell.group_gmax.assign(cell.groups(), 0.0);
 
-  // Eq. (2)-(3) for the cell: number density from porosity.h, g0 with eps_s clamped below
-  // packing (counted), and the partner density n_c (N_c - 1) / N_c.
-  const double ncd = static_cast<double>(nc);
-  const double area = grid_.dx() * grid_.dy();
-  const double eps = SolidsFractionOfCell(ncd * params_.real_per_parcel, area, params_.d_p,
-                                          params_.depth_model, params_.depth_m);
-  double g0 = 1.0;
-  if (params_.models.radial_distribution) {
-    tally.clamped = eps > eps_clamp_;
-    g0 = RadialDistributionG0(std::min(eps, eps_clamp_), params_.eps_s_max);
-  }
-  tally.eps_s = eps;
-  tally.g0 = g0;
-  const double n_partner = NumberDensity(eps, params_.d_p) * (ncd - 1.0) / ncd;
-  const double rate = n_partner * std::numbers::pi * params_.d_p * params_.d_p * g0;  // [1/m]
+  // Eq. (2)-(3) for the cell (ExtendCountTable).
+  const CountState& cs = by_count_[nc];
+  tally.clamped = cs.clamped;
+  tally.eps_s = cs.eps_s;
+  tally.g0 = cs.g0;
+  const double rate = cs.rate;  // [1/m]
 
   const CounterRng partner(params_.seed, RngPurpose::kCollisionPartner);
   const CounterRng normal(params_.seed, RngPurpose::kCollisionNormal);
@@ -252,8 +243,34 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   return tally;
 }
 
+void DsmcCollisions::ExtendCountTable(std::size_t max_count) {
+  // Eq. (2)-(3): number density from porosity.h, g0 with eps_s clamped below packing (counted),
+  // and the partner density n_c (N_c - 1) / N_c. A cell's values depend on its parcel count only,
+  // so they are computed once per count (the cube root of g0 was 1% of a step at 1e5 parcels).
+  const double area = grid_.dx() * grid_.dy();
+  for (std::size_t nc = by_count_.size(); nc <= max_count; ++nc) {
+    const double ncd = static_cast<double>(nc);
+    CountState cs;
+    cs.eps_s = SolidsFractionOfCell(ncd * params_.real_per_parcel, area, params_.d_p,
+                                    params_.depth_model, params_.depth_m);
+    if (params_.models.radial_distribution) {
+      cs.clamped = cs.eps_s > eps_clamp_;
+      cs.g0 = RadialDistributionG0(std::min(cs.eps_s, eps_clamp_), params_.eps_s_max);
+    }
+    // Used from N_c = 2 on (a cell of fewer parcels has no partners).
+    const double n_partner = nc >= 2 ? NumberDensity(cs.eps_s, params_.d_p) * (ncd - 1.0) / ncd : 0;
+    cs.rate = n_partner * std::numbers::pi * params_.d_p * params_.d_p * cs.g0;
+    by_count_.push_back(cs);
+  }
+}
+
 void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t step) {
   const std::size_t n_cells = grid_.cells();
+  std::size_t max_count = 0;
+  for (std::size_t c = 0; c < n_cells; ++c) {
+    max_count = std::max(max_count, sort_.cell_end(c) - sort_.cell_begin(c));
+  }
+  ExtendCountTable(max_count);
   ++totals_.steps;
   const bool active = params_.models.collisions != CollisionScheme::kNone && dt_s > 0.0;
 #ifdef _OPENMP
@@ -278,7 +295,6 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   }
 
   // Serial reduction in cell order: the same sums for any thread count.
-  const double area = grid_.dx() * grid_.dy();
   for (std::size_t c = 0; c < n_cells; ++c) {
     const CellTally& t = tally_[c];
     if (t.failed) {
@@ -291,11 +307,8 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
     double eps = t.eps_s;
     double g0 = t.g0;
     if (t.substeps == 0) {  // cell not evaluated (fewer than two parcels, or no collisions)
-      eps = SolidsFractionOfCell(static_cast<double>(nc) * params_.real_per_parcel, area,
-                                 params_.d_p, params_.depth_model, params_.depth_m);
-      g0 = params_.models.radial_distribution
-               ? RadialDistributionG0(std::min(eps, eps_clamp_), params_.eps_s_max)
-               : 1.0;
+      eps = by_count_[nc].eps_s;
+      g0 = by_count_[nc].g0;
     }
     cells_.eps_s[c] = eps;
     cells_.g0[c] = g0;

@@ -111,6 +111,16 @@ class DsmcCollisions {
   };
   CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,
                         CellParcels& cell) const;
+  // Eq. (2)-(3) of a cell depend on its parcel count only: its eps_s, g0 (eps_s clamped below
+  // packing, and whether it was), and the partner rate n_c (N_c - 1) / N_c pi d^2 g0 [1/m].
+  struct CountState {
+    double eps_s = 0;
+    double g0 = 1;
+    double rate = 0;
+    bool clamped = false;
+  };
+  // Extends by_count_ to counts 0 .. max_count (serially, before the parallel cell loop).
+  void ExtendCountTable(std::size_t max_count);
 
   CaseParams params_;
   Grid grid_;
@@ -121,8 +131,9 @@ class DsmcCollisions {
   DsmcCellCounters cells_;
   DsmcTotals totals_;
   std::vector<CellTally> tally_;
-  std::vector<CellParcels> work_;  // per-thread scratch of one cell
-  double eps_clamp_ = 0;           // eps_s_max (1 - 1 / g0_max)^3
+  std::vector<CellParcels> work_;     // per-thread scratch of one cell
+  double eps_clamp_ = 0;              // eps_s_max (1 - 1 / g0_max)^3
+  std::vector<CountState> by_count_;  // CountState of a cell of N_c parcels, index N_c
 };
 
 }  // namespace riser::solver
