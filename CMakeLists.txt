@@ -34,6 +34,10 @@ add_compile_options(-ffp-contract=off)
 # loops (e.g. the interior test of the push's gathers) and vectorises them. It changes no value:
 # the value-changing relaxations (-fassociative-math, -ffinite-math-only, ...) stay off.
 add_compile_options(-fno-trapping-math)
+# Nor does it read errno after a math function: without -fno-math-errno every std::sqrt carries a
+# branch to the libm call that sets errno for a negative argument, which keeps loops such as the
+# spin decay from vectorising. The square root is correctly rounded either way.
+add_compile_options(-fno-math-errno)
 
 # Warnings as an interface target, linked PRIVATE so they never leak into consumers' flags.
 add_library(riser_warnings INTERFACE)

@@ -546,10 +546,47 @@ void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
     const std::size_t chunk = static_cast<std::size_t>(c);
     const std::size_t shift = solids_bands_.Open(chunk, py, c0, c1, lat_c_.y, stride, 1);
     double* out = solids_bands_.Field(chunk, 0);
-    for (std::size_t k = c0; k < c1; ++k) {
-      Stencil s = StencilAt(px[k], py[k], lat_c_);
-      for (std::size_t& i : s.idx) i -= shift;
-      Scatter(s, weight, out);
+    for (std::size_t first = c0; first < c1; first += kDragBlock) {
+      const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
+      // The stencils in packets for parcels inside the interior cell nodes of both axes, where
+      // StencilAt gives InteriorWeights' nodes and weights (as Move's (a0), the same bits); the
+      // scatter, in parcel order, and the other parcels one by one.
+      alignas(32) int ok[kDragBlock], node0[kDragBlock];
+      alignas(32) double w0[kDragBlock], w1[kDragBlock], w2[kDragBlock], w3[kDragBlock];
+      if (packet_gathers_) {
+        const double x_inv = lat_c_.x.inv_h, x_off = lat_c_.x.offset;
+        const double y_inv = lat_c_.y.inv_h, y_off = lat_c_.y.offset;
+        const double x_last = lat_c_.x.n - 1, y_last = lat_c_.y.n - 1;
+        const int row = static_cast<int>(stride);
+#pragma omp simd
+        for (int q = 0; q < nb; ++q) {
+          double tx = px[first + q] * x_inv - x_off, ty = py[first + q] * y_inv - y_off;
+          const bool in = (tx >= 0.0) & (tx < x_last) & (ty >= 0.0) & (ty < y_last);
+          tx = in ? tx : 0.0;
+          ty = in ? ty : 0.0;
+          const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
+          const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
+          ok[q] = in ? 1 : 0;
+          node0[q] = ky * row + kx;
+          w0[q] = gx * gy;
+          w1[q] = fx * gy;
+          w2[q] = gx * fy;
+          w3[q] = fx * fy;
+        }
+      } else {
+        for (int q = 0; q < nb; ++q) ok[q] = 0;
+      }
+      for (int q = 0; q < nb; ++q) {
+        Stencil s;
+        if (ok[q]) {
+          const std::size_t i0 = static_cast<std::size_t>(node0[q]);
+          s = {{i0, i0 + 1, i0 + stride, i0 + stride + 1}, {w0[q], w1[q], w2[q], w3[q]}};
+        } else {
+          s = StencilAt(px[first + q], py[first + q], lat_c_);
+        }
+        for (std::size_t& i : s.idx) i -= shift;
+        Scatter(s, weight, out);
+      }
     }
   }
   std::fill(solids_count_.begin(), solids_count_.end(), 0.0);
