@@ -19,15 +19,15 @@ option(RISER_WERROR "Treat warnings as errors" OFF)
 
 # Instruction set of the whole build (-march). The bits of a run depend on it, as on the compiler:
 # workers that must agree to the bit run builds of the same RISER_ISA. x86-64-v3 (AVX2, FMA, BMI2;
-# CPUs since 2013-2017, the baseline of RHEL 10) is about 10% faster than the x86-64 baseline at
-# 1e5 parcels (docs/riser.md). A program of this build stops at start-up with a message on a CPU
-# without it (solver/isa_check.cpp). -DRISER_ISA=x86-64 builds for any x86-64 CPU.
+# Intel Core since 2013, AMD since 2015; the baseline of RHEL 10) is about 10% faster than the
+# x86-64 baseline at 1e5 parcels (docs/riser.md). A program of this build stops at start-up with a
+# message on a CPU without it (solver/isa_check.cpp). -DRISER_ISA=x86-64 builds for any x86-64 CPU.
 set(RISER_ISA "x86-64-v3" CACHE STRING "x86-64 instruction-set level of the whole build (-march)")
 if(RISER_ISA)
   add_compile_options(-march=${RISER_ISA})
 endif()
 # No contraction of a * b + c into one FMA: the packet loops and their scalar fallbacks must round
-# alike (docs/parcels.md), whatever the compiler would contract in one and not in the other.
+# alike (docs/riser.md, fourth pass), whatever the compiler would contract in one and not the other.
 add_compile_options(-ffp-contract=off)
 # riser never traps on floating-point exceptions (non-finite states are tested for and reported).
 # Without the assumption that a comparison may trap, GCC if-converts the selects of the packet
