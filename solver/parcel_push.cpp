@@ -58,6 +58,13 @@ void RowsTouched(const double* py, std::size_t k0, std::size_t k1, const Lattice
   }
 }
 
+// Eq. (27) gather of q at the stencil of first node i0 and weights w0..w3 between interior nodes
+// (nodes i0, i0 + 1, i0 + row, i0 + row + 1): Gather's products and sum in Gather's order.
+inline double GatherInterior(const double* q, int i0, int row, double w0, double w1, double w2,
+                             double w3) {
+  return w0 * q[i0] + w1 * q[i0 + 1] + w2 * q[i0 + row] + w3 * q[i0 + row + 1];
+}
+
 }  // namespace
 
 ParcelPushConfig ParcelPushConfig::FromCase(const CaseParams& c) {
@@ -292,22 +299,17 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
           // x-faces: x nodes of u, y nodes of u (u, dp/dx).
           const int iu = kuy * su_row + kux;
           const double su0 = gux * guy, su1 = fux * guy, su2 = gux * fuy, su3 = fux * fuy;
-          const double ug = su0 * ug_faces[iu] + su1 * ug_faces[iu + 1] +
-                            su2 * ug_faces[iu + su_row] + su3 * ug_faces[iu + su_row + 1];
-          const double gx = su0 * dpdx[iu] + su1 * dpdx[iu + 1] + su2 * dpdx[iu + su_row] +
-                            su3 * dpdx[iu + su_row + 1];
+          const double ug = GatherInterior(ug_faces, iu, su_row, su0, su1, su2, su3);
+          const double gx = GatherInterior(dpdx, iu, su_row, su0, su1, su2, su3);
           // y-faces: x nodes of v, y nodes of v (v, dp/dy: the same stencil).
           const int iv = kvy * sv_row + kvx;
           const double sv0 = gvx * gvy, sv1 = fvx * gvy, sv2 = gvx * fvy, sv3 = fvx * fvy;
-          const double vg = sv0 * vg_faces[iv] + sv1 * vg_faces[iv + 1] +
-                            sv2 * vg_faces[iv + sv_row] + sv3 * vg_faces[iv + sv_row + 1];
-          const double gy = sv0 * dpdy[iv] + sv1 * dpdy[iv + 1] + sv2 * dpdy[iv + sv_row] +
-                            sv3 * dpdy[iv + sv_row + 1];
+          const double vg = GatherInterior(vg_faces, iv, sv_row, sv0, sv1, sv2, sv3);
+          const double gy = GatherInterior(dpdy, iv, sv_row, sv0, sv1, sv2, sv3);
           // Cells: x nodes of v, y nodes of u (eps_g; the drag scatter in (c2)).
           const int ic = kuy * sc_row + kvx;
           const double sc0 = gvx * guy, sc1 = fvx * guy, sc2 = gvx * fuy, sc3 = fvx * fuy;
-          const double eps_raw = sc0 * eps_cells[ic] + sc1 * eps_cells[ic + 1] +
-                                 sc2 * eps_cells[ic + sc_row] + sc3 * eps_cells[ic + sc_row + 1];
+          const double eps_raw = GatherInterior(eps_cells, ic, sc_row, sc0, sc1, sc2, sc3);
           a_ok[q] = ok ? 1 : 0;
           a_c0[q] = ic;
           a_cw0[q] = sc0;
