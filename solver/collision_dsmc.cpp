@@ -171,8 +171,6 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   // Eq. (2)-(3) for the cell (ExtendCountTable).
   const CountState& cs = by_count_[nc];
   tally.clamped = cs.clamped;
-  tally.eps_s = cs.eps_s;
-  tally.g0 = cs.g0;
   const double rate = cs.rate;  // [1/m]
 
   const CounterRng partner(params_.seed, RngPurpose::kCollisionPartner);
@@ -304,13 +302,9 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
       throw DivergenceError(os.str(), step, 0.0);
     }
     const std::size_t nc = sort_.cell_end(c) - sort_.cell_begin(c);
-    double eps = t.eps_s;
-    double g0 = t.g0;
-    if (t.substeps == 0) {  // cell not evaluated (fewer than two parcels, or no collisions)
-      eps = by_count_[nc].eps_s;
-      g0 = by_count_[nc].g0;
-    }
-    cells_.eps_s[c] = eps;
+    // Evaluated or not (fewer than two parcels, or no collisions), from the cell's count.
+    const double g0 = by_count_[nc].g0;
+    cells_.eps_s[c] = by_count_[nc].eps_s;
     cells_.g0[c] = g0;
     cells_.parcel_collisions[c] = static_cast<std::uint32_t>(t.parcel_collisions);
     cells_.parcel_collisions_g0_one[c] = static_cast<double>(t.parcel_collisions) / g0;

@@ -103,9 +103,7 @@ class DsmcCollisions {
     std::uint64_t substeps = 0;
     std::uint64_t ntc_bound_exceeded = 0;
     double max_guard_probability = 0;
-    double eps_s = 0;
-    double g0 = 1;
-    bool clamped = false;
+    bool clamped = false;    // eps_s of the cell's count above the g0 clamp (evaluated cells)
     bool unguarded = false;  // the guard asked for sub-steps but sub-cycling is off
     bool failed = false;
   };
