@@ -90,7 +90,8 @@ void BM_GasStep(benchmark::State& state) {
   state.counters["dt_us"] = 1e6 * gas.StableDt();
   state.counters["refactor_share"] = refactors / steps;
   state.counters["rel_residual"] = rel_residual;
-  static const char* const kNames[] = {"ldlt", "cg_ic", "cg_diag", "cg_lagged_ldlt"};
+  static const char* const kNames[] = {"ldlt", "cg_ic", "cg_diag", "cg_lagged_ldlt",
+                                       "cg_separable"};
   state.SetLabel(std::string(kNames[static_cast<int>(method)]) +
                  (varying ? "/eps_varying" : "/eps_fixed"));
 }
@@ -99,7 +100,7 @@ void BM_GasStep(benchmark::State& state) {
 // Table 1 grid only.
 void Args(benchmark::internal::Benchmark* b) {
   for (int nx : {40, 80}) {
-    for (int m : {0, 3, 1, 2}) {
+    for (int m : {0, 3, 4, 1, 2}) {
       if (nx > 40 && (m == 1 || m == 2)) continue;
       for (int v = 0; v < 2; ++v) b->Args({nx, m, v});
     }

@@ -1,7 +1,9 @@
 #include "solver/gas_pressure.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace riser::solver {
 
@@ -10,8 +12,12 @@ GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool per
     : grid_(grid),
       periodic_x_(periodic_x),
       periodic_y_(periodic_y),
-      method_(method),
-      max_iterations_(max_iterations) {}
+      // M needs the outlet's Dirichlet face (gas_pressure.h).
+      method_(method == PressureMethod::kCgSeparable && periodic_y ? PressureMethod::kCgLaggedLdlt
+                                                                   : method),
+      max_iterations_(max_iterations) {
+  if (method_ == PressureMethod::kCgSeparable) BuildSeparableBasis();
+}
 
 GasPressureSystem::~GasPressureSystem() = default;
 
@@ -34,32 +40,47 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
   std::vector<double>& diag = diag_;
   diag.assign(static_cast<std::size_t>(n), 0.0);
   auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
+  face_x_.assign(static_cast<std::size_t>(n), 0.0);
+  face_y_.assign(static_cast<std::size_t>(n), 0.0);
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
+  // kCgSeparable works on the face coefficients alone (StencilProduct) and builds no sparse A.
+  const bool sparse = method_ != PressureMethod::kCgSeparable;
   auto couple = [&](std::size_t a, std::size_t b, double c) {
-    t.emplace_back(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b), -c);
-    t.emplace_back(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(a), -c);
+    if (sparse) {
+      t.emplace_back(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b), -c);
+      t.emplace_back(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(a), -c);
+    }
     diag[a] += c;
     diag[b] += c;
   };
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       // x-face at the right of cell (i, j).
+      const std::size_t c = grid_.cell(i, j);
       if (i + 1 < nx) {
-        couple(grid_.cell(i, j), grid_.cell(i + 1, j), 0.5 * (eps(i, j) + eps(i + 1, j)) * idx2);
+        face_x_[c] = 0.5 * (eps(i, j) + eps(i + 1, j)) * idx2;
+        couple(c, grid_.cell(i + 1, j), face_x_[c]);
       } else if (periodic_x_ && nx > 1) {
-        couple(grid_.cell(i, j), grid_.cell(0, j), 0.5 * (eps(i, j) + eps(0, j)) * idx2);
+        face_x_[c] = 0.5 * (eps(i, j) + eps(0, j)) * idx2;
+        couple(c, grid_.cell(0, j), face_x_[c]);
       }
       // y-face above cell (i, j).
       if (j + 1 < ny) {
-        couple(grid_.cell(i, j), grid_.cell(i, j + 1), 0.5 * (eps(i, j) + eps(i, j + 1)) * idy2);
+        face_y_[c] = 0.5 * (eps(i, j) + eps(i, j + 1)) * idy2;
+        couple(c, grid_.cell(i, j + 1), face_y_[c]);
       } else if (periodic_y_ && ny > 1) {
-        couple(grid_.cell(i, j), grid_.cell(i, 0), 0.5 * (eps(i, j) + eps(i, 0)) * idy2);
+        face_y_[c] = 0.5 * (eps(i, j) + eps(i, 0)) * idy2;
+        couple(c, grid_.cell(i, 0), face_y_[c]);
       } else if (!periodic_y_) {
         diag[grid_.cell(i, j)] += 2.0 * eps(i, j) * idy2;
       }
     }
   }
   if (periodic_y_) diag[0] += eps_g[0] * (idx2 + idy2);  // pins p_00 = 0 (see header)
+  if (!sparse) {
+    BuildSeparable(eps_g);
+    return;
+  }
   for (Eigen::Index k = 0; k < n; ++k) t.emplace_back(k, k, diag[static_cast<std::size_t>(k)]);
   if (value_slot_.size() == t.size()) {
     // The pattern depends on the grid only: after the first assembly the triplets (the same list
@@ -85,6 +106,8 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
       break;
     case PressureMethod::kCgLaggedLdlt:
       break;  // refactorised in Solve only when the lagged factor no longer preconditions well
+    case PressureMethod::kCgSeparable:
+      break;  // built above
     case PressureMethod::kCgIncompleteCholesky:
       cg_ic_.setMaxIterations(max_iterations_);
       cg_ic_.compute(a_);
@@ -126,25 +149,29 @@ void GasPressureSystem::Restore(const PressureSystemState& s) {
   stale_iterations_ = s.stale_iterations;
 }
 
-// Preconditioned CG with M^-1 = the lagged LDLT solve. Stops on the max-norm of the recursive
-// residual, then checks the true residual and restarts from it if round-off made them drift.
-int GasPressureSystem::LaggedCg(const Eigen::VectorXd& b, Eigen::VectorXd& x,
-                                double target_residual) {
+// Preconditioned CG, z = precondition(r). Stops on the max-norm of the recursive residual, then
+// checks the true residual and restarts from it if round-off made them drift.
+template <class Product, class Precondition>
+int GasPressureSystem::Pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double target_residual,
+                           const Product& product, const Precondition& precondition) {
   int it = 0;
+  Eigen::VectorXd ad(b.size());
   for (int restart = 0; restart < 3; ++restart) {
-    Eigen::VectorXd r = b - a_ * x;
+    product(x, ad);
+    Eigen::VectorXd r = b - ad;
     if (r.lpNorm<Eigen::Infinity>() < target_residual) return it;
-    Eigen::VectorXd z = ldlt_.solve(r);
+    Eigen::VectorXd z(r.size());
+    precondition(r, z);
     Eigen::VectorXd d = z;
     double rz = r.dot(z);
     while (it < max_iterations_) {
       ++it;
-      const Eigen::VectorXd ad = a_ * d;
+      product(d, ad);
       const double alpha = rz / d.dot(ad);
       x += alpha * d;
       r -= alpha * ad;
       if (r.lpNorm<Eigen::Infinity>() < target_residual) break;
-      z = ldlt_.solve(r);
+      precondition(r, z);
       const double rz_new = r.dot(z);
       d = z + (rz_new / rz) * d;
       rz = rz_new;
@@ -152,6 +179,214 @@ int GasPressureSystem::LaggedCg(const Eigen::VectorXd& b, Eigen::VectorXd& x,
     if (it >= max_iterations_) break;
   }
   return it;
+}
+
+// y = A x from the face coefficients, row by row: the interior cells of a row in one vectorised
+// loop, the first and last (wall or periodic neighbour) after it. The terms of each cell are summed
+// in one fixed order.
+void GasPressureSystem::StencilProduct(const Eigen::VectorXd& xv, Eigen::VectorXd& yv) const {
+  const int nx = grid_.nx;
+  const int ny = grid_.ny;
+  const auto snx = static_cast<std::size_t>(nx);
+  const double* x = xv.data();
+  double* y = yv.data();
+  const double* d = diag_.data();
+  const double* fx = face_x_.data();
+  const double* fy = face_y_.data();
+  stencil_zero_.assign(snx, 0.0);
+  const double* zero = stencil_zero_.data();
+  for (int j = 0; j < ny; ++j) {
+    const std::size_t row = static_cast<std::size_t>(j) * snx;
+    // Neighbour rows and the coefficients of the faces to them: none at a non-periodic end (the
+    // coefficient row of zeros then multiplies a row of zeros).
+    const bool has_n = j + 1 < ny || (periodic_y_ && ny > 1);
+    const bool has_s = j > 0 || (periodic_y_ && ny > 1);
+    const std::size_t rn = j + 1 < ny ? row + snx : 0;
+    const std::size_t rs = j > 0 ? row - snx : static_cast<std::size_t>(ny - 1) * snx;
+    const double* xn = has_n ? x + rn : zero;
+    const double* xs = has_s ? x + rs : zero;
+    const double* fn = has_n ? fy + row : zero;
+    const double* fs = has_s ? fy + rs : zero;
+    const double* xr = x + row;
+    const double* fr = fx + row;
+    const double* dr = d + row;
+    double* yr = y + row;
+    const auto cell = [&](int i, int ie, int iw) {
+      const auto si = static_cast<std::size_t>(i);
+      yr[si] =
+          dr[si] * xr[si] - fr[si] * xr[ie] - fr[iw] * xr[iw] - fn[si] * xn[si] - fs[si] * xs[si];
+    };
+#pragma omp simd
+    for (int i = 1; i < nx - 1; ++i) {
+      const auto si = static_cast<std::size_t>(i);
+      yr[si] = dr[si] * xr[si] - fr[si] * xr[si + 1] - fr[si - 1] * xr[si - 1] - fn[si] * xn[si] -
+               fs[si] * xs[si];
+    }
+    // The first and last cells: their x-face beyond the row is the periodic one or absent (then
+    // its coefficient fr[nx - 1] is 0 and the neighbour index is only a valid placeholder).
+    cell(0, nx > 1 ? 1 : 0, nx - 1);
+    if (nx > 1) cell(nx - 1, 0, nx - 2);
+  }
+}
+
+// The unit x Laplacian of one row, (L q)_i = sum over the x-faces of cell i of (q_i - q_nb) (walls:
+// no face beyond the first and last cell; periodic: the face between the last and the first), and
+// its eigendecomposition L = Q diag(lambda) Q^T. Walls give the DCT-II vectors
+// cos(pi k (i + 1/2) / nx) with lambda_k = 2 - 2 cos(pi k / nx); the numerical eigensolver covers
+// both kinds with one code path, and is run once.
+void GasPressureSystem::BuildSeparableBasis() {
+  const int nx = grid_.nx;
+  Eigen::MatrixXd l = Eigen::MatrixXd::Zero(nx, nx);
+  const auto face = [&](int a, int b) {
+    l(a, a) += 1.0;
+    l(b, b) += 1.0;
+    l(a, b) -= 1.0;
+    l(b, a) -= 1.0;
+  };
+  for (int i = 0; i + 1 < nx; ++i) face(i, i + 1);
+  if (periodic_x_ && nx > 1) face(nx - 1, 0);  // nx = 2: the second face between the two cells
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(l);
+  const auto n = static_cast<std::size_t>(nx);
+  const std::size_t np = SeparableWidth(n);
+  q_.assign(n * np, 0.0);
+  qt_.assign(n * np, 0.0);
+  lambda_.assign(np, 0.0);
+  for (int k = 0; k < nx; ++k) {
+    // The constant vector's eigenvalue is 0 up to round-off; M stays positive definite through the
+    // outlet term, so a round-off negative is set to 0.
+    lambda_[static_cast<std::size_t>(k)] = std::max(0.0, es.eigenvalues()(k));
+    for (int i = 0; i < nx; ++i) {
+      const double v = es.eigenvectors()(i, k);
+      q_[static_cast<std::size_t>(i) * np + static_cast<std::size_t>(k)] = v;
+      qt_[static_cast<std::size_t>(k) * np + static_cast<std::size_t>(i)] = v;
+    }
+  }
+}
+
+// M from eps_g: per mode k the tridiagonal system in y
+//   (a_j lambda_k / dx^2 + (b_{j-1/2} + b_{j+1/2}) / dy^2 [+ 2 b_top / dy^2 at j = ny - 1]) z_j
+//     - b_{j-1/2} / dy^2 z_{j-1} - b_{j+1/2} / dy^2 z_{j+1} = r^_j,
+// with b_{-1/2} = 0 (the inlet face carries no flux), factored by Thomas' elimination
+// (w_0 = d_0; m_j = off_{j-1} / w_{j-1}, w_j = d_j - m_j off_{j-1}). Every pivot is positive: M is
+// positive definite (sums of positive face terms and the positive outlet term).
+void GasPressureSystem::BuildSeparable(const std::vector<double>& eps_g) {
+  const int nx = grid_.nx;
+  const int ny = grid_.ny;
+  const std::size_t np = SeparableWidth(static_cast<std::size_t>(nx));
+  const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
+  const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
+  const int x_faces = periodic_x_ ? (nx > 1 ? nx : 0) : nx - 1;
+  std::vector<double> a(static_cast<std::size_t>(ny), 0.0), b_up(static_cast<std::size_t>(ny), 0.0);
+  for (int j = 0; j < ny; ++j) {
+    const double* e = &eps_g[grid_.cell(0, j)];
+    double sx = 0;
+    for (int i = 0; i + 1 < nx; ++i) sx += 0.5 * (e[i] + e[i + 1]);
+    if (periodic_x_ && nx > 1) sx += 0.5 * (e[nx - 1] + e[0]);
+    a[static_cast<std::size_t>(j)] = x_faces > 0 ? sx / x_faces : 0.0;
+    double sy = 0;
+    if (j + 1 < ny) {
+      const double* eu = &eps_g[grid_.cell(0, j + 1)];
+      for (int i = 0; i < nx; ++i) sy += 0.5 * (e[i] + eu[i]);
+    } else {
+      for (int i = 0; i < nx; ++i) sy += e[i];  // the outlet: the cell's own eps_g
+    }
+    b_up[static_cast<std::size_t>(j)] = sy / nx;
+  }
+  sep_off_.assign(static_cast<std::size_t>(ny), 0.0);
+  for (int j = 0; j + 1 < ny; ++j) sep_off_[static_cast<std::size_t>(j)] = -b_up[j] * idy2;
+  // Padding modes (k >= nx) get m = 0 and 1 / w = 0: they stay 0 and are never read.
+  sep_m_.assign(static_cast<std::size_t>(ny) * np, 0.0);
+  sep_inv_w_.assign(static_cast<std::size_t>(ny) * np, 0.0);
+  for (int j = 0; j < ny; ++j) {
+    const auto sj = static_cast<std::size_t>(j);
+    const double below = j > 0 ? b_up[sj - 1] : 0.0;
+    const double above = j + 1 < ny ? b_up[sj] : 2.0 * b_up[sj];  // outlet: 2 eps / dy^2
+    const double dy_part = (below + above) * idy2;
+    const double ax = a[sj] * idx2;
+    double* m = &sep_m_[sj * np];
+    double* inv_w = &sep_inv_w_[sj * np];
+    for (std::size_t k = 0; k < static_cast<std::size_t>(nx); ++k) {
+      double w = ax * lambda_[k] + dy_part;
+      if (j > 0) {
+        const double off = sep_off_[sj - 1];
+        m[k] = off * sep_inv_w_[(sj - 1) * np + k];
+        w -= m[k] * off;
+      }
+      inv_w[k] = 1.0 / w;
+    }
+  }
+  sep_hat_.assign(static_cast<std::size_t>(ny) * np, 0.0);
+  sep_out_.assign(static_cast<std::size_t>(ny) * np, 0.0);
+}
+
+namespace {
+
+// out[j * np + k] = sum over i < n of in[j * in_stride + i] * mat[i * np + k], for all rows j <
+// rows and k < np (np a multiple of kSeparableBlock): columns in blocks of kSeparableBlock held in
+// registers, each summed in the order of i, so the bits do not depend on how the loop vectorises.
+void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
+                     std::size_t np, std::size_t rows, double* out) {
+  // GCC's vector extension: packed IEEE operations, one rounding each as in scalar code (on any
+  // -march; without AVX the compiler splits them). Its automatic vectorisation of the same loop
+  // over an 8-element array shuffled more than it computed.
+  using V4 = double __attribute__((vector_size(32)));
+  static_assert(GasPressureSystem::kSeparableBlock == 8);
+  for (std::size_t kb = 0; kb < np; kb += 8) {
+    const double* block = mat + kb;
+    for (std::size_t j = 0; j < rows; ++j) {
+      const double* rj = in + j * in_stride;
+      V4 a0 = {0, 0, 0, 0}, a1 = {0, 0, 0, 0};
+      for (std::size_t i = 0; i < n; ++i) {
+        const double s = rj[i];
+        V4 m0, m1;
+        std::memcpy(&m0, block + i * np, sizeof m0);
+        std::memcpy(&m1, block + i * np + 4, sizeof m1);
+        a0 += s * m0;
+        a1 += s * m1;
+      }
+      std::memcpy(out + j * np + kb, &a0, sizeof a0);
+      std::memcpy(out + j * np + kb + 4, &a1, sizeof a1);
+    }
+  }
+}
+
+}  // namespace
+
+// z = M^-1 r: r^ = rows of r times Q, the tridiagonal solves of all modes at once (row by row,
+// vectorised over k), z = rows of z^ times Q^T. The dense products run as rank-1 updates of each
+// row (out_j += s Q_row), so the loops over k and i vectorise with a fixed order of operations.
+void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
+  const auto n = static_cast<std::size_t>(grid_.nx);
+  const auto ny = static_cast<std::size_t>(grid_.ny);
+  const std::size_t np = SeparableWidth(n);
+  double* hat = sep_hat_.data();
+  RowsTimesMatrix(r.data(), n, q_.data(), n, np, ny, hat);
+  // Forward elimination, then back substitution, each over all modes of a row.
+  for (std::size_t j = 1; j < ny; ++j) {
+    double* h = hat + j * np;
+    const double* hp = hat + (j - 1) * np;
+    const double* m = sep_m_.data() + j * np;
+#pragma omp simd
+    for (std::size_t k = 0; k < np; ++k) h[k] -= m[k] * hp[k];
+  }
+  {
+    double* h = hat + (ny - 1) * np;
+    const double* inv_w = sep_inv_w_.data() + (ny - 1) * np;
+#pragma omp simd
+    for (std::size_t k = 0; k < np; ++k) h[k] *= inv_w[k];
+  }
+  for (std::size_t j = ny - 1; j-- > 0;) {
+    double* h = hat + j * np;
+    const double* hn = hat + (j + 1) * np;
+    const double* inv_w = sep_inv_w_.data() + j * np;
+    const double off = sep_off_[j];
+#pragma omp simd
+    for (std::size_t k = 0; k < np; ++k) h[k] = (h[k] - off * hn[k]) * inv_w[k];
+  }
+  double* out = sep_out_.data();
+  RowsTimesMatrix(hat, np, qt_.data(), n, np, ny, out);
+  double* zz = z.data();
+  for (std::size_t j = 0; j < ny; ++j) std::copy_n(out + j * np, n, zz + j * n);
 }
 
 PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::VectorXd& p,
@@ -187,7 +422,10 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
       }
       s.solver_ok = ldlt_.info() == Eigen::Success;
       if (s.solver_ok) {
-        s.iterations = LaggedCg(b, p, 0.1 * target_residual);
+        s.iterations = Pcg(
+            b, p, 0.1 * target_residual,
+            [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { y = a_ * x; },
+            [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) { z = ldlt_.solve(r); });
         // The amortised rule (header): iterations beyond one are the lagged factor's cost.
         if (just_factorized_) stale_iterations_ = 0;
         stale_iterations_ += std::max(0, s.iterations - 1);
@@ -195,13 +433,25 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
                          s.iterations > kLaggedRefactorIterations;
       }
       break;
+    case PressureMethod::kCgSeparable:
+      s.iterations = Pcg(
+          b, p, 0.1 * target_residual,
+          [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { StencilProduct(x, y); },
+          [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) { ApplySeparable(r, z); });
+      break;
   }
   s.refactorized = just_factorized_;
   just_factorized_ = false;
   if (!s.solver_ok) {
     s.residual_norm = s.relative_residual = INFINITY;
   } else {
-    const Eigen::VectorXd r = a_ * p - b;
+    Eigen::VectorXd r(b.size());
+    if (method_ == PressureMethod::kCgSeparable) {
+      StencilProduct(p, r);
+    } else {
+      r = a_ * p;
+    }
+    r -= b;
     s.residual_norm = r.lpNorm<Eigen::Infinity>();
     s.relative_residual = bn > 0 ? r.norm() / bn : 0.0;
   }

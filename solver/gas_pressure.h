@@ -32,7 +32,27 @@ namespace riser::solver {
 //                    operator (eps_g drifts little per step); refactorised by the amortised rule
 //                    of GasPressureSystem (kFactorizationCostIterations). Exact in one iteration
 //                    while eps_g holds.
-enum class PressureMethod { kLdlt, kCgIncompleteCholesky, kCgDiagonal, kCgLaggedLdlt };
+//  kCgSeparable:     conjugate gradients preconditioned by the exact inverse of the separable
+//                    operator M nearest to A: eps_f replaced on every x-face of row j by the row's
+//                    mean a_j, on every y-face between rows j and j+1 by that interface's mean
+//                    b_{j+1/2}, and at the outlet by the mean of the top row. M keeps the axial
+//                    variation of eps_g (dense bottom, dilute top) and drops only the lateral one
+//                    (core-annulus, clusters). M is diagonalised in x by the eigenvectors Q of the
+//                    unit 1D Laplacian of the x boundary kind (walls: a DCT-II basis; periodic: a
+//                    Fourier one), M = (Q x I) [tridiagonal in y per mode k] (Q^T x I): one
+//                    application is two dense nx x nx products on the ny rows and nx tridiagonal
+//                    solves of ny unknowns (Schumann and Sweet's fast Poisson solver, used here as
+//                    the preconditioner of the variable-coefficient system). Rebuilt from eps_g in
+//                    O(cells) when it changes; nothing lags, so no refactorisation schedule.
+//                    Needs a Dirichlet face (a pressure outlet): periodic in y the system is built
+//                    with kCgLaggedLdlt instead (GasPressureSystem::method() tells which).
+enum class PressureMethod {
+  kLdlt,
+  kCgIncompleteCholesky,
+  kCgDiagonal,
+  kCgLaggedLdlt,
+  kCgSeparable
+};
 
 struct PressureSolveStats {
   int iterations = 0;            // CG iterations (1 for the direct solve)
@@ -65,6 +85,12 @@ class GasPressureSystem {
   static constexpr int kFactorizationCostIterations = 10;
   // ... and a solve needing more than this many iterations refactorises at once.
   static constexpr int kLaggedRefactorIterations = 24;
+  // kCgSeparable: modes and columns are padded to a multiple of this (one AVX-512 register, two
+  // AVX2 ones), so the dense products run in whole register blocks.
+  static constexpr std::size_t kSeparableBlock = 8;
+  static constexpr std::size_t SeparableWidth(std::size_t nx) {
+    return (nx + kSeparableBlock - 1) / kSeparableBlock * kSeparableBlock;
+  }
 
   // grid fixes the boundary kinds: periodic_x or walls in x; periodic_y or inlet (bottom,
   // Neumann) plus pressure outlet (top, Dirichlet) in y.
@@ -86,14 +112,26 @@ class GasPressureSystem {
   PressureSystemState State() const;
   // Rebuilds the operator and the factorisation exactly as they were when State() was taken.
   void Restore(const PressureSystemState& s);
+  // The sparse operator A (empty for kCgSeparable, which works on the face coefficients).
   const Eigen::SparseMatrix<double>& matrix() const { return a_; }
   PressureMethod method() const { return method_; }
 
  private:
   void Assemble(const std::vector<double>& eps_g);
   void Factorize();
-  // Own preconditioned CG (the preconditioner is the lagged LDLT); returns the iterations.
-  int LaggedCg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double target_residual);
+  // Own preconditioned CG with y = product(x) = A x and z = precondition(r); returns the
+  // iterations.
+  template <class Product, class Precondition>
+  int Pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double target_residual,
+          const Product& product, const Precondition& precondition);
+  // y = A x from face_x_, face_y_ and diag_ (kCgSeparable; kCgLaggedLdlt keeps Eigen's product
+  // with a_, and its bits).
+  void StencilProduct(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
+  // kCgSeparable: the eigenvectors of the unit x Laplacian (once), M's mode-wise tridiagonal
+  // factors from eps_g (per assembly), and z = M^-1 r.
+  void BuildSeparableBasis();
+  void BuildSeparable(const std::vector<double>& eps_g);
+  void ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
 
   Grid grid_;
   bool periodic_x_;
@@ -107,6 +145,10 @@ class GasPressureSystem {
   // the pattern never changes).
   std::vector<Eigen::Triplet<double>> triplets_;
   std::vector<double> diag_;
+  // Coefficient eps_f / h^2 of the x-face right of each cell and of the y-face above it (0 where
+  // there is none; the last column's and row's are the periodic faces when periodic).
+  std::vector<double> face_x_, face_y_;
+  mutable std::vector<double> stencil_zero_;
   std::vector<std::size_t> value_slot_;
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve
@@ -120,6 +162,13 @@ class GasPressureSystem {
                            IncompleteCholesky>
       cg_ic_;
   Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg_diag_;
+  // kCgSeparable (row-major, rows padded to np = SeparableWidth(nx)): q_[i * np + k] = Q_ik, qt_
+  // its transpose, lambda_[k] the eigenvalues of the unit x Laplacian (>= 0); per row j and mode k
+  // the Thomas multipliers sep_m_ and inverse pivots sep_inv_w_ of M's tridiagonal system in y, and
+  // the off-diagonal sep_off_[j] = -b_{j+1/2} / dy^2 between rows j and j + 1; scratch rows.
+  std::vector<double> q_, qt_, lambda_;
+  std::vector<double> sep_m_, sep_inv_w_, sep_off_;
+  mutable std::vector<double> sep_hat_, sep_out_;
 };
 
 }  // namespace riser::solver

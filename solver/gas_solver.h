@@ -27,7 +27,8 @@
 namespace riser::solver {
 
 struct GasSolverOptions {
-  PressureMethod pressure_method = PressureMethod::kCgLaggedLdlt;  // measured fastest, docs/gas.md
+  // Measured fastest (docs/gas.md); periodic in y the system falls back to kCgLaggedLdlt.
+  PressureMethod pressure_method = PressureMethod::kCgSeparable;
   // Required accuracy of the pressure solve: the largest continuity residual it leaves in a cell,
   // |D(eps u) + d eps/dt| h / U_ref (h = min(dx, dy), U_ref = max(U_g, max |u*|)) [-].
   double pressure_tolerance = 1e-10;

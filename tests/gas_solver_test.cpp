@@ -330,12 +330,13 @@ TEST(Gas, PressureNonConvergenceStopsRunWithResidual) {
 }
 
 TEST(Gas, PressureSolversAgree) {
-  // The three methods solve the same system: after one step from the same state the velocities
+  // The five methods solve the same system: after one step from the same state the velocities
   // agree to the CG tolerance (1e-10 relative residual, condition number ~ (ny)^2).
   CaseParams p = BalanceCase();
   std::vector<std::vector<double>> v;
-  for (PressureMethod m : {PressureMethod::kLdlt, PressureMethod::kCgIncompleteCholesky,
-                           PressureMethod::kCgDiagonal, PressureMethod::kCgLaggedLdlt}) {
+  for (PressureMethod m :
+       {PressureMethod::kLdlt, PressureMethod::kCgIncompleteCholesky, PressureMethod::kCgDiagonal,
+        PressureMethod::kCgLaggedLdlt, PressureMethod::kCgSeparable}) {
     GasFields f(MakeGrid(p.nx, p.ny, p.width_m, p.height_m, false, false));
     FillBalanceSources(f, 1.0);
     GasSolverOptions o;
@@ -349,6 +350,7 @@ TEST(Gas, PressureSolversAgree) {
     EXPECT_NEAR(v[1][k], v[0][k], 1e-7);
     EXPECT_NEAR(v[2][k], v[0][k], 1e-7);
     EXPECT_NEAR(v[3][k], v[0][k], 1e-7);
+    EXPECT_NEAR(v[4][k], v[0][k], 1e-7);
   }
 }
 
@@ -550,6 +552,83 @@ TEST(GasPressure, LaggedFactorIsRenewedOnceStaleIterationsPayForAFactorization) 
   second_half.Restore(first_half.State());
   run(second_half, x, 31, 60, split);
   EXPECT_TRUE(split == whole);
+}
+
+// The separable preconditioner of kCgSeparable is the exact inverse of A when eps_g varies along y
+// only: every x-face of row j then carries the row's mean a_j, every y-face between rows j and
+// j + 1 the interface mean b_{j+1/2}, and the outlet the top row's mean, so M = A and CG from zero
+// ends in one iteration with the direct solution, for walls and for periodic x (a Fourier basis
+// instead of the DCT-II one). Only the round-off of Q (eigenvectors orthonormal to ~1e-15) and of
+// the Thomas elimination remains: the residual is ~1e-13 of ||b||, against the 1e-9 target.
+TEST(GasPressure, SeparablePreconditionerInvertsARowUniformVoidFractionInOneIteration) {
+  for (const bool periodic_x : {false, true}) {
+    for (const int nx : {1, 2, 7, 40}) {
+      const Grid g = testing::MakeGrid(nx, 60, 0.002 * nx, 0.4, periodic_x, false);
+      std::vector<double> eps(g.cells());
+      for (int j = 0; j < g.ny; ++j) {
+        for (int i = 0; i < g.nx; ++i)
+          eps[g.cell(i, j)] = 0.55 + 0.4 * std::sin(0.2 * j) * std::sin(0.2 * j);
+      }
+      Eigen::VectorXd b(static_cast<Eigen::Index>(g.cells()));
+      for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::cos(0.37 * static_cast<double>(k));
+      const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
+      GasPressureSystem direct(g, periodic_x, false, PressureMethod::kLdlt, 1);
+      direct.SetVoidFraction(eps);
+      Eigen::VectorXd p_direct = Eigen::VectorXd::Zero(b.size());
+      direct.Solve(b, p_direct, target);
+      GasPressureSystem sep(g, periodic_x, false, PressureMethod::kCgSeparable, 50);
+      ASSERT_EQ(sep.method(), PressureMethod::kCgSeparable);
+      sep.SetVoidFraction(eps);
+      Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
+      const PressureSolveStats s = sep.Solve(b, p, target);
+      EXPECT_TRUE(s.solver_ok);
+      EXPECT_EQ(s.iterations, 1) << "nx " << nx << " periodic_x " << periodic_x;
+      // Round-off of an exact inverse: |r| ~ 1e-16 ||A||_inf ||p||_inf, ||A||_inf <= 4 (1 / dx^2 +
+      // 1 / dy^2) = 4 (2.5e5 + 2.25e4); 1e-13 leaves three decades for the sums.
+      EXPECT_LT(s.residual_norm, 1e-13 * 4 * (2.5e5 + 2.25e4) * p_direct.lpNorm<Eigen::Infinity>())
+          << "nx " << nx;
+      EXPECT_GT(s.residual_norm, 0.0);
+      EXPECT_LT((p - p_direct).lpNorm<Eigen::Infinity>(), 1e-9 * p_direct.lpNorm<Eigen::Infinity>())
+          << "nx " << nx << " periodic_x " << periodic_x;
+    }
+  }
+}
+
+// With lateral structure (a dense annulus and a cluster in the core) M is no longer A, and CG
+// iterates: its result agrees with the direct solve to the requested residual, in a handful of
+// iterations (the void fraction ratio inside a row is at most 0.95 / 0.45, about 2, which bounds
+// the condition number of M^-1 A by about 2 and the CG error by 2 ((sqrt 2 - 1) / (sqrt 2 + 1))^k,
+// 1e-9 at k = 12); without a Dirichlet face the system falls back to the lagged LDLT.
+TEST(GasPressure, SeparablePreconditionedCgSolvesLaterallyVaryingVoidFraction) {
+  const Grid g = testing::MakeGrid(40, 150, 0.08, 1.0, false, false);
+  std::vector<double> eps(g.cells());
+  for (int j = 0; j < g.ny; ++j) {
+    for (int i = 0; i < g.nx; ++i) {
+      const double x = g.xc(i) / g.width_m, y = g.yc(j) / g.height_m;
+      const double annulus = 0.2 * std::exp(-std::min(x, 1 - x) / 0.08);
+      const double cluster = 0.3 * std::exp(-(std::pow(x - 0.5, 2) + std::pow(y - 0.3, 2)) / 0.005);
+      eps[g.cell(i, j)] = 0.95 - 0.1 * (1 - y) - annulus - cluster;
+    }
+  }
+  Eigen::VectorXd b(static_cast<Eigen::Index>(g.cells()));
+  for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::sin(0.01 * static_cast<double>(k)) * 1e3;
+  const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
+  GasPressureSystem direct(g, false, false, PressureMethod::kLdlt, 1);
+  direct.SetVoidFraction(eps);
+  Eigen::VectorXd p_direct = Eigen::VectorXd::Zero(b.size());
+  direct.Solve(b, p_direct, target);
+  GasPressureSystem sep(g, false, false, PressureMethod::kCgSeparable, 200);
+  sep.SetVoidFraction(eps);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
+  const PressureSolveStats s = sep.Solve(b, p, target);
+  EXPECT_LT(s.residual_norm, target);
+  EXPECT_GE(s.iterations, 2);
+  EXPECT_LE(s.iterations, 12);
+  // The error bound of the residual bound: ||p - p*|| <= ||A^-1|| ||r||, with ||A^-1||_2 about
+  // 1 / (min eps * pi^2 / (4 H^2)) ~ 1 for the outlet-and-walls operator of this 1 m riser.
+  EXPECT_LT((p - p_direct).lpNorm<Eigen::Infinity>(), 10 * target);
+  GasPressureSystem periodic(g, false, true, PressureMethod::kCgSeparable, 200);
+  EXPECT_EQ(periodic.method(), PressureMethod::kCgLaggedLdlt);
 }
 
 }  // namespace
