@@ -10,6 +10,10 @@
 #include "solver/errors.h"
 #include "solver/sgs_yoshizawa.h"
 
+// Forces a lambda of the predictor inline (GCC and Clang), so that its interior loops vectorise
+// instead of calling a clone per face.
+#define RISER_INLINE __attribute__((always_inline))
+
 namespace riser::solver {
 
 namespace {
@@ -296,44 +300,80 @@ void GasSolver::Predict(double dt, double gamma) {
   const bool drag = p_.models.two_way_coupling;
   const bool implicit = drag && opt_.implicit_drag;
   const std::vector<double>& eps = f_.eps_g;
-  auto tau_xy = [&](int i, int j) { return tau_xy_[static_cast<std::size_t>(j) * (nx_ + 1) + i]; };
-  auto eps_corner = [&](int i, int j) {
-    return 0.25 * (C(eps, i - 1, j - 1) + C(eps, i, j - 1) + C(eps, i - 1, j) + C(eps, i, j));
-  };
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  auto tau_xy = [&](int i, int j)
+                    RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
   // Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
   // transport velocity w at a control-volume face of void fraction e.
-  auto flux = [gamma](double e, double w, double phi_a, double phi_b) {
+  auto flux = [gamma](double e, double w, double phi_a, double phi_b) RISER_INLINE {
     return e * (w * 0.5 * (phi_a + phi_b) + gamma * std::abs(w) * 0.5 * (phi_a - phi_b));
+  };
+  // Two sets of accessors with the same values: the boundary-aware U, V and C (ghost values,
+  // wrapping, clamping), and plain indexing for faces whose whole stencil lies inside the arrays.
+  // A face computes the same operations in the same order with either, so the bits do not depend
+  // on which one it took; the plain one lets the interior rows vectorise.
+  const auto u_any = [this](int i, int j) RISER_INLINE { return U(i, j); };
+  const auto v_any = [this](int i, int j) RISER_INLINE { return V(i, j); };
+  const auto c_any = [this](const std::vector<double>& a, int i, int j)
+                         RISER_INLINE { return C(a, i, j); };
+  const double* u_in = f_.u.data();
+  const double* v_in = f_.v.data();
+  const auto u_in_range = [u_in, nxu](int i, int j) RISER_INLINE {
+    return u_in[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
+  };
+  const auto v_in_range = [v_in, nxc](int i, int j) RISER_INLINE {
+    return v_in[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
+  };
+  const auto c_in_range = [nxc](const std::vector<double>& a, int i, int j) RISER_INLINE {
+    return a[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
   };
 
   // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
+  const auto u_face = [&](int i, int j, const auto& Ua, const auto& Va,
+                          const auto& Ca) RISER_INLINE {
+    auto eps_corner = [&](int ic, int jc) RISER_INLINE {
+      return 0.25 * (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) +
+                     Ca(eps, ic, jc));
+    };
+    const double uc = Ua(i, j);
+    const double ur = 0.5 * (uc + Ua(i + 1, j));
+    const double ul = 0.5 * (Ua(i - 1, j) + uc);
+    const double er = Ca(eps, i, j);
+    const double el = Ca(eps, i - 1, j);
+    const double vt = 0.5 * (Va(i - 1, j + 1) + Va(i, j + 1));
+    const double vb = 0.5 * (Va(i - 1, j) + Va(i, j));
+    const double et = eps_corner(i, j + 1);
+    const double eb = eps_corner(i, j);
+    const double momentum =
+        (flux(er, ur, uc, Ua(i + 1, j)) - flux(el, ul, Ua(i - 1, j), uc)) / dx_ +
+        (flux(et, vt, uc, Ua(i, j + 1)) - flux(eb, vb, Ua(i, j - 1), uc)) / dy_;
+    const double mass = (er * ur - el * ul) / dx_ + (et * vt - eb * vb) / dy_;
+    const double eps_f = 0.5 * (el + er);
+    const double conv = (momentum - uc * mass) / eps_f;
+    const double visc =
+        (Ca(tau_xx_, i, j) - Ca(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
+    const double s = drag ? 0.5 * (Ca(f_.drag_x, i - 1, j) + Ca(f_.drag_x, i, j)) : 0.0;
+    const double damp =
+        implicit ? 1.0 / (1.0 + dt * 0.5 * (Ca(f_.drag_coeff, i - 1, j) + Ca(f_.drag_coeff, i, j)) /
+                                    (eps_f * rho))
+                 : 1.0;
+    return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho));
+  };
   const int i0 = periodic_x_ ? 0 : 1;
+  // Faces with every stencil point in range: rows 1 .. ny - 2, columns 1 .. nx - 1.
+  const int ui_lo = std::max(i0, 1);
+  const int ui_hi = nx_ - 1;
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
-    for (int i = i0; i < nx_; ++i) {
-      const double uc = U(i, j);
-      const double ur = 0.5 * (uc + U(i + 1, j));
-      const double ul = 0.5 * (U(i - 1, j) + uc);
-      const double er = C(eps, i, j);
-      const double el = C(eps, i - 1, j);
-      const double vt = 0.5 * (V(i - 1, j + 1) + V(i, j + 1));
-      const double vb = 0.5 * (V(i - 1, j) + V(i, j));
-      const double et = eps_corner(i, j + 1);
-      const double eb = eps_corner(i, j);
-      const double momentum =
-          (flux(er, ur, uc, U(i + 1, j)) - flux(el, ul, U(i - 1, j), uc)) / dx_ +
-          (flux(et, vt, uc, U(i, j + 1)) - flux(eb, vb, U(i, j - 1), uc)) / dy_;
-      const double mass = (er * ur - el * ul) / dx_ + (et * vt - eb * vb) / dy_;
-      const double eps_f = 0.5 * (el + er);
-      const double conv = (momentum - uc * mass) / eps_f;
-      const double visc =
-          (C(tau_xx_, i, j) - C(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
-      const double s = drag ? 0.5 * (C(f_.drag_x, i - 1, j) + C(f_.drag_x, i, j)) : 0.0;
-      const double damp =
-          implicit ? 1.0 / (1.0 + dt * 0.5 * (C(f_.drag_coeff, i - 1, j) + C(f_.drag_coeff, i, j)) /
-                                      (eps_f * rho))
-                   : 1.0;
-      u_star_[f_.u_index(i, j)] = uc + damp * dt * (-conv + (visc - s) / (eps_f * rho));
+    double* out = u_star_.data() + static_cast<std::size_t>(j) * nxu;
+    if (j >= 1 && j <= ny_ - 2 && ui_lo <= ui_hi) {
+      for (int i = i0; i < ui_lo; ++i) out[i] = u_face(i, j, u_any, v_any, c_any);
+#pragma omp simd
+      for (int i = ui_lo; i <= ui_hi; ++i)
+        out[i] = u_face(i, j, u_in_range, v_in_range, c_in_range);
+    } else {
+      for (int i = i0; i < nx_; ++i) out[i] = u_face(i, j, u_any, v_any, c_any);
     }
     if (periodic_x_) {
       u_star_[f_.u_index(nx_, j)] = u_star_[f_.u_index(0, j)];
@@ -348,32 +388,50 @@ void GasSolver::Predict(double dt, double gamma) {
   const int j0 = periodic_y_ ? 0 : 1;
   const int j1 = periodic_y_ ? ny_ - 1 : ny_;
   const double gy = periodic_y_ ? 0.0 : -p_.gravity;
+  const auto v_face = [&](int i, int j, const auto& Ua, const auto& Va,
+                          const auto& Ca) RISER_INLINE {
+    auto eps_corner = [&](int ic, int jc) RISER_INLINE {
+      return 0.25 * (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) +
+                     Ca(eps, ic, jc));
+    };
+    const double vc = Va(i, j);
+    const double vt = 0.5 * (vc + Va(i, j + 1));
+    const double vb = 0.5 * (Va(i, j - 1) + vc);
+    const double et = Ca(eps, i, j);
+    const double eb = Ca(eps, i, j - 1);
+    const double ur = 0.5 * (Ua(i + 1, j - 1) + Ua(i + 1, j));
+    const double ul = 0.5 * (Ua(i, j - 1) + Ua(i, j));
+    const double er = eps_corner(i + 1, j);
+    const double el = eps_corner(i, j);
+    const double momentum =
+        (flux(et, vt, vc, Va(i, j + 1)) - flux(eb, vb, Va(i, j - 1), vc)) / dy_ +
+        (flux(er, ur, vc, Va(i + 1, j)) - flux(el, ul, Va(i - 1, j), vc)) / dx_;
+    const double mass = (et * vt - eb * vb) / dy_ + (er * ur - el * ul) / dx_;
+    const double eps_f = 0.5 * (eb + et);
+    const double conv = (momentum - vc * mass) / eps_f;
+    const double visc =
+        (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (Ca(tau_yy_, i, j) - Ca(tau_yy_, i, j - 1)) / dy_;
+    const double s = drag ? 0.5 * (Ca(f_.drag_y, i, j - 1) + Ca(f_.drag_y, i, j)) : 0.0;
+    const double damp =
+        implicit ? 1.0 / (1.0 + dt * 0.5 * (Ca(f_.drag_coeff, i, j - 1) + Ca(f_.drag_coeff, i, j)) /
+                                    (eps_f * rho))
+                 : 1.0;
+    return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
+  };
+  // Faces with every stencil point in range: rows 1 .. ny - 1, columns 1 .. nx - 2.
+  const int vi_lo = 1;
+  const int vi_hi = nx_ - 2;
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = j0; j <= j1; ++j) {
-    for (int i = 0; i < nx_; ++i) {
-      const double vc = V(i, j);
-      const double vt = 0.5 * (vc + V(i, j + 1));
-      const double vb = 0.5 * (V(i, j - 1) + vc);
-      const double et = C(eps, i, j);
-      const double eb = C(eps, i, j - 1);
-      const double ur = 0.5 * (U(i + 1, j - 1) + U(i + 1, j));
-      const double ul = 0.5 * (U(i, j - 1) + U(i, j));
-      const double er = eps_corner(i + 1, j);
-      const double el = eps_corner(i, j);
-      const double momentum =
-          (flux(et, vt, vc, V(i, j + 1)) - flux(eb, vb, V(i, j - 1), vc)) / dy_ +
-          (flux(er, ur, vc, V(i + 1, j)) - flux(el, ul, V(i - 1, j), vc)) / dx_;
-      const double mass = (et * vt - eb * vb) / dy_ + (er * ur - el * ul) / dx_;
-      const double eps_f = 0.5 * (eb + et);
-      const double conv = (momentum - vc * mass) / eps_f;
-      const double visc =
-          (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (C(tau_yy_, i, j) - C(tau_yy_, i, j - 1)) / dy_;
-      const double s = drag ? 0.5 * (C(f_.drag_y, i, j - 1) + C(f_.drag_y, i, j)) : 0.0;
-      const double damp =
-          implicit ? 1.0 / (1.0 + dt * 0.5 * (C(f_.drag_coeff, i, j - 1) + C(f_.drag_coeff, i, j)) /
-                                      (eps_f * rho))
-                   : 1.0;
-      v_star_[f_.v_index(i, j)] = vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
+    double* out = v_star_.data() + static_cast<std::size_t>(j) * nxc;
+    if (j >= 1 && j <= ny_ - 1 && vi_lo <= vi_hi) {
+      out[0] = v_face(0, j, u_any, v_any, c_any);
+#pragma omp simd
+      for (int i = vi_lo; i <= vi_hi; ++i)
+        out[i] = v_face(i, j, u_in_range, v_in_range, c_in_range);
+      out[nx_ - 1] = v_face(nx_ - 1, j, u_any, v_any, c_any);
+    } else {
+      for (int i = 0; i < nx_; ++i) out[i] = v_face(i, j, u_any, v_any, c_any);
     }
   }
   for (int i = 0; i < nx_; ++i) {
