@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "solver/errors.h"
 #include "solver/sgs_yoshizawa.h"
@@ -17,6 +18,22 @@
 namespace riser::solver {
 
 namespace {
+
+// Runs body(i, in_range) for i in [first, last): in_range = true for i in [lo, hi] (the points
+// whose whole stencil lies inside the arrays, read there by plain indexing), false elsewhere (the
+// boundary-aware accessors). Both give the same values, so the split changes no bit.
+template <class Body>
+inline void SplitRange(int first, int last, int lo, int hi, const Body& body) {
+  lo = std::max(lo, first);
+  hi = std::min(hi, last - 1);
+  if (lo > hi) {
+    for (int i = first; i < last; ++i) body(i, std::false_type{});
+    return;
+  }
+  for (int i = first; i < lo; ++i) body(i, std::false_type{});
+  for (int i = lo; i <= hi; ++i) body(i, std::true_type{});
+  for (int i = hi + 1; i < last; ++i) body(i, std::false_type{});
+}
 
 // k mod n in [0, n); the accessors ask for at most one period outside, which needs no division.
 inline int Wrap(int k, int n) {
@@ -221,23 +238,41 @@ void GasSolver::ResetVoidFractionReference() {
 // the face velocities, second order) and S_xy^2 the mean of its four corner values.
 std::vector<double> GasSolver::StrainRateMagnitude() const {
   std::vector<double> g2((static_cast<std::size_t>(nx_) + 1) * (ny_ + 1), 0.0);
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  const double* uu = f_.u.data();
+  const double* vv = f_.v.data();
+  // Corners (i, j) with i in [1, nx - 1] and j in [1, ny - 1] have their four velocities in range.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
-    for (int i = 0; i <= nx_; ++i) {
-      const double g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
-      g2[static_cast<std::size_t>(j) * (nx_ + 1) + i] = g * g;
-    }
+    const bool row_in = j >= 1 && j <= ny_ - 1;
+    SplitRange(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+      double g;
+      if constexpr (decltype(in_range)::value) {
+        const std::size_t c = static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i);
+        const std::size_t cv = static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i);
+        g = (uu[c] - uu[c - nxu]) / dy_ + (vv[cv] - vv[cv - 1]) / dx_;
+      } else {
+        g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
+      }
+      g2[static_cast<std::size_t>(j) * nxu + i] = g * g;
+    });
   }
   std::vector<double> s(f_.grid.cells(), 0.0);
+  // Every cell's faces are in range.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
+    const double* ur = uu + static_cast<std::size_t>(j) * nxu;
+    const double* vr = vv + static_cast<std::size_t>(j) * nxc;
+    const double* g0 = g2.data() + static_cast<std::size_t>(j) * nxu;
+    const double* g1 = g0 + nxu;
+    double* sr = s.data() + static_cast<std::size_t>(j) * nxc;
+#pragma omp simd
     for (int i = 0; i < nx_; ++i) {
-      const double sxx = (U(i + 1, j) - U(i, j)) / dx_;
-      const double syy = (V(i, j + 1) - V(i, j)) / dy_;
-      auto corner = [&](int a, int b) { return g2[static_cast<std::size_t>(b) * (nx_ + 1) + a]; };
-      const double gxy2 =
-          0.25 * (corner(i, j) + corner(i + 1, j) + corner(i, j + 1) + corner(i + 1, j + 1));
-      s[f_.grid.cell(i, j)] = std::sqrt(2.0 * (sxx * sxx + syy * syy) + gxy2);
+      const double sxx = (ur[i + 1] - ur[i]) / dx_;
+      const double syy = (vr[i + nxc] - vr[i]) / dy_;
+      const double gxy2 = 0.25 * (g0[i] + g0[i + 1] + g1[i] + g1[i + 1]);
+      sr[i] = std::sqrt(2.0 * (sxx * sxx + syy * syy) + gxy2);
     }
   }
   return s;
@@ -261,26 +296,51 @@ void GasSolver::UpdateEddyViscosity() {
 // cell corners where du/dy and dv/dx are both central differences (standard MAC placement).
 void GasSolver::ComputeStresses() {
   auto mu = [&](int i, int j) { return p_.mu_g + (p_.models.les ? C(f_.mu_t, i, j) : 0.0); };
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  const double* uu = f_.u.data();
+  const double* vv = f_.v.data();
+  const double* mt = f_.mu_t.data();
+  const bool les = p_.models.les;
+  const double mu_g = p_.mu_g;
+  // Every cell's faces and its own mu_t are in range: plain indexing, the same operations as
+  // U, V and mu.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
+    const double* ur = uu + static_cast<std::size_t>(j) * nxu;
+    const double* vr = vv + static_cast<std::size_t>(j) * nxc;
+    const std::size_t row = static_cast<std::size_t>(j) * nxc;
+#pragma omp simd
     for (int i = 0; i < nx_; ++i) {
-      const std::size_t c = f_.grid.cell(i, j);
-      const double dudx = (U(i + 1, j) - U(i, j)) / dx_;
-      const double dvdy = (V(i, j + 1) - V(i, j)) / dy_;
+      const std::size_t c = row + static_cast<std::size_t>(i);
+      const double dudx = (ur[i + 1] - ur[i]) / dx_;
+      const double dvdy = (vr[i + nxc] - vr[i]) / dy_;
       const double div = dudx + dvdy;
-      const double m = mu(i, j);
+      const double m = mu_g + (les ? mt[c] : 0.0);
       div_u_[c] = div;
       tau_xx_[c] = 2.0 * m * dudx - (2.0 / 3.0) * m * div;
       tau_yy_[c] = 2.0 * m * dvdy - (2.0 / 3.0) * m * div;
     }
   }
+  // Corners (i, j) with i in [1, nx - 1] and j in [1, ny - 1] have their four cells and four
+  // velocities in range.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
-    for (int i = 0; i <= nx_; ++i) {
-      const double m = 0.25 * (mu(i - 1, j - 1) + mu(i, j - 1) + mu(i - 1, j) + mu(i, j));
-      const double g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
-      tau_xy_[static_cast<std::size_t>(j) * (nx_ + 1) + i] = m * g;
-    }
+    const bool row_in = j >= 1 && j <= ny_ - 1;
+    SplitRange(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+      double m, g;
+      if constexpr (decltype(in_range)::value) {
+        const std::size_t cc = static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i);
+        const auto mu_in = [&](std::size_t k) { return mu_g + (les ? mt[k] : 0.0); };
+        m = 0.25 * (mu_in(cc - nxc - 1) + mu_in(cc - nxc) + mu_in(cc - 1) + mu_in(cc));
+        const std::size_t c = static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i);
+        g = (uu[c] - uu[c - nxu]) / dy_ + (vv[cc] - vv[cc - 1]) / dx_;
+      } else {
+        m = 0.25 * (mu(i - 1, j - 1) + mu(i, j - 1) + mu(i - 1, j) + mu(i, j));
+        g = (U(i, j) - U(i, j - 1)) / dy_ + (V(i, j) - V(i - 1, j)) / dx_;
+      }
+      tau_xy_[static_cast<std::size_t>(j) * nxu + i] = m * g;
+    });
   }
 }
 
@@ -454,13 +514,28 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const std::vector<double>& eps = f_.eps_g;
   double div_before = 0;
   double sum = 0;
+  const auto nxc = static_cast<std::size_t>(nx_);
   for (int j = 0; j < ny_; ++j) {
-    for (int i = 0; i < nx_; ++i) {
+    // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
+    const bool row_in = j >= 1 && j <= ny_ - 2;
+    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
       const std::size_t c = f_.grid.cell(i, j);
-      const double el = 0.5 * (C(eps, i - 1, j) + eps[c]);
-      const double er = 0.5 * (eps[c] + C(eps, i + 1, j));
-      const double eb = 0.5 * (C(eps, i, j - 1) + eps[c]);
-      const double et = 0.5 * (eps[c] + C(eps, i, j + 1));
+      double left, right, below, above;
+      if constexpr (decltype(in_range)::value) {
+        left = eps[c - 1];
+        right = eps[c + 1];
+        below = eps[c - nxc];
+        above = eps[c + nxc];
+      } else {
+        left = C(eps, i - 1, j);
+        right = C(eps, i + 1, j);
+        below = C(eps, i, j - 1);
+        above = C(eps, i, j + 1);
+      }
+      const double el = 0.5 * (left + eps[c]);
+      const double er = 0.5 * (eps[c] + right);
+      const double eb = 0.5 * (below + eps[c]);
+      const double et = 0.5 * (eps[c] + above);
       const double d = (er * u_star_[f_.u_index(i + 1, j)] - el * u_star_[f_.u_index(i, j)]) / dx_ +
                        (et * v_star_[f_.v_index(i, j + 1)] - eb * v_star_[f_.v_index(i, j)]) / dy_ +
                        (eps[c] - eps_before_[c]) / dt;
@@ -468,7 +543,7 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
       double b = -rho / dt * d;
       rhs_[static_cast<Eigen::Index>(c)] = b;
       sum += b;
-    }
+    });
   }
   if (pressure_.singular()) rhs_.array() -= sum / static_cast<double>(rhs_.size());
   // A residual r of the pressure system leaves the continuity residual (dt / rho) r in its cell;
@@ -535,17 +610,32 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
 std::vector<double> GasSolver::Divergence() const {
   std::vector<double> d(f_.grid.cells(), 0.0);
   const std::vector<double>& eps = eps_now_;
+  const auto nxc = static_cast<std::size_t>(nx_);
   for (int j = 0; j < ny_; ++j) {
-    for (int i = 0; i < nx_; ++i) {
+    // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
+    const bool row_in = j >= 1 && j <= ny_ - 2;
+    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
       const std::size_t c = f_.grid.cell(i, j);
-      const double el = 0.5 * (C(eps, i - 1, j) + eps[c]);
-      const double er = 0.5 * (eps[c] + C(eps, i + 1, j));
-      const double eb = 0.5 * (C(eps, i, j - 1) + eps[c]);
-      const double et = 0.5 * (eps[c] + C(eps, i, j + 1));
+      double left, right, below, above;
+      if constexpr (decltype(in_range)::value) {
+        left = eps[c - 1];
+        right = eps[c + 1];
+        below = eps[c - nxc];
+        above = eps[c + nxc];
+      } else {
+        left = C(eps, i - 1, j);
+        right = C(eps, i + 1, j);
+        below = C(eps, i, j - 1);
+        above = C(eps, i, j + 1);
+      }
+      const double el = 0.5 * (left + eps[c]);
+      const double er = 0.5 * (eps[c] + right);
+      const double eb = 0.5 * (below + eps[c]);
+      const double et = 0.5 * (eps[c] + above);
       d[c] = (er * f_.u[f_.u_index(i + 1, j)] - el * f_.u[f_.u_index(i, j)]) / dx_ +
              (et * f_.v[f_.v_index(i, j + 1)] - eb * f_.v[f_.v_index(i, j)]) / dy_ +
              (dt_last_ > 0 ? (eps[c] - eps_before_[c]) / dt_last_ : 0.0);
-    }
+    });
   }
   return d;
 }
