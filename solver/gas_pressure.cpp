@@ -333,7 +333,29 @@ void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat,
   static_assert(GasPressureSystem::kSeparableBlock == 8);
   for (std::size_t kb = 0; kb < np; kb += 8) {
     const double* block = mat + kb;
-    for (std::size_t j = 0; j < rows; ++j) {
+    // Two rows at a time share the loads of the matrix block; each output is still summed alone,
+    // in the order of i.
+    std::size_t j = 0;
+    for (; j + 1 < rows; j += 2) {
+      const double* r0 = in + j * in_stride;
+      const double* r1 = r0 + in_stride;
+      V4 a0 = {0, 0, 0, 0}, a1 = {0, 0, 0, 0}, b0 = {0, 0, 0, 0}, b1 = {0, 0, 0, 0};
+      for (std::size_t i = 0; i < n; ++i) {
+        V4 m0, m1;
+        std::memcpy(&m0, block + i * np, sizeof m0);
+        std::memcpy(&m1, block + i * np + 4, sizeof m1);
+        const double s0 = r0[i], s1 = r1[i];
+        a0 += s0 * m0;
+        a1 += s0 * m1;
+        b0 += s1 * m0;
+        b1 += s1 * m1;
+      }
+      std::memcpy(out + j * np + kb, &a0, sizeof a0);
+      std::memcpy(out + j * np + kb + 4, &a1, sizeof a1);
+      std::memcpy(out + (j + 1) * np + kb, &b0, sizeof b0);
+      std::memcpy(out + (j + 1) * np + kb + 4, &b1, sizeof b1);
+    }
+    for (; j < rows; ++j) {
       const double* rj = in + j * in_stride;
       V4 a0 = {0, 0, 0, 0}, a1 = {0, 0, 0, 0};
       for (std::size_t i = 0; i < n; ++i) {
