@@ -97,6 +97,17 @@ BENCHMARK(BM_RiserCoupledStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// About 1e6 parcels, the second SPARTA point: the same solids flux at a quarter of a real
+// particle per parcel. The case format refuses weights below one (a parcel stands for at least
+// one real particle); the bench sets the solver parameter directly, since what it measures is the
+// cost per parcel. The collision probability, the deposits and the drag reaction all scale with
+// the weight, so the step does the same work per parcel as at the weights a case may have.
+BENCHMARK(BM_RiserCoupledStep)
+    ->ArgsProduct({{400}, {1, 2}})
+    ->ArgNames({"parcel_scale", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 }  // namespace
 
 BENCHMARK_MAIN();
