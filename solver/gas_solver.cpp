@@ -236,6 +236,30 @@ void GasSolver::ResetVoidFractionReference() {
 
 // |S|^2 = 2 (S_xx^2 + S_yy^2) + 4 S_xy^2 with S_xx, S_yy at the centre (one-sided differences of
 // the face velocities, second order) and S_xy^2 the mean of its four corner values.
+// eps_g on the four faces of cell (i, j), the arithmetic mean of the two cells beside each (the
+// operator's eps_f, gas_pressure.h): with kInRange the neighbours are read by plain indexing (the
+// caller guarantees i in [1, nx - 2] and j in [1, ny - 2]), else through C.
+template <bool kInRange>
+GasSolver::FaceEps GasSolver::FaceVoidFractions(const std::vector<double>& eps, int i,
+                                                int j) const {
+  const std::size_t c = f_.grid.cell(i, j);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  double left, right, below, above;
+  if constexpr (kInRange) {
+    left = eps[c - 1];
+    right = eps[c + 1];
+    below = eps[c - nxc];
+    above = eps[c + nxc];
+  } else {
+    left = C(eps, i - 1, j);
+    right = C(eps, i + 1, j);
+    below = C(eps, i, j - 1);
+    above = C(eps, i, j + 1);
+  }
+  return {0.5 * (left + eps[c]), 0.5 * (eps[c] + right), 0.5 * (below + eps[c]),
+          0.5 * (eps[c] + above)};
+}
+
 std::vector<double> GasSolver::StrainRateMagnitude() const {
   std::vector<double> g2((static_cast<std::size_t>(nx_) + 1) * (ny_ + 1), 0.0);
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
@@ -514,28 +538,12 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const std::vector<double>& eps = f_.eps_g;
   double div_before = 0;
   double sum = 0;
-  const auto nxc = static_cast<std::size_t>(nx_);
   for (int j = 0; j < ny_; ++j) {
     // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
     const bool row_in = j >= 1 && j <= ny_ - 2;
     SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
       const std::size_t c = f_.grid.cell(i, j);
-      double left, right, below, above;
-      if constexpr (decltype(in_range)::value) {
-        left = eps[c - 1];
-        right = eps[c + 1];
-        below = eps[c - nxc];
-        above = eps[c + nxc];
-      } else {
-        left = C(eps, i - 1, j);
-        right = C(eps, i + 1, j);
-        below = C(eps, i, j - 1);
-        above = C(eps, i, j + 1);
-      }
-      const double el = 0.5 * (left + eps[c]);
-      const double er = 0.5 * (eps[c] + right);
-      const double eb = 0.5 * (below + eps[c]);
-      const double et = 0.5 * (eps[c] + above);
+      const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
       const double d = (er * u_star_[f_.u_index(i + 1, j)] - el * u_star_[f_.u_index(i, j)]) / dx_ +
                        (et * v_star_[f_.v_index(i, j + 1)] - eb * v_star_[f_.v_index(i, j)]) / dy_ +
                        (eps[c] - eps_before_[c]) / dt;
@@ -610,28 +618,12 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
 std::vector<double> GasSolver::Divergence() const {
   std::vector<double> d(f_.grid.cells(), 0.0);
   const std::vector<double>& eps = eps_now_;
-  const auto nxc = static_cast<std::size_t>(nx_);
   for (int j = 0; j < ny_; ++j) {
     // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
     const bool row_in = j >= 1 && j <= ny_ - 2;
     SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
       const std::size_t c = f_.grid.cell(i, j);
-      double left, right, below, above;
-      if constexpr (decltype(in_range)::value) {
-        left = eps[c - 1];
-        right = eps[c + 1];
-        below = eps[c - nxc];
-        above = eps[c + nxc];
-      } else {
-        left = C(eps, i - 1, j);
-        right = C(eps, i + 1, j);
-        below = C(eps, i, j - 1);
-        above = C(eps, i, j + 1);
-      }
-      const double el = 0.5 * (left + eps[c]);
-      const double er = 0.5 * (eps[c] + right);
-      const double eb = 0.5 * (below + eps[c]);
-      const double et = 0.5 * (eps[c] + above);
+      const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
       d[c] = (er * f_.u[f_.u_index(i + 1, j)] - el * f_.u[f_.u_index(i, j)]) / dx_ +
              (et * f_.v[f_.v_index(i, j + 1)] - eb * f_.v[f_.v_index(i, j)]) / dy_ +
              (dt_last_ > 0 ? (eps[c] - eps_before_[c]) / dt_last_ : 0.0);

@@ -141,7 +141,12 @@ class GasSolver {
   double U(int i, int j) const;  // u with ghost values, i in [-1, nx+1], j in [-1, ny]
   double V(int i, int j) const;  // v with ghost values, i in [-1, nx], j in [-1, ny+1]
   double C(const std::vector<double>& a, int i, int j) const;  // cell value, wrapped or clamped
-  double GaugeOffset() const;                                  // p_out (0 when periodic in y) [Pa]
+  struct FaceEps {
+    double left, right, bottom, top;  // eps_f of a cell's four faces [-]
+  };
+  template <bool kInRange>
+  FaceEps FaceVoidFractions(const std::vector<double>& eps, int i, int j) const;
+  double GaugeOffset() const;        // p_out (0 when periodic in y) [Pa]
   double MaxConvectiveRate() const;  // max |u|/dx + max |v|/dy incl. inlet [1/s]
   double MaxViscousRate() const;     // max nu_eff (1/dx^2 + 1/dy^2) [1/s]
   void ApplyInlet();

@@ -554,6 +554,16 @@ TEST(GasPressure, LaggedFactorIsRenewedOnceStaleIterationsPayForAFactorization) 
   EXPECT_TRUE(split == whole);
 }
 
+// The direct (LDLT) solution of the pressure system with an outlet, walls or periodic in x.
+Eigen::VectorXd DirectPressure(const Grid& g, bool periodic_x, const std::vector<double>& eps,
+                               const Eigen::VectorXd& b) {
+  GasPressureSystem direct(g, periodic_x, false, PressureMethod::kLdlt, 1);
+  direct.SetVoidFraction(eps);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
+  direct.Solve(b, p, 0.0);
+  return p;
+}
+
 // The separable preconditioner of kCgSeparable is the exact inverse of A when eps_g varies along y
 // only: every x-face of row j then carries the row's mean a_j, every y-face between rows j and
 // j + 1 the interface mean b_{j+1/2}, and the outlet the top row's mean, so M = A and CG from zero
@@ -572,10 +582,7 @@ TEST(GasPressure, SeparablePreconditionerInvertsARowUniformVoidFractionInOneIter
       Eigen::VectorXd b(static_cast<Eigen::Index>(g.cells()));
       for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::cos(0.37 * static_cast<double>(k));
       const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
-      GasPressureSystem direct(g, periodic_x, false, PressureMethod::kLdlt, 1);
-      direct.SetVoidFraction(eps);
-      Eigen::VectorXd p_direct = Eigen::VectorXd::Zero(b.size());
-      direct.Solve(b, p_direct, target);
+      const Eigen::VectorXd p_direct = DirectPressure(g, periodic_x, eps, b);
       GasPressureSystem sep(g, periodic_x, false, PressureMethod::kCgSeparable, 50);
       ASSERT_EQ(sep.method(), PressureMethod::kCgSeparable);
       sep.SetVoidFraction(eps);
@@ -613,10 +620,7 @@ TEST(GasPressure, SeparablePreconditionedCgSolvesLaterallyVaryingVoidFraction) {
   Eigen::VectorXd b(static_cast<Eigen::Index>(g.cells()));
   for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::sin(0.01 * static_cast<double>(k)) * 1e3;
   const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
-  GasPressureSystem direct(g, false, false, PressureMethod::kLdlt, 1);
-  direct.SetVoidFraction(eps);
-  Eigen::VectorXd p_direct = Eigen::VectorXd::Zero(b.size());
-  direct.Solve(b, p_direct, target);
+  const Eigen::VectorXd p_direct = DirectPressure(g, false, eps, b);
   GasPressureSystem sep(g, false, false, PressureMethod::kCgSeparable, 200);
   sep.SetVoidFraction(eps);
   Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
