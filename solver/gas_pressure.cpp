@@ -42,6 +42,7 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
   auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
   face_x_.assign(static_cast<std::size_t>(n), 0.0);
   face_y_.assign(static_cast<std::size_t>(n), 0.0);
+  stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
   // kCgSeparable works on the face coefficients alone (StencilProduct) and builds no sparse A.
   const bool sparse = method_ != PressureMethod::kCgSeparable;
@@ -193,8 +194,7 @@ void GasPressureSystem::StencilProduct(const Eigen::VectorXd& xv, Eigen::VectorX
   const double* d = diag_.data();
   const double* fx = face_x_.data();
   const double* fy = face_y_.data();
-  stencil_zero_.assign(snx, 0.0);
-  const double* zero = stencil_zero_.data();
+  const double* zero = stencil_zero_.data();  // nx zeros (Assemble)
   for (int j = 0; j < ny; ++j) {
     const std::size_t row = static_cast<std::size_t>(j) * snx;
     // Neighbour rows and the coefficients of the faces to them: none at a non-periodic end (the
@@ -222,8 +222,11 @@ void GasPressureSystem::StencilProduct(const Eigen::VectorXd& xv, Eigen::VectorX
       yr[si] = dr[si] * xr[si] - fr[si] * xr[si + 1] - fr[si - 1] * xr[si - 1] - fn[si] * xn[si] -
                fs[si] * xs[si];
     }
-    // The first and last cells: their x-face beyond the row is the periodic one or absent (then
-    // its coefficient fr[nx - 1] is 0 and the neighbour index is only a valid placeholder).
+    // The first and last cells, whose west and east neighbours across the row's end are the
+    // periodic ones. With walls that face does not exist: its coefficient fr[nx - 1] is 0, so the
+    // term fr[nx - 1] * x[wrapped neighbour] adds exactly 0 for finite x (a non-finite x makes
+    // the residual non-finite anyway, which Solve's caller reports). nx = 1 has no x-face at all
+    // (fr[0] = 0).
     cell(0, nx > 1 ? 1 : 0, nx - 1);
     if (nx > 1) cell(nx - 1, 0, nx - 2);
   }
@@ -375,8 +378,7 @@ void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat,
 }  // namespace
 
 // z = M^-1 r: r^ = rows of r times Q, the tridiagonal solves of all modes at once (row by row,
-// vectorised over k), z = rows of z^ times Q^T. The dense products run as rank-1 updates of each
-// row (out_j += s Q_row), so the loops over k and i vectorise with a fixed order of operations.
+// vectorised over k), z = rows of z^ times Q^T (RowsTimesMatrix: a fixed order of operations).
 void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
   const auto n = static_cast<std::size_t>(grid_.nx);
   const auto ny = static_cast<std::size_t>(grid_.ny);

@@ -148,7 +148,7 @@ class GasPressureSystem {
   // Coefficient eps_f / h^2 of the x-face right of each cell and of the y-face above it (0 where
   // there is none; the last column's and row's are the periodic faces when periodic).
   std::vector<double> face_x_, face_y_;
-  mutable std::vector<double> stencil_zero_;
+  std::vector<double> stencil_zero_;  // nx zeros: the neighbour row beyond a non-periodic end
   std::vector<std::size_t> value_slot_;
   bool pattern_analyzed_ = false;
   bool just_factorized_ = false;  // ldlt_ was (re)factorised since the last solve

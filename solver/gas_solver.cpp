@@ -413,13 +413,15 @@ void GasSolver::Predict(double dt, double gamma) {
     return a[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
   };
 
+  // eps_g at the cell corner (ic, jc), the mean of its four cells, through the accessor Ca.
+  const auto eps_corner = [&](const auto& Ca, int ic, int jc) RISER_INLINE {
+    return 0.25 *
+           (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) + Ca(eps, ic, jc));
+  };
+
   // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
   const auto u_face = [&](int i, int j, const auto& Ua, const auto& Va,
                           const auto& Ca) RISER_INLINE {
-    auto eps_corner = [&](int ic, int jc) RISER_INLINE {
-      return 0.25 * (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) +
-                     Ca(eps, ic, jc));
-    };
     const double uc = Ua(i, j);
     const double ur = 0.5 * (uc + Ua(i + 1, j));
     const double ul = 0.5 * (Ua(i - 1, j) + uc);
@@ -427,8 +429,8 @@ void GasSolver::Predict(double dt, double gamma) {
     const double el = Ca(eps, i - 1, j);
     const double vt = 0.5 * (Va(i - 1, j + 1) + Va(i, j + 1));
     const double vb = 0.5 * (Va(i - 1, j) + Va(i, j));
-    const double et = eps_corner(i, j + 1);
-    const double eb = eps_corner(i, j);
+    const double et = eps_corner(Ca, i, j + 1);
+    const double eb = eps_corner(Ca, i, j);
     const double momentum =
         (flux(er, ur, uc, Ua(i + 1, j)) - flux(el, ul, Ua(i - 1, j), uc)) / dx_ +
         (flux(et, vt, uc, Ua(i, j + 1)) - flux(eb, vb, Ua(i, j - 1), uc)) / dy_;
@@ -446,19 +448,17 @@ void GasSolver::Predict(double dt, double gamma) {
   };
   const int i0 = periodic_x_ ? 0 : 1;
   // Faces with every stencil point in range: rows 1 .. ny - 2, columns 1 .. nx - 1.
-  const int ui_lo = std::max(i0, 1);
-  const int ui_hi = nx_ - 1;
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j < ny_; ++j) {
     double* out = u_star_.data() + static_cast<std::size_t>(j) * nxu;
-    if (j >= 1 && j <= ny_ - 2 && ui_lo <= ui_hi) {
-      for (int i = i0; i < ui_lo; ++i) out[i] = u_face(i, j, u_any, v_any, c_any);
-#pragma omp simd
-      for (int i = ui_lo; i <= ui_hi; ++i)
+    const bool row_in = j >= 1 && j <= ny_ - 2;
+    SplitRange(i0, nx_, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+      if constexpr (decltype(in_range)::value) {
         out[i] = u_face(i, j, u_in_range, v_in_range, c_in_range);
-    } else {
-      for (int i = i0; i < nx_; ++i) out[i] = u_face(i, j, u_any, v_any, c_any);
-    }
+      } else {
+        out[i] = u_face(i, j, u_any, v_any, c_any);
+      }
+    });
     if (periodic_x_) {
       u_star_[f_.u_index(nx_, j)] = u_star_[f_.u_index(0, j)];
     } else {
@@ -474,10 +474,6 @@ void GasSolver::Predict(double dt, double gamma) {
   const double gy = periodic_y_ ? 0.0 : -p_.gravity;
   const auto v_face = [&](int i, int j, const auto& Ua, const auto& Va,
                           const auto& Ca) RISER_INLINE {
-    auto eps_corner = [&](int ic, int jc) RISER_INLINE {
-      return 0.25 * (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) +
-                     Ca(eps, ic, jc));
-    };
     const double vc = Va(i, j);
     const double vt = 0.5 * (vc + Va(i, j + 1));
     const double vb = 0.5 * (Va(i, j - 1) + vc);
@@ -485,8 +481,8 @@ void GasSolver::Predict(double dt, double gamma) {
     const double eb = Ca(eps, i, j - 1);
     const double ur = 0.5 * (Ua(i + 1, j - 1) + Ua(i + 1, j));
     const double ul = 0.5 * (Ua(i, j - 1) + Ua(i, j));
-    const double er = eps_corner(i + 1, j);
-    const double el = eps_corner(i, j);
+    const double er = eps_corner(Ca, i + 1, j);
+    const double el = eps_corner(Ca, i, j);
     const double momentum =
         (flux(et, vt, vc, Va(i, j + 1)) - flux(eb, vb, Va(i, j - 1), vc)) / dy_ +
         (flux(er, ur, vc, Va(i + 1, j)) - flux(el, ul, Va(i - 1, j), vc)) / dx_;
@@ -503,20 +499,17 @@ void GasSolver::Predict(double dt, double gamma) {
     return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
   };
   // Faces with every stencil point in range: rows 1 .. ny - 1, columns 1 .. nx - 2.
-  const int vi_lo = 1;
-  const int vi_hi = nx_ - 2;
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = j0; j <= j1; ++j) {
     double* out = v_star_.data() + static_cast<std::size_t>(j) * nxc;
-    if (j >= 1 && j <= ny_ - 1 && vi_lo <= vi_hi) {
-      out[0] = v_face(0, j, u_any, v_any, c_any);
-#pragma omp simd
-      for (int i = vi_lo; i <= vi_hi; ++i)
+    const bool row_in = j >= 1 && j <= ny_ - 1;
+    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
+      if constexpr (decltype(in_range)::value) {
         out[i] = v_face(i, j, u_in_range, v_in_range, c_in_range);
-      out[nx_ - 1] = v_face(nx_ - 1, j, u_any, v_any, c_any);
-    } else {
-      for (int i = 0; i < nx_; ++i) out[i] = v_face(i, j, u_any, v_any, c_any);
-    }
+      } else {
+        out[i] = v_face(i, j, u_any, v_any, c_any);
+      }
+    });
   }
   for (int i = 0; i < nx_; ++i) {
     if (periodic_y_) {
