@@ -26,6 +26,10 @@
 #include <cmath>
 #include <cstddef>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace riser::solver {
 
 enum class EdgeRule { kExtrapolate, kNoSlipGhost, kFold, kPeriodic };
@@ -172,6 +176,25 @@ inline void Scatter(const Stencil& s, double value, double* q) {
   q[s.idx[1]] += s.w[1] * value;
   q[s.idx[2]] += s.w[2] * value;
   q[s.idx[3]] += s.w[3] * value;
+}
+
+// Scatter at a stencil between interior nodes with first node i0 (nodes i0, i0 + 1, i0 + row,
+// i0 + row + 1, four distinct nodes): Scatter's products and sums, node by node, so the same bits,
+// with the two nodes of a row in one 16-byte operation (SSE2, every x86-64 CPU has it).
+inline void ScatterInterior(double* q, std::size_t i0, std::size_t row, double w0, double w1,
+                            double w2, double w3, double value) {
+  double* r0 = q + i0;
+  double* r1 = r0 + row;
+#if defined(__SSE2__)
+  const __m128d v = _mm_set1_pd(value);
+  _mm_storeu_pd(r0, _mm_add_pd(_mm_loadu_pd(r0), _mm_mul_pd(_mm_set_pd(w1, w0), v)));
+  _mm_storeu_pd(r1, _mm_add_pd(_mm_loadu_pd(r1), _mm_mul_pd(_mm_set_pd(w3, w2), v)));
+#else
+  r0[0] += w0 * value;
+  r0[1] += w1 * value;
+  r1[0] += w2 * value;
+  r1[1] += w3 * value;
+#endif
 }
 
 }  // namespace riser::solver

@@ -8,6 +8,10 @@
 #include <stdexcept>
 #include <string>
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 #include "solver/drag_difelice.h"
 #include "solver/errors.h"
 #include "solver/inflow.h"
@@ -64,6 +68,27 @@ inline double GatherInterior(const double* q, int i0, int row, double w0, double
                              double w3) {
   return w0 * q[i0] + w1 * q[i0 + 1] + w2 * q[i0 + row] + w3 * q[i0 + row + 1];
 }
+
+#if defined(__AVX2__)
+// GatherInterior for four parcels with first nodes i[0..3]: each parcel's node pairs (q[i],
+// q[i + 1]) and (q[i + row], q[i + row + 1]) by one 16-byte load each, transposed into the four
+// node vectors, then GatherInterior's products and sum in its order, lane by lane (the same bits;
+// without -ffp-contract the compiler fuses nothing, and intrinsics are never fused).
+inline __m256d GatherInterior4(const double* q, const int* i, int row, __m256d w0, __m256d w1,
+                               __m256d w2, __m256d w3) {
+  const auto pairs = [q](int a, int b) {  // (q[a], q[a + 1], q[b], q[b + 1])
+    return _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(q + a)), _mm_loadu_pd(q + b),
+                                1);
+  };
+  const __m256d r02 = pairs(i[0], i[2]), r13 = pairs(i[1], i[3]);
+  const __m256d s02 = pairs(i[0] + row, i[2] + row), s13 = pairs(i[1] + row, i[3] + row);
+  const __m256d n0 = _mm256_unpacklo_pd(r02, r13), n1 = _mm256_unpackhi_pd(r02, r13);
+  const __m256d n2 = _mm256_unpacklo_pd(s02, s13), n3 = _mm256_unpackhi_pd(s02, s13);
+  __m256d sum = _mm256_add_pd(_mm256_mul_pd(w0, n0), _mm256_mul_pd(w1, n1));
+  sum = _mm256_add_pd(sum, _mm256_mul_pd(w2, n2));
+  return _mm256_add_pd(sum, _mm256_mul_pd(w3, n3));
+}
+#endif
 
 }  // namespace
 
@@ -278,6 +303,94 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         const int sv_row = static_cast<int>(lat_v_.stride);
         const int sc_row = static_cast<int>(stride);
         const double eps_min = eps_g_min_;
+#if defined(__AVX2__)
+        // Four parcels per pass, in explicit AVX2: the same operations lane by lane as the loop
+        // in the #else branch, but each stencil's node pairs read by 16-byte loads
+        // (GatherInterior4). The last pass of a short block reads padded copies of x, y, u, v and
+        // writes the spare slots of the block arrays, which nothing reads.
+        const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+        const __m256d neg = _mm256_set1_pd(-0.0);
+        for (int q = 0; q < nb; q += 4) {
+          const std::size_t k = first + q;
+          alignas(32) double pad[4][4];
+          const double* in[4] = {px + k, py + k, pu + k, pv + k};
+          if (q + 4 > nb) {
+            for (int a = 0; a < 4; ++a) {
+              for (int l = 0; l < 4; ++l) pad[a][l] = q + l < nb ? in[a][l] : 0.0;
+              in[a] = pad[a];
+            }
+          }
+          const __m256d x = _mm256_loadu_pd(in[0]);
+          const __m256d y = _mm256_loadu_pd(in[1]);
+          const auto units = [](__m256d s, double inv, double off) {  // NodeUnits
+            return _mm256_sub_pd(_mm256_mul_pd(s, _mm256_set1_pd(inv)), _mm256_set1_pd(off));
+          };
+          __m256d tux = units(x, ux_inv, ux_off), tuy = units(y, uy_inv, uy_off);
+          __m256d tvx = units(x, vx_inv, vx_off), tvy = units(y, vy_inv, vy_off);
+          const auto inside = [zero](__m256d t, double last) {
+            return _mm256_and_pd(_mm256_cmp_pd(t, zero, _CMP_GE_OQ),
+                                 _mm256_cmp_pd(t, _mm256_set1_pd(last), _CMP_LT_OQ));
+          };
+          const __m256d ok =
+              _mm256_and_pd(_mm256_and_pd(inside(tux, ux_last), inside(tuy, uy_last)),
+                            _mm256_and_pd(inside(tvx, vx_last), inside(tvy, vy_last)));
+          tux = _mm256_and_pd(ok, tux);  // ok ? t : +0.0
+          tuy = _mm256_and_pd(ok, tuy);
+          tvx = _mm256_and_pd(ok, tvx);
+          tvy = _mm256_and_pd(ok, tvy);
+          const __m128i kux = _mm256_cvttpd_epi32(tux), kuy = _mm256_cvttpd_epi32(tuy);
+          const __m128i kvx = _mm256_cvttpd_epi32(tvx), kvy = _mm256_cvttpd_epi32(tvy);
+          const __m256d fux = _mm256_sub_pd(tux, _mm256_cvtepi32_pd(kux));
+          const __m256d fuy = _mm256_sub_pd(tuy, _mm256_cvtepi32_pd(kuy));
+          const __m256d fvx = _mm256_sub_pd(tvx, _mm256_cvtepi32_pd(kvx));
+          const __m256d fvy = _mm256_sub_pd(tvy, _mm256_cvtepi32_pd(kvy));
+          const __m256d gux = _mm256_sub_pd(one, fux), guy = _mm256_sub_pd(one, fuy);
+          const __m256d gvx = _mm256_sub_pd(one, fvx), gvy = _mm256_sub_pd(one, fvy);
+          const auto first_node = [](__m128i ky, int row, __m128i kx) {
+            return _mm_add_epi32(_mm_mullo_epi32(ky, _mm_set1_epi32(row)), kx);
+          };
+          alignas(16) int iu[4], iv[4];
+          _mm_store_si128(reinterpret_cast<__m128i*>(iu), first_node(kuy, su_row, kux));
+          _mm_store_si128(reinterpret_cast<__m128i*>(iv), first_node(kvy, sv_row, kvx));
+          _mm_store_si128(reinterpret_cast<__m128i*>(a_c0 + q), first_node(kuy, sc_row, kvx));
+          // x-faces: x nodes of u, y nodes of u (u, dp/dx).
+          const __m256d su0 = _mm256_mul_pd(gux, guy), su1 = _mm256_mul_pd(fux, guy);
+          const __m256d su2 = _mm256_mul_pd(gux, fuy), su3 = _mm256_mul_pd(fux, fuy);
+          const __m256d ug = GatherInterior4(ug_faces, iu, su_row, su0, su1, su2, su3);
+          const __m256d gx = GatherInterior4(dpdx, iu, su_row, su0, su1, su2, su3);
+          // y-faces: x nodes of v, y nodes of v (v, dp/dy: the same stencil).
+          const __m256d sv0 = _mm256_mul_pd(gvx, gvy), sv1 = _mm256_mul_pd(fvx, gvy);
+          const __m256d sv2 = _mm256_mul_pd(gvx, fvy), sv3 = _mm256_mul_pd(fvx, fvy);
+          const __m256d vg = GatherInterior4(vg_faces, iv, sv_row, sv0, sv1, sv2, sv3);
+          const __m256d gy = GatherInterior4(dpdy, iv, sv_row, sv0, sv1, sv2, sv3);
+          // Cells: x nodes of v, y nodes of u (eps_g; the drag scatter in (c2)).
+          const __m256d sc0 = _mm256_mul_pd(gvx, guy), sc1 = _mm256_mul_pd(fvx, guy);
+          const __m256d sc2 = _mm256_mul_pd(gvx, fuy), sc3 = _mm256_mul_pd(fvx, fuy);
+          const __m256d eps_raw = GatherInterior4(eps_cells, a_c0 + q, sc_row, sc0, sc1, sc2, sc3);
+          const int ok_bits = _mm256_movemask_pd(ok);
+          for (int l = 0; l < 4; ++l) a_ok[q + l] = (ok_bits >> l) & 1;
+          _mm256_store_pd(a_cw0 + q, sc0);
+          _mm256_store_pd(a_cw1 + q, sc1);
+          _mm256_store_pd(a_cw2 + q, sc2);
+          _mm256_store_pd(a_cw3 + q, sc3);
+          _mm256_store_pd(b_ug + q, ug);
+          _mm256_store_pd(b_vg + q, vg);
+          const __m256d inv_rho = _mm256_set1_pd(inv_rho_s);
+          _mm256_store_pd(b_ax + q, _mm256_mul_pd(_mm256_xor_pd(gx, neg), inv_rho));
+          _mm256_store_pd(b_ay + q, _mm256_sub_pd(_mm256_mul_pd(_mm256_xor_pd(gy, neg), inv_rho),
+                                                  _mm256_set1_pd(gravity_net)));
+          // eps_raw < eps_min ? eps_min : (eps_raw > 1 ? 1 : eps_raw); a NaN stays a NaN.
+          const __m256d e_min = _mm256_set1_pd(eps_min);
+          const __m256d capped =
+              _mm256_blendv_pd(eps_raw, one, _mm256_cmp_pd(eps_raw, one, _CMP_GT_OQ));
+          _mm256_store_pd(b_eps + q, _mm256_blendv_pd(capped, e_min,
+                                                      _mm256_cmp_pd(eps_raw, e_min, _CMP_LT_OQ)));
+          const __m256d wx = _mm256_sub_pd(ug, _mm256_loadu_pd(in[2]));
+          const __m256d wy = _mm256_sub_pd(vg, _mm256_loadu_pd(in[3]));
+          _mm256_store_pd(b_slip_sq + q,
+                          _mm256_add_pd(_mm256_mul_pd(wx, wx), _mm256_mul_pd(wy, wy)));
+        }
+#else
 #pragma omp simd
         for (int q = 0; q < nb; ++q) {
           const std::size_t k = first + q;
@@ -324,6 +437,7 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
           const double wx = ug - pu[k], wy = vg - pv[k];
           b_slip_sq[q] = wx * wx + wy * wy;
         }
+#endif
       } else {
         for (int q = 0; q < nb; ++q) a_ok[q] = 0;
       }
@@ -449,18 +563,18 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
         sum_jx += s.jx;
         sum_jy += s.jy;
         if (deposit) {
-          Stencil sc;
+          const double values[3] = {s.jx * j_scale, s.jy * j_scale, inv_tau * m * k_scale};
           if (a_ok[q]) {
-            const std::size_t i0 = static_cast<std::size_t>(a_c0[q]);
-            sc = {{i0, i0 + 1, i0 + stride, i0 + stride + 1},
-                  {a_cw0[q], a_cw1[q], a_cw2[q], a_cw3[q]}};
+            const std::size_t i0 = static_cast<std::size_t>(a_c0[q]) - shift;
+            for (int b = 0; b < 3; ++b) {
+              ScatterInterior(band[b], i0, stride, a_cw0[q], a_cw1[q], a_cw2[q], a_cw3[q],
+                              values[b]);
+            }
           } else {
-            sc = b_sc[q];
+            Stencil sc = b_sc[q];
+            for (std::size_t& i : sc.idx) i -= shift;
+            for (int b = 0; b < 3; ++b) Scatter(sc, values[b], band[b]);
           }
-          for (std::size_t& i : sc.idx) i -= shift;
-          Scatter(sc, s.jx * j_scale, band[0]);
-          Scatter(sc, s.jy * j_scale, band[1]);
-          Scatter(sc, inv_tau * m * k_scale, band[2]);
         }
       }
     }
