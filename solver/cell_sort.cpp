@@ -24,19 +24,44 @@ CellSort::CellSort(const Grid& grid, int subcells_x, int subcells_y)
       inv_sy_(1.0 / sy_),
       offsets_(keys_ + 1, 0) {}
 
-std::uint32_t CellSort::Key(double x, double y) const {
+namespace {
+
+// The constants of CellSort::Key in locals, so that the sort's loop holds them in registers:
+// stores to the uint32 key array may alias the grid's int members (signed and unsigned variants of
+// a type may alias), which made the compiler reload and recompute them for every parcel.
+struct KeyMap {
+  double inv_fine_dx, inv_fine_dy, fx_max, fy_max, inv_sx, inv_sy;
+  int nx, sx, sy, s_per_cell;
+
   // Fine (sub-cell) column and row, clamped in floating point first (this also catches x ==
   // width after a periodic wrap, and non-finite positions land in a valid cell); the cell is
   // the fine index times 1/S, computed without integer division.
-  const double fx_max = static_cast<double>(grid_.nx * sx_) - 0.5;
-  const double fy_max = static_cast<double>(grid_.ny * sy_) - 0.5;
-  const int fx = static_cast<int>(std::clamp(x * inv_fine_dx_, 0.0, fx_max));
-  const int fy = static_cast<int>(std::clamp(y * inv_fine_dy_, 0.0, fy_max));
-  const int ci = static_cast<int>((fx + 0.5) * inv_sx_);
-  const int cj = static_cast<int>((fy + 0.5) * inv_sy_);
-  const int li = fx - ci * sx_;
-  const int lj = fy - cj * sy_;
-  return static_cast<std::uint32_t>(grid_.cell(ci, cj) * subcells_per_cell_ + lj * sx_ + li);
+  std::uint32_t operator()(double x, double y) const {
+    const int fx = static_cast<int>(std::clamp(x * inv_fine_dx, 0.0, fx_max));
+    const int fy = static_cast<int>(std::clamp(y * inv_fine_dy, 0.0, fy_max));
+    const int ci = static_cast<int>((fx + 0.5) * inv_sx);
+    const int cj = static_cast<int>((fy + 0.5) * inv_sy);
+    const int li = fx - ci * sx;
+    const int lj = fy - cj * sy;
+    const std::size_t cell = static_cast<std::size_t>(cj) * nx + ci;  // Grid::cell
+    return static_cast<std::uint32_t>(cell * s_per_cell + lj * sx + li);
+  }
+};
+
+}  // namespace
+
+std::uint32_t CellSort::Key(double x, double y) const {
+  const KeyMap key{inv_fine_dx_,
+                   inv_fine_dy_,
+                   static_cast<double>(grid_.nx * sx_) - 0.5,
+                   static_cast<double>(grid_.ny * sy_) - 0.5,
+                   inv_sx_,
+                   inv_sy_,
+                   grid_.nx,
+                   sx_,
+                   sy_,
+                   subcells_per_cell_};
+  return key(x, y);
 }
 
 void CellSort::Sort(const double* x, const double* y, std::size_t n) {
@@ -52,6 +77,18 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   const int threads = 1;
 #endif
   hist_.assign(static_cast<std::size_t>(threads) * keys_, 0);
+  const KeyMap key_map{inv_fine_dx_,
+                       inv_fine_dy_,
+                       static_cast<double>(grid_.nx * sx_) - 0.5,
+                       static_cast<double>(grid_.ny * sy_) - 0.5,
+                       inv_sx_,
+                       inv_sy_,
+                       grid_.nx,
+                       sx_,
+                       sy_,
+                       subcells_per_cell_};
+  std::uint32_t* const keys = key_.data();
+  std::size_t* const order = order_.data();
   // Thread t owns parcels [t n / T, (t + 1) n / T); counting per chunk and scattering chunk by
   // chunk in thread order reproduces the serial stable counting sort exactly.
 #pragma omp parallel num_threads(threads)
@@ -65,8 +102,8 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
     const std::size_t e = n * (t + 1) / threads;
     std::size_t* h = hist_.data() + static_cast<std::size_t>(t) * keys_;
     for (std::size_t k = b; k < e; ++k) {
-      const std::uint32_t key = Key(x[k], y[k]);
-      key_[k] = key;
+      const std::uint32_t key = key_map(x[k], y[k]);
+      keys[k] = key;
       ++h[key];
     }
 #pragma omp barrier
@@ -84,7 +121,7 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
       }
       offsets_[keys_] = running;
     }
-    for (std::size_t k = b; k < e; ++k) order_[h[key_[k]]++] = k;
+    for (std::size_t k = b; k < e; ++k) order[h[keys[k]]++] = k;
   }
 }
 
@@ -102,15 +139,21 @@ void CellSort::ApplyToParcels(Parcels& p, Parcels& scratch) {
   scratch.id.resize(n);
   const std::size_t* perm = order_.data();
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+  const double *x = p.x.data(), *y = p.y.data(), *u = p.u.data(), *v = p.v.data();
+  const double* w = p.omega.data();
+  const std::uint64_t* id = p.id.data();
+  double *sx = scratch.x.data(), *sy = scratch.y.data(), *su = scratch.u.data();
+  double *sv = scratch.v.data(), *sw = scratch.omega.data();
+  std::uint64_t* sid = scratch.id.data();
 #pragma omp parallel for schedule(static) if (n >= kParallelSortMinParcels)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
     const std::size_t k = perm[s];
-    scratch.x[s] = p.x[k];
-    scratch.y[s] = p.y[k];
-    scratch.u[s] = p.u[k];
-    scratch.v[s] = p.v[k];
-    scratch.omega[s] = p.omega[k];
-    scratch.id[s] = p.id[k];
+    sx[s] = x[k];
+    sy[s] = y[k];
+    su[s] = u[k];
+    sv[s] = v[k];
+    sw[s] = w[k];
+    sid[s] = id[k];
   }
   std::swap(p.x, scratch.x);
   std::swap(p.y, scratch.y);
