@@ -280,8 +280,9 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
     double sum_jx = 0, sum_jy = 0;
     for (std::size_t first = c0; first < c1; first += kDragBlock) {
       const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
-      alignas(16) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
-      alignas(16) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock];
+      // The block arrays are 32-byte aligned: the AVX2 packets of (a0) store whole vectors.
+      alignas(32) double b_ug[kDragBlock], b_vg[kDragBlock], b_ax[kDragBlock], b_ay[kDragBlock];
+      alignas(32) double b_eps[kDragBlock], b_slip_sq[kDragBlock], b_k[kDragBlock];
       // The cell stencil of each parcel for the scatter in (c2): from (a0) its first node and
       // weights, from (a) the whole stencil.
       alignas(32) int a_ok[kDragBlock], a_c0[kDragBlock];
