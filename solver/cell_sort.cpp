@@ -18,10 +18,6 @@ CellSort::CellSort(const Grid& grid, int subcells_x, int subcells_y)
       subcells_per_cell_(sx_ * sy_),
       cells_(grid.cells()),
       keys_(grid.cells() * static_cast<std::size_t>(sx_ * sy_)),
-      inv_fine_dx_(sx_ / grid.dx()),
-      inv_fine_dy_(sy_ / grid.dy()),
-      inv_sx_(1.0 / sx_),
-      inv_sy_(1.0 / sy_),
       offsets_(keys_ + 1, 0) {}
 
 namespace {
@@ -48,21 +44,23 @@ struct KeyMap {
   }
 };
 
+// The key's constants for a grid of sx x sy sub-cells per cell.
+KeyMap MakeKeyMap(const Grid& g, int sx, int sy) {
+  return {sx / g.dx(),
+          sy / g.dy(),
+          static_cast<double>(g.nx * sx) - 0.5,
+          static_cast<double>(g.ny * sy) - 0.5,
+          1.0 / sx,
+          1.0 / sy,
+          g.nx,
+          sx,
+          sy,
+          sx * sy};
+}
+
 }  // namespace
 
-std::uint32_t CellSort::Key(double x, double y) const {
-  const KeyMap key{inv_fine_dx_,
-                   inv_fine_dy_,
-                   static_cast<double>(grid_.nx * sx_) - 0.5,
-                   static_cast<double>(grid_.ny * sy_) - 0.5,
-                   inv_sx_,
-                   inv_sy_,
-                   grid_.nx,
-                   sx_,
-                   sy_,
-                   subcells_per_cell_};
-  return key(x, y);
-}
+std::uint32_t CellSort::Key(double x, double y) const { return MakeKeyMap(grid_, sx_, sy_)(x, y); }
 
 void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   key_.resize(n);
@@ -77,16 +75,7 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   const int threads = 1;
 #endif
   hist_.assign(static_cast<std::size_t>(threads) * keys_, 0);
-  const KeyMap key_map{inv_fine_dx_,
-                       inv_fine_dy_,
-                       static_cast<double>(grid_.nx * sx_) - 0.5,
-                       static_cast<double>(grid_.ny * sy_) - 0.5,
-                       inv_sx_,
-                       inv_sy_,
-                       grid_.nx,
-                       sx_,
-                       sy_,
-                       subcells_per_cell_};
+  const KeyMap key_map = MakeKeyMap(grid_, sx_, sy_);
   std::uint32_t* const keys = key_.data();
   std::size_t* const order = order_.data();
   // Thread t owns parcels [t n / T, (t + 1) n / T); counting per chunk and scattering chunk by

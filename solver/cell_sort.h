@@ -54,10 +54,6 @@ class CellSort {
   int subcells_per_cell_ = 1;         // S = sx * sy
   std::size_t cells_ = 0;             // nx * ny
   std::size_t keys_ = 0;              // cells * S
-  double inv_fine_dx_ = 0;            // 1 / (dx / sx) [1/m]
-  double inv_fine_dy_ = 0;            // 1 / (dy / sy) [1/m]
-  double inv_sx_ = 1;                 // 1 / sx
-  double inv_sy_ = 1;                 // 1 / sy
   std::vector<std::uint32_t> key_;    // per parcel (storage order): its sort key
   std::vector<std::size_t> offsets_;  // keys + 1 prefix offsets into the sorted order
   std::vector<std::size_t> hist_;     // threads x keys counts, then running write positions
