@@ -128,21 +128,15 @@ void CellSort::ApplyToParcels(Parcels& p, Parcels& scratch) {
   scratch.id.resize(n);
   const std::size_t* perm = order_.data();
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
-  const double *x = p.x.data(), *y = p.y.data(), *u = p.u.data(), *v = p.v.data();
-  const double* w = p.omega.data();
-  const std::uint64_t* id = p.id.data();
-  double *sx = scratch.x.data(), *sy = scratch.y.data(), *su = scratch.u.data();
-  double *sv = scratch.v.data(), *sw = scratch.omega.data();
-  std::uint64_t* sid = scratch.id.data();
 #pragma omp parallel for schedule(static) if (n >= kParallelSortMinParcels)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
     const std::size_t k = perm[s];
-    sx[s] = x[k];
-    sy[s] = y[k];
-    su[s] = u[k];
-    sv[s] = v[k];
-    sw[s] = w[k];
-    sid[s] = id[k];
+    scratch.x[s] = p.x[k];
+    scratch.y[s] = p.y[k];
+    scratch.u[s] = p.u[k];
+    scratch.v[s] = p.v[k];
+    scratch.omega[s] = p.omega[k];
+    scratch.id[s] = p.id[k];
   }
   std::swap(p.x, scratch.x);
   std::swap(p.y, scratch.y);
