@@ -1,6 +1,7 @@
 # riser_solver: the LES-DSMC physics. Links neither gRPC, SQLite nor HDF5 (ARCHITECTURE.md).
 add_library(riser_solver
   drag_difelice.cpp
+  rng.cpp
 )
 target_include_directories(riser_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(riser_solver PUBLIC Eigen3::Eigen PRIVATE riser_warnings)

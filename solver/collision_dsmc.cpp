@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 #include "solver/collision_schemes.h"
 #include "solver/errors.h"
@@ -173,7 +174,7 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   tally.clamped = cs.clamped;
   const double rate = cs.rate;  // [1/m]
 
-  const CounterRng partner(params_.seed, RngPurpose::kCollisionPartner);
+  const PartnerRng partner(params_.seed);
   const CounterRng normal(params_.seed, RngPurpose::kCollisionNormal);
   const CounterRng selection(params_.seed, RngPurpose::kNtcSelection);
   SubstepInput in;
@@ -220,6 +221,10 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     tally.sticking += st.sticking;
     tally.sliding += st.sliding;
     tally.ntc_bound_exceeded += st.ntc_bound_exceeded;
+    if (st.counter_out_of_range) {
+      tally.counter_out_of_range = true;
+      return tally;
+    }
     ++sub;
     if (n_sub == 1.0) break;
     dt_rem -= dt_sub;
@@ -295,6 +300,13 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   // Serial reduction in cell order: the same sums for any thread count.
   for (std::size_t c = 0; c < n_cells; ++c) {
     const CellTally& t = tally_[c];
+    if (t.counter_out_of_range) {
+      std::ostringstream os;
+      os << "DSMC collisions in cell " << c << " at step " << step
+         << ": a parcel id or the step is not below 2^48, the range of the Nanbu partner "
+            "generator's counter (PartnerRng in solver/rng.h); its draws would repeat";
+      throw std::range_error(os.str());
+    }
     if (t.failed) {
       std::ostringstream os;
       os << "DSMC collisions in cell " << c << ": collision probability not finite or more than "

@@ -106,6 +106,7 @@ class DsmcCollisions {
     bool clamped = false;    // eps_s of the cell's count above the g0 clamp (evaluated cells)
     bool unguarded = false;  // the guard asked for sub-steps but sub-cycling is off
     bool failed = false;
+    bool counter_out_of_range = false;  // Nanbu's partner draws: an id or the step >= 2^48
   };
   CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,
                         CellParcels& cell) const;

@@ -22,13 +22,15 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
   const double* u = cell.u;
   const double* v = cell.v;
   const double* w = cell.w;
-  // The partner draws first, in a loop of their own. Each is a pure function of (step, id,
-  // sub-step), so they are the values the loop below would draw, and the Philox rounds of
-  // successive parcels overlap instead of queueing behind that loop's branches.
+  // The partner draws first, all of the cell's at once (PartnerRng::UniformBatch, four parcels
+  // per AVX2 pass). Each is a pure function of (seed, step, id, sub-step), so they are the values
+  // the loop below would draw one by one.
   cell.draws.resize(cell.n);
   double* draws = cell.draws.data();
-  for (std::size_t i = 0; i < cell.n; ++i) {
-    draws[i] = in.partner->Uniform(in.step, cell.id[i], in.substep);
+  if (!in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep), cell.id, cell.n,
+                                draws)) {
+    t.counter_out_of_range = true;
+    return t;
   }
   for (std::size_t g = 0; g < cell.groups(); ++g) {
     const std::size_t b = cell.group_begin[g];

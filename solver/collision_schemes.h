@@ -41,7 +41,7 @@ struct SubstepInput {
   double rate_dt = 0;         // n_c (N_c - 1) / N_c pi d^2 g0 dt_sub: P_i per unit <|g|> [s/m]
   std::uint64_t step = 0;     // solver step (RNG counter)
   std::uint64_t substep = 0;  // sub-step within this cell-step (RNG draw)
-  const CounterRng* partner = nullptr;    // kCollisionPartner (Nanbu)
+  const PartnerRng* partner = nullptr;    // Nanbu's partner draws
   const CounterRng* normal = nullptr;     // kCollisionNormal
   const CounterRng* selection = nullptr;  // kNtcSelection (NTC)
 };
@@ -52,6 +52,7 @@ struct SubstepTally {
   std::uint64_t sticking = 0;
   std::uint64_t sliding = 0;
   std::uint64_t ntc_bound_exceeded = 0;
+  bool counter_out_of_range = false;  // Nanbu: a parcel id or the step at or above 2^48
 };
 
 // Eq. (4)-(5), modified Nanbu: for each parcel i one R, candidate k = int(R N_p) + 1 of its group,
