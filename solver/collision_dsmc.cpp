@@ -56,6 +56,14 @@ void DsmcCollisions::Sort(Parcels& parcels) {
 
 namespace {
 
+[[noreturn]] void ThrowPartnerCounterOutOfRange(std::uint64_t step) {
+  std::ostringstream os;
+  os << "DSMC collisions at step " << step
+     << ": a parcel id or the step is not below 2^48, the range of the Nanbu partner generator's "
+        "counter (PartnerRng in solver/rng.h); its draws would repeat";
+  throw std::range_error(os.str());
+}
+
 // Bounds for the guard on one group, about its mean velocity c = v - <v>:
 //   max_i P_i <= rate_dt / (N_p - 1) ((N_p - 2) c1 + sqrt(N_p sum c^2)),
 // from |v_i - v_k| <= |c_i| + |c_k| and Cauchy-Schwarz for sum |c_k|, and for Nanbu's
@@ -126,6 +134,10 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
       cell.bw[l] = p.omega[k];
       cell.bid[l] = p.id[k];
     }
+    if (!first_draws_.empty()) {
+      cell.draws.resize(nc);
+      for (std::size_t l = 0; l < nc; ++l) cell.draws[l] = first_draws_[ord[b + l]];
+    }
     cell.u = cell.bu.data();
     cell.v = cell.bv.data();
     cell.w = cell.bw.data();
@@ -136,6 +148,9 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     cell.w = p.omega.data() + b;
     cell.id = p.id.data() + b;
   }
+  // Nanbu's partner draws of sub-step 0 (drawn for all parcels by CollideSorted), in slot order.
+  const double* first_draws = nullptr;
+  if (!first_draws_.empty()) first_draws = ord ? cell.draws.data() : first_draws_.data() + b;
 
   // Collision groups: the sub-cells in sort order, a group closed once it holds two parcels;
   // a trailing single parcel joins the previous group.
@@ -215,6 +230,7 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     tally.max_guard_probability = std::max(tally.max_guard_probability, p_bound / n_sub);
     in.rate_dt = rate * dt_sub;
     in.substep = sub;
+    in.draws = sub == 0 ? first_draws : nullptr;
     const SubstepTally st = nanbu ? NanbuSubstep(cell, in) : NtcSubstep(cell, in);
     tally.events += st.events;
     tally.parcel_collisions += st.parcel_collisions;
@@ -283,9 +299,32 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
 #endif
   if (work_.size() < static_cast<std::size_t>(threads)) work_.resize(threads);
 
-    // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more
-    // than it saves). Each cell's outcome depends only on its parcels and the counter-based random
-    // numbers, so the thread count changes no result.
+  // Nanbu: every parcel's partner draw of sub-step 0 in one pass, in long batches (a cell's own
+  // batch would end in a scalar tail of up to three parcels, for about 17 parcels per cell at
+  // 1e5 parcels). Pure functions of (seed, step, id): the thread count changes no value.
+  first_draws_.clear();
+  if (active && params_.models.collisions == CollisionScheme::kModifiedNanbu) {
+    const std::size_t n = parcels.size();
+    first_draws_.resize(n);
+    const PartnerRng partner(params_.seed);
+    constexpr std::size_t kChunk = 4096;
+    const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
+    bool in_range = true;
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(&& : in_range) \
+    if (n >= kParallelCollideMinParcels)
+    for (std::ptrdiff_t k = 0; k < chunks; ++k) {
+      const std::size_t b = static_cast<std::size_t>(k) * kChunk;
+      const std::size_t e = std::min(n, b + kChunk);
+      in_range =
+          partner.UniformBatch(step, 0, parcels.id.data() + b, e - b, first_draws_.data() + b) &&
+          in_range;
+    }
+    if (!in_range) ThrowPartnerCounterOutOfRange(step);
+  }
+
+  // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more
+  // than it saves). Each cell's outcome depends only on its parcels and the counter-based random
+  // numbers, so the thread count changes no result.
 #pragma omp parallel for schedule(dynamic, 16) \
     num_threads(threads) if (parcels.size() >= kParallelCollideMinParcels)
   for (std::size_t c = 0; c < n_cells; ++c) {
@@ -300,13 +339,7 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   // Serial reduction in cell order: the same sums for any thread count.
   for (std::size_t c = 0; c < n_cells; ++c) {
     const CellTally& t = tally_[c];
-    if (t.counter_out_of_range) {
-      std::ostringstream os;
-      os << "DSMC collisions in cell " << c << " at step " << step
-         << ": a parcel id or the step is not below 2^48, the range of the Nanbu partner "
-            "generator's counter (PartnerRng in solver/rng.h); its draws would repeat";
-      throw std::range_error(os.str());
-    }
+    if (t.counter_out_of_range) ThrowPartnerCounterOutOfRange(step);
     if (t.failed) {
       std::ostringstream os;
       os << "DSMC collisions in cell " << c << ": collision probability not finite or more than "

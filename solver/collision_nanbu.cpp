@@ -22,15 +22,19 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
   const double* u = cell.u;
   const double* v = cell.v;
   const double* w = cell.w;
-  // The partner draws first, all of the cell's at once (PartnerRng::UniformBatch, four parcels
-  // per AVX2 pass). Each is a pure function of (seed, step, id, sub-step), so they are the values
-  // the loop below would draw one by one.
-  cell.draws.resize(cell.n);
-  double* draws = cell.draws.data();
-  if (!in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep), cell.id, cell.n,
-                                draws)) {
-    t.counter_out_of_range = true;
-    return t;
+  // The partner draws first: those of the step's first sub-step were drawn for all parcels
+  // at once (in.draws); later sub-steps draw the cell's at once (PartnerRng::UniformBatch, four
+  // parcels per AVX2 pass). Each is a pure function of (seed, step, id, sub-step), so they are
+  // the values the loop below would draw one by one.
+  const double* draws = in.draws;
+  if (!draws) {
+    cell.draws.resize(cell.n);
+    if (!in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep), cell.id, cell.n,
+                                  cell.draws.data())) {
+      t.counter_out_of_range = true;
+      return t;
+    }
+    draws = cell.draws.data();
   }
   for (std::size_t g = 0; g < cell.groups(); ++g) {
     const std::size_t b = cell.group_begin[g];

@@ -41,7 +41,10 @@ struct SubstepInput {
   double rate_dt = 0;         // n_c (N_c - 1) / N_c pi d^2 g0 dt_sub: P_i per unit <|g|> [s/m]
   std::uint64_t step = 0;     // solver step (RNG counter)
   std::uint64_t substep = 0;  // sub-step within this cell-step (RNG draw)
-  const PartnerRng* partner = nullptr;    // Nanbu's partner draws
+  const PartnerRng* partner = nullptr;  // Nanbu's partner draws
+  // Nanbu: the partner draws of the cell's slots for this sub-step, drawn beforehand (sub-step 0),
+  // or null: NanbuSubstep draws them.
+  const double* draws = nullptr;
   const CounterRng* normal = nullptr;     // kCollisionNormal
   const CounterRng* selection = nullptr;  // kNtcSelection (NTC)
 };

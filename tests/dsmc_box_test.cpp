@@ -4,11 +4,15 @@
 // Expected numbers are derived in solver-independent helpers (dsmc_test_box.h) or beside them.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <numbers>
 #include <ostream>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "solver/porosity.h"
@@ -268,6 +272,74 @@ TEST(Dsmc, SameSeedSameBitsOnOneAndTwoThreads) {
 #else
   GTEST_SKIP() << "built without OpenMP";
 #endif
+}
+
+TEST(Dsmc, BothSortModesGiveEveryParcelTheSameFirstStep) {
+  // From the same initial arrays both sort modes visit each cell's parcels in the same slot order
+  // (a stable sort of the same order), so the first step must give every parcel the same
+  // velocity and spin, bit for bit: the permuted mode reads the parcels (and Nanbu's first
+  // partner draws) in place, the index mode through the order array. nu0 dt = 0.5 makes the
+  // guard sub-cycle, so the draws of later sub-steps are covered too.
+  for (CollisionScheme scheme : {CollisionScheme::kModifiedNanbu, CollisionScheme::kNtc}) {
+    CaseParams p = BoxCase(0.1, 16, 16, 1e-3, 40, 2, scheme, true, 0.9);
+    p.mu_f = 0.1;
+    p.beta0 = 0.3;
+    const double nu0 = CollisionFrequency(ExpectedPartnerDensityG0(p, 10240), kTheta0);
+    std::map<std::uint64_t, std::array<double, 3>> by_id[2];
+    DsmcTotals tot[2];
+    for (int m = 0; m < 2; ++m) {
+      DsmcSettings set;
+      set.sort_mode = m == 0 ? SortMode::kPermuteParcels : SortMode::kIndexOnly;
+      BoxCooling box(p, set);
+      box.Step(0.5 / nu0);
+      const Parcels& q = box.parcels();
+      for (std::size_t k = 0; k < q.size(); ++k) by_id[m][q.id[k]] = {q.u[k], q.v[k], q.omega[k]};
+      tot[m] = box.dsmc().totals();
+    }
+    EXPECT_GT(tot[0].parcel_collisions, 0u);
+    EXPECT_GT(tot[0].subcycled_cell_steps, 0u);
+    EXPECT_EQ(tot[0].parcel_collisions, tot[1].parcel_collisions);
+    ASSERT_EQ(by_id[0].size(), by_id[1].size());
+    for (const auto& [id, state] : by_id[0]) {
+      const auto it = by_id[1].find(id);
+      ASSERT_NE(it, by_id[1].end());
+      ASSERT_EQ(std::memcmp(state.data(), it->second.data(), sizeof(state)), 0) << "id " << id;
+    }
+  }
+}
+
+TEST(Dsmc, PartnerCounterBeyondItsRangeStopsTheStepNamingTheRule) {
+  // The Nanbu partner generator's counter holds 48 bits of the parcel id and of the step
+  // (PartnerRng): an id or a step of 2^48 would repeat the draws of another parcel or step, so
+  // the step stops with a range_error that says so, before any parcel changes.
+  const CaseParams p = BoxCase(0.1, 8, 8, 1e-3, 40, 2, CollisionScheme::kModifiedNanbu, true, 0.9);
+  const Grid grid = BoxGrid(p);
+  const double dt = 0.1 / CollisionFrequency(ExpectedPartnerDensityG0(p, 2560), kTheta0);
+  for (int which = 0; which < 2; ++which) {
+    Parcels a = InitBoxParcels(p);
+    std::uint64_t step = 3;
+    if (which == 0) {
+      a.id[17] = PartnerRng::kLimit;
+    } else {
+      step = PartnerRng::kLimit;
+    }
+    const Parcels before = a;
+    DsmcCollisions d(p, grid);
+    try {
+      d.Step(a, dt, step);
+      ADD_FAILURE() << "no error for " << (which == 0 ? "id" : "step") << " 2^48";
+    } catch (const std::range_error& e) {
+      EXPECT_NE(std::string(e.what()).find("not below 2^48"), std::string::npos) << e.what();
+    }
+    // Sorted in place, but no parcel's velocity changed.
+    std::map<std::uint64_t, std::array<double, 2>> was;
+    for (std::size_t k = 0; k < before.size(); ++k) was[before.id[k]] = {before.u[k], before.v[k]};
+    ASSERT_EQ(a.size(), before.size());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      const std::array<double, 2> now = {a.u[k], a.v[k]};
+      ASSERT_EQ(std::memcmp(now.data(), was.at(a.id[k]).data(), sizeof(now)), 0);
+    }
+  }
 }
 
 TEST(Dsmc, RoughElasticSpheresReachEquipartition) {
