@@ -134,7 +134,7 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
       cell.bw[l] = p.omega[k];
       cell.bid[l] = p.id[k];
     }
-    if (!first_draws_.empty()) {
+    if (first_draws_ready_) {
       cell.draws.resize(nc);
       for (std::size_t l = 0; l < nc; ++l) cell.draws[l] = first_draws_[ord[b + l]];
     }
@@ -150,7 +150,7 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   }
   // Nanbu's partner draws of sub-step 0 (drawn for all parcels by CollideSorted), in slot order.
   const double* first_draws = nullptr;
-  if (!first_draws_.empty()) first_draws = ord ? cell.draws.data() : first_draws_.data() + b;
+  if (first_draws_ready_) first_draws = ord ? cell.draws.data() : first_draws_.data() + b;
 
   // Collision groups: the sub-cells in sort order, a group closed once it holds two parcels;
   // a trailing single parcel joins the previous group.
@@ -302,10 +302,10 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   // Nanbu: every parcel's partner draw of sub-step 0 in one pass, in long batches (a cell's own
   // batch would end in a scalar tail of up to three parcels, for about 17 parcels per cell at
   // 1e5 parcels). Pure functions of (seed, step, id): the thread count changes no value.
-  first_draws_.clear();
+  first_draws_ready_ = false;
   if (active && params_.models.collisions == CollisionScheme::kModifiedNanbu) {
     const std::size_t n = parcels.size();
-    first_draws_.resize(n);
+    first_draws_.resize(n);  // not cleared between steps: a resize to the same size writes nothing
     const PartnerRng partner(params_.seed);
     constexpr std::size_t kChunk = 4096;
     const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
@@ -320,6 +320,7 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
           in_range;
     }
     if (!in_range) ThrowPartnerCounterOutOfRange(step);
+    first_draws_ready_ = true;
   }
 
   // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more

@@ -134,6 +134,7 @@ class DsmcCollisions {
   // Nanbu: the partner draw of every parcel (in parcel order) for sub-step 0 of this step, drawn
   // in one pass before the cells (PartnerRng::UniformBatch runs long batches with no tails).
   std::vector<double> first_draws_;
+  bool first_draws_ready_ = false;    // first_draws_ holds this step's draws
   double eps_clamp_ = 0;              // eps_s_max (1 - 1 / g0_max)^3
   std::vector<CountState> by_count_;  // CountState of a cell of N_c parcels, index N_c
 };
