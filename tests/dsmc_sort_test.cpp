@@ -1,6 +1,8 @@
 // Counting sort into cells and sub-cells (solver/cell_sort.h).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "solver/cell_sort.h"
@@ -92,6 +94,42 @@ TEST(Dsmc, PermutingParcelsMatchesTheOrder) {
   for (std::size_t k = 0; k < p.size(); ++k) {
     EXPECT_EQ(p.id[k], orig.id[ord[k]]);
     EXPECT_EQ(p.u[k], orig.u[ord[k]]);
+  }
+}
+
+TEST(Dsmc, CellSortIsTheStableCountingSortForAnyCountAndForSortedInput) {
+  // Whatever the count (none, one, a few, and from kParallelSortMinParcels on, two threads'
+  // ranges), the order must be the serial stable counting sort: keys ascending, and within a key
+  // the parcels in storage order. Sorted input (the case of every step after the first, where
+  // successive parcels mostly share a key) is included.
+  const Grid g = TestGrid();
+  for (std::size_t n :
+       {std::size_t{0}, std::size_t{1}, std::size_t{3}, std::size_t{4}, std::size_t{5},
+        std::size_t{7}, std::size_t{9}, std::size_t{1001}, CellSort::kParallelSortMinParcels + 3}) {
+    for (int sorted_input = 0; sorted_input < 2; ++sorted_input) {
+      Parcels p = RandomParcels(std::max<std::size_t>(n, 2), g);
+      while (p.size() > n) p.swap_remove(p.size() - 1);
+      CellSort s(g, 2, 3);
+      if (sorted_input) {
+        Parcels scratch;
+        s.Sort(p);
+        s.ApplyToParcels(p, scratch);
+      }
+      s.Sort(p);
+      ASSERT_EQ(s.order().size(), n);
+      std::vector<int> seen(n, 0);
+      for (std::size_t slot = 0; slot < n; ++slot) {
+        const std::size_t k = s.order()[slot];
+        ++seen[k];
+        if (slot > 0) {
+          const std::size_t prev = s.order()[slot - 1];
+          const std::uint32_t kp = s.Key(p.x[prev], p.y[prev]), kk = s.Key(p.x[k], p.y[k]);
+          ASSERT_TRUE(kp < kk || (kp == kk && prev < k)) << "n " << n << " slot " << slot;
+        }
+      }
+      for (int c : seen) ASSERT_EQ(c, 1) << "n " << n;
+      EXPECT_EQ(s.offsets().back(), n);
+    }
   }
 }
 
