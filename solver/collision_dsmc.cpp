@@ -56,14 +56,6 @@ void DsmcCollisions::Sort(Parcels& parcels) {
 
 namespace {
 
-[[noreturn]] void ThrowPartnerCounterOutOfRange(std::uint64_t step) {
-  std::ostringstream os;
-  os << "DSMC collisions at step " << step
-     << ": a parcel id or the step is not below 2^48, the range of the Nanbu partner generator's "
-        "counter (PartnerRng in solver/rng.h); its draws would repeat";
-  throw std::range_error(os.str());
-}
-
 // Bounds for the guard on one group, about its mean velocity c = v - <v>:
 //   max_i P_i <= rate_dt / (N_p - 1) ((N_p - 2) c1 + sqrt(N_p sum c^2)),
 // from |v_i - v_k| <= |c_i| + |c_k| and Cauchy-Schwarz for sum |c_k|, and for Nanbu's
@@ -119,7 +111,11 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   if (nc < 2) return tally;
 
   // The cell's parcels as contiguous arrays: in place when the parcels are sorted, else
-  // gathered through the order array (and scattered back at the end).
+  // gathered through the order array (and scattered back at the end). With them, in slot order,
+  // Nanbu's partner draws of sub-step 0 (drawn for all parcels by CollideSorted, which runs this
+  // only when collisions are active).
+  const bool nanbu = params_.models.collisions == CollisionScheme::kModifiedNanbu;
+  const double* first_draws = nullptr;
   const std::size_t* ord = sort_.order_is_identity() ? nullptr : sort_.order().data();
   cell.n = nc;
   if (ord) {
@@ -134,9 +130,10 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
       cell.bw[l] = p.omega[k];
       cell.bid[l] = p.id[k];
     }
-    if (first_draws_ready_) {
+    if (nanbu) {
       cell.draws.resize(nc);
       for (std::size_t l = 0; l < nc; ++l) cell.draws[l] = first_draws_[ord[b + l]];
+      first_draws = cell.draws.data();
     }
     cell.u = cell.bu.data();
     cell.v = cell.bv.data();
@@ -147,10 +144,8 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     cell.v = p.v.data() + b;
     cell.w = p.omega.data() + b;
     cell.id = p.id.data() + b;
+    if (nanbu) first_draws = first_draws_.data() + b;
   }
-  // Nanbu's partner draws of sub-step 0 (drawn for all parcels by CollideSorted), in slot order.
-  const double* first_draws = nullptr;
-  if (first_draws_ready_) first_draws = ord ? cell.draws.data() : first_draws_.data() + b;
 
   // Collision groups: the sub-cells in sort order, a group closed once it holds two parcels;
   // a trailing single parcel joins the previous group.
@@ -198,7 +193,6 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   in.partner = &partner;
   in.normal = &normal;
   in.selection = &selection;
-  const bool nanbu = params_.models.collisions == CollisionScheme::kModifiedNanbu;
   const double bound = settings_.probability_bound;
 
   // Validity guard: before each sub-step, bound max_i P_i over the remaining time; split it into
@@ -237,10 +231,6 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     tally.sticking += st.sticking;
     tally.sliding += st.sliding;
     tally.ntc_bound_exceeded += st.ntc_bound_exceeded;
-    if (st.counter_out_of_range) {
-      tally.counter_out_of_range = true;
-      return tally;
-    }
     ++sub;
     if (n_sub == 1.0) break;
     dt_rem -= dt_sub;
@@ -302,7 +292,6 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   // Nanbu: every parcel's partner draw of sub-step 0 in one pass, in long batches (a cell's own
   // batch would end in a scalar tail of up to three parcels, for about 17 parcels per cell at
   // 1e5 parcels). Pure functions of (seed, step, id): the thread count changes no value.
-  first_draws_ready_ = false;
   if (active && params_.models.collisions == CollisionScheme::kModifiedNanbu) {
     const std::size_t n = parcels.size();
     first_draws_.resize(n);  // not cleared between steps: a resize to the same size writes nothing
@@ -319,8 +308,13 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
           partner.UniformBatch(step, 0, parcels.id.data() + b, e - b, first_draws_.data() + b) &&
           in_range;
     }
-    if (!in_range) ThrowPartnerCounterOutOfRange(step);
-    first_draws_ready_ = true;
+    if (!in_range) {
+      std::ostringstream os;
+      os << "DSMC collisions at step " << step
+         << ": a parcel id or the step is not below 2^48, the range of the Nanbu partner "
+            "generator's counter (PartnerRng in solver/rng.h); its draws would repeat";
+      throw std::range_error(os.str());
+    }
   }
 
   // Few parcels: one thread (a parallel region over thousands of nearly empty cells costs more
@@ -340,7 +334,6 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
   // Serial reduction in cell order: the same sums for any thread count.
   for (std::size_t c = 0; c < n_cells; ++c) {
     const CellTally& t = tally_[c];
-    if (t.counter_out_of_range) ThrowPartnerCounterOutOfRange(step);
     if (t.failed) {
       std::ostringstream os;
       os << "DSMC collisions in cell " << c << ": collision probability not finite or more than "

@@ -106,7 +106,6 @@ class DsmcCollisions {
     bool clamped = false;    // eps_s of the cell's count above the g0 clamp (evaluated cells)
     bool unguarded = false;  // the guard asked for sub-steps but sub-cycling is off
     bool failed = false;
-    bool counter_out_of_range = false;  // Nanbu's partner draws: an id or the step >= 2^48
   };
   CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,
                         CellParcels& cell) const;
@@ -132,9 +131,9 @@ class DsmcCollisions {
   std::vector<CellTally> tally_;
   std::vector<CellParcels> work_;  // per-thread scratch of one cell
   // Nanbu: the partner draw of every parcel (in parcel order) for sub-step 0 of this step, drawn
-  // in one pass before the cells (PartnerRng::UniformBatch runs long batches with no tails).
+  // in one pass before the cells (PartnerRng::UniformBatch runs long batches with no tails); it
+  // also checks every id and the step against the generator's counter.
   std::vector<double> first_draws_;
-  bool first_draws_ready_ = false;    // first_draws_ holds this step's draws
   double eps_clamp_ = 0;              // eps_s_max (1 - 1 / g0_max)^3
   std::vector<CountState> by_count_;  // CountState of a cell of N_c parcels, index N_c
 };

@@ -26,14 +26,14 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
   // at once (in.draws); later sub-steps draw the cell's at once (PartnerRng::UniformBatch, four
   // parcels per AVX2 pass). Each is a pure function of (seed, step, id, sub-step), so they are
   // the values the loop below would draw one by one.
+  // The ids and the step were checked against the generator's counter by CollideSorted's pass
+  // for sub-step 0 (the sub-step, below max_substeps, always fits), so the batch's check is not
+  // needed here.
   const double* draws = in.draws;
   if (!draws) {
     cell.draws.resize(cell.n);
-    if (!in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep), cell.id, cell.n,
-                                  cell.draws.data())) {
-      t.counter_out_of_range = true;
-      return t;
-    }
+    static_cast<void>(in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep),
+                                               cell.id, cell.n, cell.draws.data()));
     draws = cell.draws.data();
   }
   for (std::size_t g = 0; g < cell.groups(); ++g) {

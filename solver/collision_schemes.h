@@ -55,7 +55,6 @@ struct SubstepTally {
   std::uint64_t sticking = 0;
   std::uint64_t sliding = 0;
   std::uint64_t ntc_bound_exceeded = 0;
-  bool counter_out_of_range = false;  // Nanbu: a parcel id or the step at or above 2^48
 };
 
 // Eq. (4)-(5), modified Nanbu: for each parcel i one R, candidate k = int(R N_p) + 1 of its group,
