@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #ifdef _OPENMP
@@ -11,13 +14,30 @@
 
 namespace riser::solver {
 
+namespace {
+
+// cells x sub-cells, which must fit KeyMap's arithmetic: the keys are 32-bit and the cell is
+// computed in int. Checked before anything is allocated for them.
+std::size_t CheckedKeyCount(const Grid& grid, int sx, int sy) {
+  const std::size_t keys =
+      grid.cells() * static_cast<std::size_t>(sx) * static_cast<std::size_t>(sy);
+  if (keys > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    throw std::invalid_argument("CellSort: " + std::to_string(grid.cells()) + " cells x " +
+                                std::to_string(sx) + " x " + std::to_string(sy) +
+                                " sub-cells is more than the sort's 2^31 - 1 keys");
+  }
+  return keys;
+}
+
+}  // namespace
+
 CellSort::CellSort(const Grid& grid, int subcells_x, int subcells_y)
     : grid_(grid),
       sx_(std::max(1, subcells_x)),
       sy_(std::max(1, subcells_y)),
       subcells_per_cell_(sx_ * sy_),
       cells_(grid.cells()),
-      keys_(grid.cells() * static_cast<std::size_t>(sx_ * sy_)),
+      keys_(CheckedKeyCount(grid, sx_, sy_)),
       offsets_(keys_ + 1, 0) {}
 
 namespace {
@@ -30,17 +50,21 @@ struct KeyMap {
   int nx, sx, sy, s_per_cell;
 
   // Fine (sub-cell) column and row, clamped in floating point first (this also catches x ==
-  // width after a periodic wrap, and non-finite positions land in a valid cell); the cell is
-  // the fine index times 1/S, computed without integer division.
+  // width after a periodic wrap, and non-finite positions land in a valid cell: a NaN fails the
+  // first comparison and goes to 0, an infinity to an edge); the cell is the fine index times
+  // 1/S, computed without integer division. Selects and 32-bit integer arithmetic only (the key
+  // is below 2^32: Sort's keys are 32-bit), so that Sort's key loop vectorises.
   std::uint32_t operator()(double x, double y) const {
-    const int fx = static_cast<int>(std::clamp(x * inv_fine_dx, 0.0, fx_max));
-    const int fy = static_cast<int>(std::clamp(y * inv_fine_dy, 0.0, fy_max));
+    const double tx = x * inv_fine_dx, ty = y * inv_fine_dy;
+    const double cx = tx > 0.0 ? tx : 0.0, cy = ty > 0.0 ? ty : 0.0;
+    const int fx = static_cast<int>(cx < fx_max ? cx : fx_max);
+    const int fy = static_cast<int>(cy < fy_max ? cy : fy_max);
     const int ci = static_cast<int>((fx + 0.5) * inv_sx);
     const int cj = static_cast<int>((fy + 0.5) * inv_sy);
     const int li = fx - ci * sx;
     const int lj = fy - cj * sy;
-    const std::size_t cell = static_cast<std::size_t>(cj) * nx + ci;  // Grid::cell
-    return static_cast<std::uint32_t>(cell * s_per_cell + lj * sx + li);
+    const auto cell = static_cast<std::uint32_t>(cj * nx + ci);  // Grid::cell
+    return cell * static_cast<std::uint32_t>(s_per_cell) + static_cast<std::uint32_t>(lj * sx + li);
   }
 };
 
@@ -90,11 +114,11 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
     const std::size_t b = n * t / threads;
     const std::size_t e = n * (t + 1) / threads;
     std::size_t* h = hist_.data() + static_cast<std::size_t>(t) * keys_;
-    for (std::size_t k = b; k < e; ++k) {
-      const std::uint32_t key = key_map(x[k], y[k]);
-      keys[k] = key;
-      ++h[key];
-    }
+    // The keys first, in a loop of its own, which vectorises (the histogram's increments, which
+    // do not, would keep it scalar); then the histogram.
+#pragma omp simd
+    for (std::size_t k = b; k < e; ++k) keys[k] = key_map(x[k], y[k]);
+    for (std::size_t k = b; k < e; ++k) ++h[keys[k]];
 #pragma omp barrier
 #pragma omp single
     {

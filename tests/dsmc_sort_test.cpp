@@ -3,6 +3,9 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "solver/cell_sort.h"
@@ -130,6 +133,56 @@ TEST(Dsmc, CellSortIsTheStableCountingSortForAnyCountAndForSortedInput) {
       for (int c : seen) ASSERT_EQ(c, 1) << "n " << n;
       EXPECT_EQ(s.offsets().back(), n);
     }
+  }
+}
+
+TEST(Dsmc, CellSortPutsNonFinitePositionsInEdgeCells) {
+  // A parcel at a non-finite position must still get a key of the grid (the step that made it
+  // stops on it afterwards, in Move's divergence test): a NaN goes to the first fine column or
+  // row (it fails the clamp's lower test), +inf to the last, -inf to the first. The sort's key
+  // loop (vectorised) must give these keys too: each parcel is found in the range of Key's key.
+  const Grid g = TestGrid();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  CellSort s(g, 3, 2);
+  // Sub-cell key = cell(i, j) * 6 + local row * 3 + local column, on 21 x 10 fine columns/rows.
+  const std::uint32_t last_col = g.cell(6, 0) * 6 + 2;     // fine column 20, row 0
+  const std::uint32_t top_row = g.cell(0, 4) * 6 + 1 * 3;  // fine column 0, row 9
+  EXPECT_EQ(s.Key(nan, nan), 0u);
+  EXPECT_EQ(s.Key(inf, 0.0), last_col);
+  EXPECT_EQ(s.Key(-inf, 0.0), 0u);
+  EXPECT_EQ(s.Key(nan, inf), top_row);
+  EXPECT_EQ(s.Key(0.0, -inf), 0u);
+  Parcels p = RandomParcels(40, g);  // beyond one vector of the key loop, and a tail
+  const double xs[] = {nan, inf, -inf, nan, 0.0, nan, inf};
+  const double ys[] = {nan, 0.0, 0.0, inf, -inf, 0.01, nan};
+  for (std::size_t k = 0; k < 7; ++k) {
+    p.x[5 * k + 1] = xs[k];
+    p.y[5 * k + 1] = ys[k];
+  }
+  s.Sort(p);
+  EXPECT_EQ(s.offsets().back(), p.size());
+  for (std::size_t key = 0; key < g.cells() * 6; ++key) {
+    for (std::size_t slot = s.offsets()[key]; slot < s.offsets()[key + 1]; ++slot) {
+      const std::size_t k = s.order()[slot];
+      EXPECT_EQ(s.Key(p.x[k], p.y[k]), key) << "parcel " << k;
+    }
+  }
+}
+
+TEST(Dsmc, CellSortRefusesMoreKeysThanItsThirtyTwoBits) {
+  // 65536 x 32768 cells: 2^31 keys, one more than the sort's int arithmetic holds. The check
+  // comes before the 2^31 offsets (16 GiB) would be allocated.
+  Grid g;
+  g.nx = 65536;
+  g.ny = 32768;
+  g.width_m = 1;
+  g.height_m = 1;
+  try {
+    CellSort s(g, 1, 1);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("2^31 - 1 keys"), std::string::npos) << e.what();
   }
 }
 
