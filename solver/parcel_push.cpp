@@ -606,25 +606,45 @@ void ParcelPush::DepositDrag(GasFields& f, double dt) {
   drag_bands_.AddTo(out, 3, lat_c_.stride);
 }
 
+namespace {
+
+// The first k in [from, n) with y[k] > height or y[k] < 0 (n if none): Exchange's test, four
+// parcels per AVX2 compare in the scan (a NaN height is neither, as in Exchange).
+std::size_t FirstOutsideHeight(const double* y, std::size_t from, std::size_t n, double height) {
+  std::size_t k = from;
+#if defined(__AVX2__)
+  const __m256d top = _mm256_set1_pd(height), zero = _mm256_setzero_pd();
+  for (; k + 4 <= n; k += 4) {
+    const __m256d yk = _mm256_loadu_pd(y + k);
+    const int out = _mm256_movemask_pd(
+        _mm256_or_pd(_mm256_cmp_pd(yk, top, _CMP_GT_OQ), _mm256_cmp_pd(yk, zero, _CMP_LT_OQ)));
+    if (out != 0) return k + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(out)));
+  }
+#endif
+  for (; k < n; ++k) {
+    if (y[k] > height || y[k] < 0.0) return k;
+  }
+  return n;
+}
+
+}  // namespace
+
 void ParcelPush::Exchange(Parcels& P, double dt, std::uint64_t step) {
   if (cfg_.boundary == ParcelBoundary::kPeriodic) return;
   ParcelCounters& c = state_.counters;
   const double height = grid_.height_m;
   // Outflow: serial sweep in parcel order; swap_remove moves the last parcel into the hole, which
   // is then examined in turn.
-  std::size_t k = 0;
-  while (k < P.size()) {
+  for (std::size_t k = FirstOutsideHeight(P.y.data(), 0, P.size(), height); k < P.size();
+       k = FirstOutsideHeight(P.y.data(), k, P.size(), height)) {
     if (P.y[k] > height) {
       ++c.parcels_out_top;
       c.mass_out_top_kg += parcel_mass_;
-      P.swap_remove(k);
-    } else if (P.y[k] < 0.0) {
+    } else {  // y < 0
       ++c.parcels_out_bottom;
       c.mass_out_bottom_kg += parcel_mass_;
-      P.swap_remove(k);
-    } else {
-      ++k;
     }
+    P.swap_remove(k);
   }
   // Inflow: deterministic accumulator (inflow.h); lateral position uniform in (0, W) from the
   // kInflow stream keyed by (step, id).
