@@ -9,6 +9,7 @@
 
 #include "solver/collision_schemes.h"
 #include "solver/errors.h"
+#include "solver/group_bound.h"
 #include "solver/porosity.h"
 #include "solver/radial_distribution.h"
 #include "solver/rng.h"
@@ -53,54 +54,6 @@ void DsmcCollisions::Sort(Parcels& parcels) {
   sort_.Sort(parcels);
   if (settings_.sort_mode == SortMode::kPermuteParcels) sort_.ApplyToParcels(parcels, scratch_);
 }
-
-namespace {
-
-// Bounds for the guard on one group, about its mean velocity c = v - <v>:
-//   max_i P_i <= rate_dt / (N_p - 1) ((N_p - 2) c1 + sqrt(N_p sum c^2)),
-// from |v_i - v_k| <= |c_i| + |c_k| and Cauchy-Schwarz for sum |c_k|, and for Nanbu's
-//   max_ik N_p P_ik <= N_p rate_dt / (N_p - 1) (c1 + c2).
-// Returns gmax = c1 + c2 and the two bounds per unit rate_dt.
-struct GroupBound {
-  double gmax = 0;
-  double p_max_per_rate = 0;
-  double pair_per_rate = 0;
-};
-
-GroupBound BoundGroup(const double* u, const double* v, std::size_t b, std::size_t e) {
-  GroupBound out;
-  const std::size_t np = e - b;
-  if (np < 2) return out;
-  double su = 0, sv = 0;
-  for (std::size_t i = b; i < e; ++i) {
-    su += u[i];
-    sv += v[i];
-  }
-  const double npd = static_cast<double>(np);
-  const double mu = su / npd;
-  const double mv = sv / npd;
-  double c1sq = 0, c2sq = 0, sum_sq = 0;
-  for (std::size_t i = b; i < e; ++i) {
-    const double cx = u[i] - mu;
-    const double cy = v[i] - mv;
-    const double csq = cx * cx + cy * cy;
-    sum_sq += csq;
-    if (csq > c1sq) {
-      c2sq = c1sq;
-      c1sq = csq;
-    } else if (csq > c2sq) {
-      c2sq = csq;
-    }
-  }
-  const double c1 = std::sqrt(c1sq);
-  const double c2 = std::sqrt(c2sq);
-  out.gmax = c1 + c2;
-  out.p_max_per_rate = ((npd - 2.0) * c1 + std::sqrt(npd * sum_sq)) / (npd - 1.0);
-  out.pair_per_rate = npd * (c1 + c2) / (npd - 1.0);
-  return out;
-}
-
-}  // namespace
 
 DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p, double dt_s,
                                                       std::uint64_t step, CellParcels& cell) const {
@@ -203,13 +156,27 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   for (;;) {
     double need = 0.0;
     double p_bound = 0.0;
-    for (std::size_t g = 0; g < cell.groups(); ++g) {
-      const GroupBound gb =
-          BoundGroup(cell.u, cell.v, cell.group_begin[g], cell.group_begin[g + 1]);
-      cell.group_gmax[g] = gb.gmax;
-      p_bound = std::max(p_bound, gb.p_max_per_rate);
-      need = std::max(need, gb.p_max_per_rate / bound);
-      if (nanbu) need = std::max(need, gb.pair_per_rate);
+    // The groups' bounds two at a time where both have two parcels or more (BoundGroupPair, the
+    // same bits as BoundGroup), then folded in group order.
+    const std::size_t n_groups = cell.groups();
+    const std::size_t* gb_at = cell.group_begin.data();
+    for (std::size_t g = 0; g < n_groups;) {
+      GroupBound gb[2];
+      std::size_t m = 1;
+#if defined(__SSE4_1__)
+      if (g + 1 < n_groups && gb_at[g + 1] - gb_at[g] >= 2 && gb_at[g + 2] - gb_at[g + 1] >= 2) {
+        BoundGroupPair(cell.u, cell.v, gb_at[g], gb_at[g + 1], gb_at[g + 1], gb_at[g + 2], gb[0],
+                       gb[1]);
+        m = 2;
+      }
+#endif
+      if (m == 1) gb[0] = BoundGroup(cell.u, cell.v, gb_at[g], gb_at[g + 1]);
+      for (std::size_t j = 0; j < m; ++j, ++g) {
+        cell.group_gmax[g] = gb[j].gmax;
+        p_bound = std::max(p_bound, gb[j].p_max_per_rate);
+        need = std::max(need, gb[j].p_max_per_rate / bound);
+        if (nanbu) need = std::max(need, gb[j].pair_per_rate);
+      }
     }
     need *= rate * dt_rem;
     p_bound *= rate * dt_rem;
