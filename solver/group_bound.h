@@ -60,21 +60,22 @@ inline GroupBound BoundGroup(const double* u, const double* v, std::size_t b, st
 #if defined(__SSE4_1__)
 // BoundGroup for two groups at once, [b0, e0) in lane 0 and [b1, e1) in lane 1 of SSE2 packets,
 // each of at least two parcels: the same operations in the same order, lane by lane, so the same
-// bits. A lane past the end of its group keeps its sums (blend, not + 0, so that even a -0.0 stays
-// as BoundGroup leaves it). The top two |c|^2 are tracked without branches: with csq not a NaN,
-// c2 <- max(c2, min(c1, csq)) and c1 <- max(c1, csq) are BoundGroup's two if-branches (exact
-// selections); a NaN csq, which BoundGroup's comparisons skip, is masked out of both. A cell's two
-// groups' serial sums, divisions and square roots so run side by side, and the branches on the
-// top two, which mispredict on groups of about 8, are gone.
+// bits. A lane past the end of its group keeps its sums and top two (blends). The top two |c|^2 are
+// tracked without branches: with csq not a NaN, c2 <- max(c2, min(c1, csq)) and c1 <- max(c1, csq)
+// are BoundGroup's two if-branches (exact selections); a NaN csq, which BoundGroup's comparisons
+// skip, is masked out of both. A cell's two groups' serial sums, divisions and square roots so run
+// side by side, and the branches on the top two, which mispredict on groups of about 8, are gone.
 inline void BoundGroupPair(const double* u, const double* v, std::size_t b0, std::size_t e0,
                            std::size_t b1, std::size_t e1, GroupBound& g0, GroupBound& g1) {
   const std::size_t n0 = e0 - b0, n1 = e1 - b1;
   const std::size_t n_max = std::max(n0, n1);
   const __m128d npd = _mm_set_pd(static_cast<double>(n1), static_cast<double>(n0));
   const __m128d zero = _mm_setzero_pd();
-  // The element i of each group, 0 past its end (the loads stay inside each group).
+  // The element i of each group; past its end, its last element (a load inside the group, without
+  // a branch), which the blends below leave unused.
   const auto at = [&](const double* q, std::size_t i) {
-    return _mm_set_pd(i < n1 ? q[b1 + i] : 0.0, i < n0 ? q[b0 + i] : 0.0);
+    const std::size_t i0 = i < n0 ? i : n0 - 1, i1 = i < n1 ? i : n1 - 1;
+    return _mm_loadh_pd(_mm_load_sd(q + b0 + i0), q + b1 + i1);
   };
   const auto active = [&](std::size_t i) {
     return _mm_cmplt_pd(_mm_set1_pd(static_cast<double>(i)), npd);
