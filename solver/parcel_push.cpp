@@ -609,7 +609,7 @@ void ParcelPush::DepositDrag(GasFields& f, double dt) {
 namespace {
 
 // The first k in [from, n) with y[k] > height or y[k] < 0 (n if none): Exchange's test, four
-// parcels per AVX2 compare in the scan (a NaN height is neither, as in Exchange).
+// parcels per AVX2 compare in the scan (a NaN y is neither, as in Exchange).
 std::size_t FirstOutsideHeight(const double* y, std::size_t from, std::size_t n, double height) {
   std::size_t k = from;
 #if defined(__AVX2__)
@@ -675,54 +675,80 @@ void ParcelPush::DepositSolids(const Parcels& P, GasFields& f) {
   const std::size_t stride = lat_c_.stride;
   const std::size_t chunks = (n + kDepositChunk - 1) / kDepositChunk;
   solids_bands_.chunks.resize(chunks);
-  const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
-#pragma omp parallel for schedule(dynamic, 1) if (n > 2 * kDepositChunk)
-  for (std::ptrdiff_t c = 0; c < nc; ++c) {
-    const std::size_t c0 = static_cast<std::size_t>(c) * kDepositChunk;
-    const std::size_t c1 = std::min(n, c0 + kDepositChunk);
-    const std::size_t chunk = static_cast<std::size_t>(c);
-    const std::size_t shift = solids_bands_.Open(chunk, py, c0, c1, lat_c_.y, stride, 1);
-    double* out = solids_bands_.Field(chunk, 0);
-    for (std::size_t first = c0; first < c1; first += kDragBlock) {
-      const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
-      // The stencils in packets for parcels inside the interior cell nodes of both axes, where
-      // StencilAt gives InteriorWeights' nodes and weights (as Move's (a0), the same bits); the
-      // scatter, in parcel order, and the other parcels one by one.
-      alignas(32) int ok[kDragBlock], node0[kDragBlock];
-      alignas(32) double w0[kDragBlock], w1[kDragBlock], w2[kDragBlock], w3[kDragBlock];
-      if (packet_gathers_) {
-        const double x_inv = lat_c_.x.inv_h, x_off = lat_c_.x.offset;
-        const double y_inv = lat_c_.y.inv_h, y_off = lat_c_.y.offset;
-        const double x_last = lat_c_.x.n - 1, y_last = lat_c_.y.n - 1;
-        const int row = static_cast<int>(stride);
+  // The stencils of parcels [first, first + nb) (nb <= kDragBlock): in packets for parcels inside
+  // the interior cell nodes of both axes, where StencilAt gives InteriorWeights' nodes and weights
+  // (as Move's (a0), the same bits); the others by StencilAt. Indices relative to the band.
+  struct BlockStencils {
+    alignas(32) int ok[kDragBlock], node0[kDragBlock];
+    alignas(32) double w0[kDragBlock], w1[kDragBlock], w2[kDragBlock], w3[kDragBlock];
+  };
+  const auto block_stencils = [&](std::size_t first, int nb, BlockStencils& bs) {
+    if (packet_gathers_) {
+      const double x_inv = lat_c_.x.inv_h, x_off = lat_c_.x.offset;
+      const double y_inv = lat_c_.y.inv_h, y_off = lat_c_.y.offset;
+      const double x_last = lat_c_.x.n - 1, y_last = lat_c_.y.n - 1;
+      const int row = static_cast<int>(stride);
 #pragma omp simd
-        for (int q = 0; q < nb; ++q) {
-          double tx = px[first + q] * x_inv - x_off, ty = py[first + q] * y_inv - y_off;
-          const bool in = (tx >= 0.0) & (tx < x_last) & (ty >= 0.0) & (ty < y_last);
-          tx = in ? tx : 0.0;
-          ty = in ? ty : 0.0;
-          const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
-          const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
-          ok[q] = in ? 1 : 0;
-          node0[q] = ky * row + kx;
-          w0[q] = gx * gy;
-          w1[q] = fx * gy;
-          w2[q] = gx * fy;
-          w3[q] = fx * fy;
-        }
-      } else {
-        for (int q = 0; q < nb; ++q) ok[q] = 0;
-      }
       for (int q = 0; q < nb; ++q) {
-        Stencil s;
-        if (ok[q]) {
-          const std::size_t i0 = static_cast<std::size_t>(node0[q]);
-          s = {{i0, i0 + 1, i0 + stride, i0 + stride + 1}, {w0[q], w1[q], w2[q], w3[q]}};
-        } else {
-          s = StencilAt(px[first + q], py[first + q], lat_c_);
-        }
-        for (std::size_t& i : s.idx) i -= shift;
-        Scatter(s, weight, out);
+        double tx = px[first + q] * x_inv - x_off, ty = py[first + q] * y_inv - y_off;
+        const bool in = (tx >= 0.0) & (tx < x_last) & (ty >= 0.0) & (ty < y_last);
+        tx = in ? tx : 0.0;
+        ty = in ? ty : 0.0;
+        const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
+        const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
+        bs.ok[q] = in ? 1 : 0;
+        bs.node0[q] = ky * row + kx;
+        bs.w0[q] = gx * gy;
+        bs.w1[q] = fx * gy;
+        bs.w2[q] = gx * fy;
+        bs.w3[q] = fx * fy;
+      }
+    } else {
+      for (int q = 0; q < nb; ++q) bs.ok[q] = 0;
+    }
+  };
+  const auto scatter_one = [&](std::size_t k, int q, const BlockStencils& bs, std::size_t shift,
+                               double* out) {
+    Stencil st;
+    if (bs.ok[q]) {
+      const std::size_t i0 = static_cast<std::size_t>(bs.node0[q]);
+      st = {{i0, i0 + 1, i0 + stride, i0 + stride + 1}, {bs.w0[q], bs.w1[q], bs.w2[q], bs.w3[q]}};
+    } else {
+      st = StencilAt(px[k], py[k], lat_c_);
+    }
+    for (std::size_t& i : st.idx) i -= shift;
+    Scatter(st, weight, out);
+  };
+  // Chunks two at a time, their parcels' scatters alternating: each chunk still adds its own
+  // parcels into its own band in parcel order (so the same sums, the same bits), but the two
+  // bands' chains of read-modify-writes (successive parcels of a cell add to the same nodes, each
+  // waiting for the last one's store) now overlap.
+  const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>((chunks + 1) / 2);
+#pragma omp parallel for schedule(dynamic, 1) if (n > 2 * kDepositChunk)
+  for (std::ptrdiff_t pc = 0; pc < pairs; ++pc) {
+    std::size_t c0[2], len[2] = {0, 0}, shift[2] = {0, 0};
+    double* out[2] = {nullptr, nullptr};
+    for (int h = 0; h < 2; ++h) {
+      const std::size_t chunk = 2 * static_cast<std::size_t>(pc) + static_cast<std::size_t>(h);
+      c0[h] = chunk * kDepositChunk;
+      if (chunk >= chunks) continue;
+      const std::size_t c1 = std::min(n, c0[h] + kDepositChunk);
+      len[h] = c1 - c0[h];
+      shift[h] = solids_bands_.Open(chunk, py, c0[h], c1, lat_c_.y, stride, 1);
+      out[h] = solids_bands_.Field(chunk, 0);
+    }
+    BlockStencils bs[2];
+    for (std::size_t off = 0; off < std::max(len[0], len[1]); off += kDragBlock) {
+      int nb[2];
+      for (int h = 0; h < 2; ++h) {
+        nb[h] =
+            off < len[h] ? static_cast<int>(std::min<std::size_t>(kDragBlock, len[h] - off)) : 0;
+        block_stencils(c0[h] + off, nb[h], bs[h]);
+      }
+      const int nb_max = std::max(nb[0], nb[1]);
+      for (int q = 0; q < nb_max; ++q) {
+        if (q < nb[0]) scatter_one(c0[0] + off + q, q, bs[0], shift[0], out[0]);
+        if (q < nb[1]) scatter_one(c0[1] + off + q, q, bs[1], shift[1], out[1]);
       }
     }
   }
