@@ -163,13 +163,11 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     for (std::size_t g = 0; g < n_groups;) {
       GroupBound gb[2];
       std::size_t m = 1;
-#if defined(__SSE4_1__)
       if (g + 1 < n_groups && gb_at[g + 1] - gb_at[g] >= 2 && gb_at[g + 2] - gb_at[g + 1] >= 2) {
         BoundGroupPair(cell.u, cell.v, gb_at[g], gb_at[g + 1], gb_at[g + 1], gb_at[g + 2], gb[0],
                        gb[1]);
         m = 2;
       }
-#endif
       if (m == 1) gb[0] = BoundGroup(cell.u, cell.v, gb_at[g], gb_at[g + 1]);
       for (std::size_t j = 0; j < m; ++j, ++g) {
         cell.group_gmax[g] = gb[j].gmax;

@@ -57,7 +57,6 @@ inline GroupBound BoundGroup(const double* u, const double* v, std::size_t b, st
   return out;
 }
 
-#if defined(__SSE4_1__)
 // BoundGroup for two groups at once, [b0, e0) in lane 0 and [b1, e1) in lane 1 of SSE2 packets,
 // each of at least two parcels: the same operations in the same order, lane by lane, so the same
 // bits. A lane past the end of its group keeps its sums and top two (blends). The top two |c|^2 are
@@ -67,6 +66,11 @@ inline GroupBound BoundGroup(const double* u, const double* v, std::size_t b, st
 // side by side, and the branches on the top two, which mispredict on groups of about 8, are gone.
 inline void BoundGroupPair(const double* u, const double* v, std::size_t b0, std::size_t e0,
                            std::size_t b1, std::size_t e1, GroupBound& g0, GroupBound& g1) {
+#if !defined(__SSE4_1__)
+  // A build for the x86-64 baseline (no blendv): one group after the other.
+  g0 = BoundGroup(u, v, b0, e0);
+  g1 = BoundGroup(u, v, b1, e1);
+#else
   const std::size_t n0 = e0 - b0, n1 = e1 - b1;
   const std::size_t n_max = std::max(n0, n1);
   const __m128d npd = _mm_set_pd(static_cast<double>(n1), static_cast<double>(n0));
@@ -113,7 +117,7 @@ inline void BoundGroupPair(const double* u, const double* v, std::size_t b0, std
   _mm_store_pd(out_pair, pair);
   g0 = {out_gmax[0], out_p[0], out_pair[0]};
   g1 = {out_gmax[1], out_p[1], out_pair[1]};
-}
 #endif
+}
 
 }  // namespace riser::solver
