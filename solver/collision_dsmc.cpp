@@ -162,13 +162,15 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
     const std::size_t* gb_at = cell.group_begin.data();
     for (std::size_t g = 0; g < n_groups;) {
       GroupBound gb[2];
-      std::size_t m = 1;
-      if (g + 1 < n_groups && gb_at[g + 1] - gb_at[g] >= 2 && gb_at[g + 2] - gb_at[g + 1] >= 2) {
+      const bool two =
+          g + 1 < n_groups && gb_at[g + 1] - gb_at[g] >= 2 && gb_at[g + 2] - gb_at[g + 1] >= 2;
+      if (two) {
         BoundGroupPair(cell.u, cell.v, gb_at[g], gb_at[g + 1], gb_at[g + 1], gb_at[g + 2], gb[0],
                        gb[1]);
-        m = 2;
+      } else {
+        gb[0] = BoundGroup(cell.u, cell.v, gb_at[g], gb_at[g + 1]);
       }
-      if (m == 1) gb[0] = BoundGroup(cell.u, cell.v, gb_at[g], gb_at[g + 1]);
+      const std::size_t m = two ? 2 : 1;
       for (std::size_t j = 0; j < m; ++j, ++g) {
         cell.group_gmax[g] = gb[j].gmax;
         p_bound = std::max(p_bound, gb[j].p_max_per_rate);

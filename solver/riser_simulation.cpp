@@ -4,16 +4,24 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
 
-#if defined(__AVX2__)
-#include <immintrin.h>
-#endif
+#include <Eigen/Core>
 
 namespace riser::solver {
 namespace {
 
 double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
+}
+
+// max |q_k|, NaNs skipped (Eigen's PropagateNumbers; NaN only if every q_k is), 0 for none. Every
+// max is exact, so Eigen's packet order changes no bit.
+double LargestAbs(const std::vector<double>& q) {
+  if (q.empty()) return 0.0;
+  return Eigen::Map<const Eigen::ArrayXd>(q.data(), static_cast<Eigen::Index>(q.size()))
+      .abs()
+      .maxCoeff<Eigen::PropagateNumbers>();
 }
 
 }  // namespace
@@ -44,42 +52,6 @@ RiserSimulation::RiserSimulation(const CaseParams& params)
   parcels_.reserve(expected);
 }
 
-namespace {
-
-struct SpeedMaxima {
-  double abs_u = 0, abs_v = 0;
-};
-
-// max |u_k| and max |v_k| over n parcels, NaNs skipped (0 for none). Every max is exact, so the
-// order of the comparisons (AVX2 lanes, then the lanes combined) changes no bit.
-SpeedMaxima LargestSpeeds(const double* u, const double* v, std::size_t n) {
-  SpeedMaxima m;
-  std::size_t k = 0;
-#if defined(__AVX2__)
-  // _mm256_max_pd(a, b) returns b where a is a NaN: the running maxima, never NaN, stay.
-  const __m256d sign = _mm256_set1_pd(-0.0);
-  __m256d mu = _mm256_setzero_pd(), mv = _mm256_setzero_pd();
-  for (; k + 4 <= n; k += 4) {
-    mu = _mm256_max_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(u + k)), mu);
-    mv = _mm256_max_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(v + k)), mv);
-  }
-  alignas(32) double lu[4], lv[4];
-  _mm256_store_pd(lu, mu);
-  _mm256_store_pd(lv, mv);
-  for (int l = 0; l < 4; ++l) {
-    m.abs_u = std::max(m.abs_u, lu[l]);
-    m.abs_v = std::max(m.abs_v, lv[l]);
-  }
-#endif
-  for (; k < n; ++k) {
-    m.abs_u = std::max(m.abs_u, std::abs(u[k]));
-    m.abs_v = std::max(m.abs_v, std::abs(v[k]));
-  }
-  return m;
-}
-
-}  // namespace
-
 double RiserSimulation::NextDt() const {
   double dt = params_.models.gas_solve ? gas_.CaseDt() : params_.fixed_dt_s;
   if (params_.adaptive_dt) {
@@ -87,10 +59,9 @@ double RiserSimulation::NextDt() const {
     // The scaling |u| / dx * dy is monotone (each rounding is), so the largest scaled |u| is the
     // scaled largest |u|: one division rather than one per parcel. NaN speeds are skipped, as
     // std::max(vmax, NaN) skips them (the step reports the parcel).
-    const SpeedMaxima m = LargestSpeeds(parcels_.u.data(), parcels_.v.data(), parcels_.size());
     double vmax = params_.inlet_velocity;
-    vmax = std::max(vmax, m.abs_u / grid_.dx() * grid_.dy());
-    vmax = std::max(vmax, m.abs_v);
+    vmax = std::max(vmax, LargestAbs(parcels_.u) / grid_.dx() * grid_.dy());
+    vmax = std::max(vmax, LargestAbs(parcels_.v));
     if (vmax > 0) dt = std::min(dt, params_.cfl * grid_.dy() / vmax);
     dt = std::max(dt, params_.dt_min_s);
   }
