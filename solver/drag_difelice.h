@@ -73,15 +73,50 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
 // |u_g - v|^2, so that its square root is taken here in packets too (sqrt is correctly rounded:
 // the same bits either way).
 inline constexpr int kDragBlock = 64;
+
+// e^x element by element for a block of floats, by Eigen's generic single-precision exp
+// (internal::pexp_float: Cephes' polynomial after a two-part ln 2 reduction) on its widest
+// packet. It is what Array::exp() runs on SSE and AVX2 packets. On AVX-512, Eigen 3.4 instead
+// specialises pexp<Packet16f> with another reduction (one fused ln 2 step) and clamp, whose last
+// bits differ; calling the generic function on every ISA keeps the drag, hence a run, the same
+// bits in an AVX2 (x86-64-v3) and an AVX-512 (x86-64-v4) build. Every step of pexp_float is an
+// IEEE packet operation lane by lane, so the packet width does not change a lane's result.
+// The square root of a block of doubles, correctly rounded on every ISA: a plain loop of
+// std::sqrt, which GCC vectorises (-fno-math-errno) to sqrtpd at the build's width. Eigen's
+// Array::sqrt() is not used because with EIGEN_FAST_MATH (its default) the AVX-512 packet sqrt
+// is rsqrt14 and two Newton steps, off in the last bits (the AVX2 one is sqrtpd), and with
+// EIGEN_FAST_MATH=0 Eigen 3.4 marks the AVX-512 double sqrt unvectorised and the whole block
+// expression falls back to scalar code (push 0.5 ms slower per step at 1e5 parcels).
+template <int N>
+inline Eigen::Array<double, N, 1> CorrectlyRoundedSqrt(const Eigen::Array<double, N, 1>& x) {
+  Eigen::Array<double, N, 1> out;
+  for (int i = 0; i < N; ++i) out[i] = std::sqrt(x[i]);
+  return out;
+}
+
+template <int N>
+inline Eigen::Array<float, N, 1> GenericExp(const Eigen::Array<float, N, 1>& x) {
+  using Packet = Eigen::internal::packet_traits<float>::type;
+  constexpr int kWidth = Eigen::internal::packet_traits<float>::size;
+  static_assert(N % kWidth == 0, "GenericExp: the block must be whole packets");
+  Eigen::Array<float, N, 1> out;
+  for (int i = 0; i < N; i += kWidth) {
+    const Packet p = Eigen::internal::ploadu<Packet>(x.data() + i);
+    Eigen::internal::pstoreu(out.data() + i, Eigen::internal::pexp_float(p));
+  }
+  return out;
+}
+
 inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, const double* eps_g_in,
                                          const double* slip_sq_in, double* k_out) {
   using Block = Eigen::Array<double, kDragBlock, 1>;
   using BlockF = Eigen::Array<float, kDragBlock, 1>;
   const Eigen::Map<const Block> eps_g(eps_g_in);
-  const Block slip = Eigen::Map<const Block>(slip_sq_in).sqrt();
+  const Block slip = CorrectlyRoundedSqrt<kDragBlock>(Eigen::Map<const Block>(slip_sq_in));
   constexpr double kPiOver8 = 0.39269908169872415481;
   constexpr float kInvLn10 = 0.43429448190325182765f;
-  const Block s = 0.63 * slip.sqrt() + 4.8 * (mu / (rho_g * d) / eps_g).sqrt();
+  const Block s = 0.63 * CorrectlyRoundedSqrt<kDragBlock>(slip) +
+                  4.8 * CorrectlyRoundedSqrt<kDragBlock>(mu / (rho_g * d) / eps_g);
   // Re_s >= 1e-30 (float's normal range): there exp(-a^2 / 2) with a = 31.5 underflows to 0 and
   // delta = 3.7, the Re -> 0 limit of Eq. (16), as the scalar form's 1e-300 floor gives.
   // The casts are materialised first: Eigen 3.4 does not vectorise a log of a cast expression
@@ -91,8 +126,8 @@ inline void DiFeliceDragCoefficientBlock(double d, double rho_g, double mu, cons
   const BlockF log_eps = eps_f.log();
   const BlockF re_s = re_f.max(1e-30f);
   const BlockF a = 1.5f - kInvLn10 * re_s.log();
-  const BlockF delta = 3.7f - 0.65f * (-0.5f * a * a).exp();
-  const BlockF voidage = ((2.0f - delta) * log_eps).exp();
+  const BlockF delta = 3.7f - 0.65f * GenericExp<kDragBlock>(-0.5f * a * a);
+  const BlockF voidage = GenericExp<kDragBlock>((2.0f - delta) * log_eps);
   Eigen::Map<Block> k(k_out);
   k = (kPiOver8 * d * d * rho_g) * s * s * voidage.cast<double>();
 }

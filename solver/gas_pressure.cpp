@@ -5,7 +5,19 @@
 #include <cmath>
 #include <cstring>
 
+#include "solver/fixed_order_dot.h"
+
 namespace riser::solver {
+
+namespace {
+
+// x . y in the same order in every build (fixed_order_dot.h): the solve's bits do not depend on
+// the SIMD width of -march, as Eigen's dot() and norm() do.
+double Dot(const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+  return FixedOrderDot(x.data(), y.data(), static_cast<std::size_t>(x.size()));
+}
+
+}  // namespace
 
 GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool periodic_y,
                                      PressureMethod method, int max_iterations)
@@ -164,16 +176,16 @@ int GasPressureSystem::Pcg(const Eigen::VectorXd& b, Eigen::VectorXd& x, double 
     Eigen::VectorXd z(r.size());
     precondition(r, z);
     Eigen::VectorXd d = z;
-    double rz = r.dot(z);
+    double rz = Dot(r, z);
     while (it < max_iterations_) {
       ++it;
       product(d, ad);
-      const double alpha = rz / d.dot(ad);
+      const double alpha = rz / Dot(d, ad);
       x += alpha * d;
       r -= alpha * ad;
       if (r.lpNorm<Eigen::Infinity>() < target_residual) break;
       precondition(r, z);
-      const double rz_new = r.dot(z);
+      const double rz_new = Dot(r, z);
       d = z + (rz_new / rz) * d;
       rz = rz_new;
     }
@@ -416,7 +428,7 @@ void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd
 PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::VectorXd& p,
                                             double target_residual) {
   PressureSolveStats s;
-  const double bn = b.norm();
+  const double bn = std::sqrt(Dot(b, b));
   // Eigen's CG stops on ||r||_2 < tol ||b||_2 (which bounds ||r||_inf) with its recursively
   // updated residual, which drifts from the true one by round-off: aim a decade below the target.
   const double tol = bn > 0 ? std::clamp(0.1 * target_residual / bn, 1e-16, 1.0) : 1.0;
@@ -477,7 +489,7 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
     }
     r -= b;
     s.residual_norm = r.lpNorm<Eigen::Infinity>();
-    s.relative_residual = bn > 0 ? r.norm() / bn : 0.0;
+    s.relative_residual = bn > 0 ? std::sqrt(Dot(r, r)) / bn : 0.0;
   }
   return s;
 }

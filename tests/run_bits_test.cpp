@@ -1,0 +1,79 @@
+// A riser run's bits do not depend on the instruction set of the build (x86-64-v3 or x86-64-v4)
+// nor on the thread count: the golden hash below is that of the x86-64-v3 build of ee8a16f (1
+// thread), which every build for x86-64-v3 or above must reproduce on 1 and on 2 threads
+// (CMakeLists.txt, RISER_ISA; docs/riser.md, ninth pass). The demo riser's first 1000 steps
+// exercise the whole coupled step: inflow, drag, rotation, DSMC collisions with g0, walls, the
+// void-fraction-weighted LES gas and its pressure solve. A change of the physics or numerics that
+// alters a run's bits on purpose must say so and update the constant; an x86-64 baseline build
+// gives other bits by design and skips the check.
+#include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <bit>
+#include <cstdint>
+#include <cstdio>
+#include <vector>
+
+#include "casespec/translate.h"
+#include "casespec_test_util.h"
+#include "solver/riser_simulation.h"
+
+namespace riser::casespec {
+namespace {
+
+namespace sv = riser::solver;
+
+void Mix(std::uint64_t& h, const std::vector<double>& x) {
+  for (double v : x) {
+    const std::uint64_t b = std::bit_cast<std::uint64_t>(v);
+    for (int k = 0; k < 8; ++k) {
+      h ^= (b >> (8 * k)) & 0xffU;
+      h *= 1099511628211ULL;
+    }
+  }
+}
+
+// FNV-1a of the parcels' state and the gas fields after `steps` steps of the demo riser.
+std::uint64_t DemoRunHash(int steps, int threads, std::size_t& parcels, std::uint64_t& collisions) {
+#ifdef _OPENMP
+  omp_set_num_threads(threads);
+#else
+  (void)threads;
+#endif
+  sv::RiserSimulation sim(ToSolverParams(testing::LoadExample("riser_demo")));
+  for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
+  std::uint64_t h = 1469598103934665603ULL;
+  const auto& p = sim.parcels();
+  for (const auto* v : {&p.x, &p.y, &p.u, &p.v, &p.omega}) Mix(h, *v);
+  const auto& f = sim.fields();
+  for (const auto* v : {&f.u, &f.v, &f.p, &f.eps_g, &f.mu_t}) Mix(h, *v);
+  Mix(h, {sim.time_s()});
+  parcels = p.x.size();
+  collisions = sim.dsmc().totals().parcel_collisions;
+  return h;
+}
+
+TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
+#if !(defined(__AVX2__) && defined(__FMA__))
+  GTEST_SKIP() << "x86-64 baseline build: other bits by design";
+#endif
+  // x86-64-v3 build of ee8a16f, 1 thread (its x86-64-v4 build, with Eigen's exp(), sqrt() and dot()
+  // on AVX-512 packets, gave 0x6ff106fb595fa82e).
+  constexpr std::uint64_t kGolden = 0xe48f339ccf9c666eULL;
+  for (int threads : {1, 2}) {
+    std::size_t parcels = 0;
+    std::uint64_t collisions = 0;
+    const std::uint64_t h = DemoRunHash(1000, threads, parcels, collisions);
+    std::printf("%d thread(s): %zu parcels, %llu parcel collisions, hash 0x%016llx\n", threads,
+                parcels, static_cast<unsigned long long>(collisions),
+                static_cast<unsigned long long>(h));
+    EXPECT_GT(parcels, 1000u);
+    EXPECT_GT(collisions, 0u);  // the DSMC ran
+    EXPECT_EQ(h, kGolden) << threads << " thread(s)";
+  }
+}
+
+}  // namespace
+}  // namespace riser::casespec
