@@ -17,14 +17,38 @@ option(RISER_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RISER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RISER_WERROR "Treat warnings as errors" OFF)
 
-# Instruction set of the whole build (-march). The bits of a run depend on it, as on the compiler:
-# workers that must agree to the bit run builds of the same RISER_ISA. x86-64-v3 (AVX2, FMA, BMI2;
-# Intel Core since 2013, AMD since 2015; the baseline of RHEL 10) is about 10% faster than the
-# x86-64 baseline at 1e5 parcels (docs/riser.md). A program of this build stops at start-up with a
-# message on a CPU without it (solver/isa_check.cpp). -DRISER_ISA=x86-64 builds for any x86-64 CPU.
-set(RISER_ISA "x86-64-v3" CACHE STRING "x86-64 instruction-set level of the whole build (-march)")
-if(RISER_ISA)
-  add_compile_options(-march=${RISER_ISA})
+# Instruction set of the whole build (-march). RISER_ISA=auto (the default) takes the best level of
+# the configuring machine's CPU: x86-64-v4 (AVX-512 F/BW/CD/DQ/VL; Intel Xeon since Skylake-SP,
+# AMD since Zen 4) where it has it, else x86-64-v3 (AVX2, FMA, BMI2; Intel Core since 2013, AMD
+# since 2015), else the x86-64 baseline. x86-64-v3 and x86-64-v4 builds give the same bits
+# (docs/riser.md, ninth pass: the code keeps off the few Eigen packet functions that differ
+# between the two), so a fleet may mix them; the x86-64 baseline (SSE2, no FMA in Eigen's packet
+# functions) gives other bits. The v4 build is about 12% faster than v3 at 1e5 parcels, v3 10%
+# faster than the baseline. A program of this build stops at start-up with a message on a CPU
+# without its level (solver/isa_check.cpp): a build for another machine names its level, e.g.
+# -DRISER_ISA=x86-64-v3 to run on every AVX2 machine, -DRISER_ISA=x86-64 for any x86-64 CPU.
+set(RISER_ISA "auto" CACHE STRING
+    "x86-64 instruction-set level of the whole build (-march): auto, x86-64-v4, x86-64-v3, x86-64")
+if(RISER_ISA STREQUAL "auto")
+  include(CheckCXXSourceRuns)
+  foreach(level IN ITEMS x86-64-v4 x86-64-v3)
+    set(CMAKE_REQUIRED_QUIET ON)
+    check_cxx_source_runs("int main() { __builtin_cpu_init(); return __builtin_cpu_supports(\"${level}\") ? 0 : 1; }"
+                          RISER_HOST_HAS_${level})
+    if(RISER_HOST_HAS_${level})
+      set(RISER_ISA_LEVEL ${level})
+      break()
+    endif()
+  endforeach()
+  if(NOT RISER_ISA_LEVEL)
+    set(RISER_ISA_LEVEL x86-64)
+  endif()
+  message(STATUS "RISER_ISA=auto: this CPU's level is ${RISER_ISA_LEVEL}")
+else()
+  set(RISER_ISA_LEVEL "${RISER_ISA}")
+endif()
+if(RISER_ISA_LEVEL)
+  add_compile_options(-march=${RISER_ISA_LEVEL})
 endif()
 # No contraction of a * b + c into one FMA: the packet loops and their scalar fallbacks must round
 # alike (docs/riser.md, fourth pass), whatever the compiler would contract in one and not the other.
@@ -43,6 +67,13 @@ add_compile_options(-fno-math-errno)
 add_library(riser_warnings INTERFACE)
 target_compile_options(riser_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        $<$<BOOL:${RISER_WERROR}>:-Werror>)
+# GCC before 12.3 warns of the deliberately undefined merge operand inside its own AVX-512
+# intrinsics (_mm512_undefined_*), here inlined from Eigen's packet functions: GCC PR 105593, a
+# false positive fixed in 12.3; Debian 12 has 12.2. Off for AVX-512 builds with that compiler.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 12.3
+   AND RISER_ISA_LEVEL MATCHES "x86-64-v4|avx512|native")
+  target_compile_options(riser_warnings INTERFACE -Wno-uninitialized -Wno-maybe-uninitialized)
+endif()
 
 if(RISER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
@@ -85,7 +116,7 @@ if(RISER_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# Every executable of the project checks the CPU for RISER_ISA before anything else runs.
+# Every executable of the project checks the CPU for RISER_ISA_LEVEL before anything else runs.
 function(riser_link_isa_check dir)
   get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
   foreach(t IN LISTS targets)

@@ -20,11 +20,12 @@ add_library(riser_coupled
 target_include_directories(riser_coupled PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(riser_coupled PUBLIC riser_solver PRIVATE riser_warnings)
 
-# The start-up check of the CPU against RISER_ISA (top-level CMakeLists.txt links it into every
-# executable). This one file is compiled for the x86-64 baseline, so that it can run anywhere.
+# The start-up check of the CPU against RISER_ISA_LEVEL, the level RISER_ISA resolves to (the
+# top-level CMakeLists.txt links it into every executable). This one file is compiled for the
+# x86-64 baseline, so that it can run anywhere.
 add_library(riser_isa_check OBJECT isa_check.cpp)
 target_compile_options(riser_isa_check PRIVATE -march=x86-64)
 target_link_libraries(riser_isa_check PRIVATE riser_warnings)
-if(RISER_ISA)
-  target_compile_definitions(riser_isa_check PRIVATE RISER_ISA_NAME="${RISER_ISA}")
+if(RISER_ISA_LEVEL)
+  target_compile_definitions(riser_isa_check PRIVATE RISER_ISA_NAME="${RISER_ISA_LEVEL}")
 endif()

@@ -11,9 +11,10 @@ namespace {
 [[maybe_unused]] constexpr char kMessage[] =
 #ifdef RISER_ISA_NAME
     "riser: this build is for x86-64 instruction set " RISER_ISA_NAME
-    " (CMake option RISER_ISA), which this CPU does not support. Rebuild with"
-    " -DRISER_ISA=x86-64 for any x86-64 CPU; a run's bits depend on the instruction set, so the"
-    " workers that must agree to the bit need builds of the same one.\n";
+    " (CMake option RISER_ISA), which this CPU does not support. Rebuild on this machine"
+    " (-DRISER_ISA=auto), or with -DRISER_ISA=x86-64-v3 for any AVX2 CPU or -DRISER_ISA=x86-64"
+    " for any x86-64 CPU. x86-64-v3 and x86-64-v4 builds give a run the same bits; an x86-64"
+    " baseline build gives other bits.\n";
 #else
     "";
 #endif

@@ -9,8 +9,8 @@ add_library(riser_worker
 )
 target_include_directories(riser_worker PUBLIC ${PROJECT_SOURCE_DIR})
 # The instruction set of the build, written into every result (the bits depend on it).
-if(RISER_ISA)
-  target_compile_definitions(riser_worker PRIVATE RISER_BUILD_ISA="${RISER_ISA}")
+if(RISER_ISA_LEVEL)
+  target_compile_definitions(riser_worker PRIVATE RISER_BUILD_ISA="${RISER_ISA_LEVEL}")
 else()
   target_compile_definitions(riser_worker PRIVATE RISER_BUILD_ISA="compiler default")
 endif()

@@ -23,7 +23,13 @@ std::string ProgressReporter::FormatLine(const std::string& label, double t_s, d
   std::string bar;
   if (bar_width > 0) {
     const int filled = static_cast<int>(std::lround(frac * bar_width));
-    bar = "[" + std::string(filled, '#') + std::string(bar_width - filled, '.') + "] ";
+    // Appended piece by piece: "[" + std::string(...) trips GCC 12's -Wrestrict false positive
+    // in basic_string::insert (GCC PR 105329) in some builds.
+    bar.reserve(static_cast<std::size_t>(bar_width) + 3);
+    bar.push_back('[');
+    bar.append(static_cast<std::size_t>(filled), '#');
+    bar.append(static_cast<std::size_t>(bar_width - filled), '.');
+    bar.append("] ");
   }
   char eta[32];
   if (std::isfinite(eta_s) && eta_s >= 0) {
