@@ -23,7 +23,7 @@ option(RISER_WERROR "Treat warnings as errors" OFF)
 # since 2015), else the x86-64 baseline. x86-64-v3 and x86-64-v4 builds give the same bits
 # (docs/riser.md, ninth pass: the code keeps off the few Eigen packet functions that differ
 # between the two), so a fleet may mix them; the x86-64 baseline (SSE2, no FMA in Eigen's packet
-# functions) gives other bits. The v4 build is about 12% faster than v3 at 1e5 parcels, v3 10%
+# functions) gives other bits. The v4 build is about 15% faster than v3 at 1e5 parcels, v3 10%
 # faster than the baseline. A program of this build stops at start-up with a message on a CPU
 # without its level (solver/isa_check.cpp): a build for another machine names its level, e.g.
 # -DRISER_ISA=x86-64-v3 to run on every AVX2 machine, -DRISER_ISA=x86-64 for any x86-64 CPU.
