@@ -342,47 +342,49 @@ namespace {
 void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
                      std::size_t np, std::size_t rows, double* out) {
   // GCC's vector extension: packed IEEE operations, one rounding each as in scalar code (on any
-  // -march; without AVX the compiler splits them). Its automatic vectorisation of the same loop
-  // over an 8-element array shuffled more than it computed.
-  using V4 = double __attribute__((vector_size(32)));
+  // -march). One V8 is a whole block of eight columns: a single 512-bit register on AVX-512, two
+  // 256-bit halves on AVX2, four SSE2 quarters on the baseline; the lanes, hence the bits, are the
+  // same. Its automatic vectorisation of the same loop over an 8-element array shuffled more than
+  // it computed.
+  using V8 = double __attribute__((vector_size(64)));
   static_assert(GasPressureSystem::kSeparableBlock == 8);
+  // Accumulators go by reference: 64-byte vectors passed by value change the ABI (-Wpsabi).
+  const auto store = [out, np](std::size_t row, std::size_t kb, const V8& a) {
+    std::memcpy(out + row * np + kb, &a, sizeof a);
+  };
   for (std::size_t kb = 0; kb < np; kb += 8) {
     const double* block = mat + kb;
-    // Two rows at a time share the loads of the matrix block; each output is still summed alone,
-    // in the order of i.
+    // Four rows at a time share the loads of the matrix block (four independent add chains);
+    // each output is still summed alone, from zero, in the order of i.
     std::size_t j = 0;
-    for (; j + 1 < rows; j += 2) {
+    for (; j + 3 < rows; j += 4) {
       const double* r0 = in + j * in_stride;
       const double* r1 = r0 + in_stride;
-      V4 a0 = {0, 0, 0, 0}, a1 = {0, 0, 0, 0}, b0 = {0, 0, 0, 0}, b1 = {0, 0, 0, 0};
+      const double* r2 = r1 + in_stride;
+      const double* r3 = r2 + in_stride;
+      V8 a0 = {}, a1 = {}, a2 = {}, a3 = {};
       for (std::size_t i = 0; i < n; ++i) {
-        V4 m0, m1;
-        std::memcpy(&m0, block + i * np, sizeof m0);
-        std::memcpy(&m1, block + i * np + 4, sizeof m1);
-        const double s0 = r0[i], s1 = r1[i];
-        a0 += s0 * m0;
-        a1 += s0 * m1;
-        b0 += s1 * m0;
-        b1 += s1 * m1;
+        V8 m;
+        std::memcpy(&m, block + i * np, sizeof m);
+        a0 += r0[i] * m;
+        a1 += r1[i] * m;
+        a2 += r2[i] * m;
+        a3 += r3[i] * m;
       }
-      std::memcpy(out + j * np + kb, &a0, sizeof a0);
-      std::memcpy(out + j * np + kb + 4, &a1, sizeof a1);
-      std::memcpy(out + (j + 1) * np + kb, &b0, sizeof b0);
-      std::memcpy(out + (j + 1) * np + kb + 4, &b1, sizeof b1);
+      store(j, kb, a0);
+      store(j + 1, kb, a1);
+      store(j + 2, kb, a2);
+      store(j + 3, kb, a3);
     }
     for (; j < rows; ++j) {
       const double* rj = in + j * in_stride;
-      V4 a0 = {0, 0, 0, 0}, a1 = {0, 0, 0, 0};
+      V8 a = {};
       for (std::size_t i = 0; i < n; ++i) {
-        const double s = rj[i];
-        V4 m0, m1;
-        std::memcpy(&m0, block + i * np, sizeof m0);
-        std::memcpy(&m1, block + i * np + 4, sizeof m1);
-        a0 += s * m0;
-        a1 += s * m1;
+        V8 m;
+        std::memcpy(&m, block + i * np, sizeof m);
+        a += rj[i] * m;
       }
-      std::memcpy(out + j * np + kb, &a0, sizeof a0);
-      std::memcpy(out + j * np + kb + 4, &a1, sizeof a1);
+      store(j, kb, a);
     }
   }
 }
