@@ -5,7 +5,8 @@
 // exercise the whole coupled step: inflow, drag, rotation, DSMC collisions with g0, walls, the
 // void-fraction-weighted LES gas and its pressure solve. A change of the physics or numerics that
 // alters a run's bits on purpose must say so and update the constant; an x86-64 baseline build
-// gives other bits by design and skips the check.
+// gives other bits by design and skips the check, as do sanitizer and non-Release builds, whose
+// code generation (Eigen's inlining and vectorisation) gives their own bits.
 #include <gtest/gtest.h>
 #ifdef _OPENMP
 #include <omp.h>
@@ -59,6 +60,9 @@ TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
 #if !(defined(__AVX2__) && defined(__FMA__))
   GTEST_SKIP() << "x86-64 baseline build: other bits by design";
 #endif
+  if (!RISER_GOLDEN_BITS_BUILD)
+    GTEST_SKIP() << "not a Release build without sanitizers: the golden is of the Release build's "
+                    "code generation (tests/CMakeLists.txt)";
   // x86-64-v3 build of ee8a16f, 1 thread (its x86-64-v4 build, with Eigen's exp(), sqrt() and dot()
   // on AVX-512 packets, gave 0x6ff106fb595fa82e).
   constexpr std::uint64_t kGolden = 0xe48f339ccf9c666eULL;
