@@ -31,8 +31,8 @@ set(RISER_ISA "auto" CACHE STRING
     "x86-64 instruction-set level of the whole build (-march): auto, x86-64-v4, x86-64-v3, x86-64")
 if(RISER_ISA STREQUAL "auto")
   include(CheckCXXSourceRuns)
+  set(CMAKE_REQUIRED_QUIET ON)
   foreach(level IN ITEMS x86-64-v4 x86-64-v3)
-    set(CMAKE_REQUIRED_QUIET ON)
     check_cxx_source_runs("int main() { __builtin_cpu_init(); return __builtin_cpu_supports(\"${level}\") ? 0 : 1; }"
                           RISER_HOST_HAS_${level})
     if(RISER_HOST_HAS_${level})

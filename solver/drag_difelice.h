@@ -74,13 +74,6 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
 // the same bits either way).
 inline constexpr int kDragBlock = 64;
 
-// e^x element by element for a block of floats, by Eigen's generic single-precision exp
-// (internal::pexp_float: Cephes' polynomial after a two-part ln 2 reduction) on its widest
-// packet. It is what Array::exp() runs on SSE and AVX2 packets. On AVX-512, Eigen 3.4 instead
-// specialises pexp<Packet16f> with another reduction (one fused ln 2 step) and clamp, whose last
-// bits differ; calling the generic function on every ISA keeps the drag, hence a run, the same
-// bits in an AVX2 (x86-64-v3) and an AVX-512 (x86-64-v4) build. Every step of pexp_float is an
-// IEEE packet operation lane by lane, so the packet width does not change a lane's result.
 // The square root of a block of doubles, correctly rounded on every ISA: a plain loop of
 // std::sqrt, which GCC vectorises (-fno-math-errno) to sqrtpd at the build's width. Eigen's
 // Array::sqrt() is not used because with EIGEN_FAST_MATH (its default) the AVX-512 packet sqrt
@@ -94,6 +87,13 @@ inline Eigen::Array<double, N, 1> CorrectlyRoundedSqrt(const Eigen::Array<double
   return out;
 }
 
+// e^x element by element for a block of floats, by Eigen's generic single-precision exp
+// (internal::pexp_float: Cephes' polynomial after a two-part ln 2 reduction) on its widest
+// packet. It is what Array::exp() runs on SSE and AVX2 packets. On AVX-512, Eigen 3.4 instead
+// specialises pexp<Packet16f> with another reduction (one fused ln 2 step) and clamp, whose last
+// bits differ; calling the generic function on every ISA keeps the drag, hence a run, the same
+// bits in an AVX2 (x86-64-v3) and an AVX-512 (x86-64-v4) build. Every step of pexp_float is an
+// IEEE packet operation lane by lane, so the packet width does not change a lane's result.
 template <int N>
 inline Eigen::Array<float, N, 1> GenericExp(const Eigen::Array<float, N, 1>& x) {
   using Packet = Eigen::internal::packet_traits<float>::type;

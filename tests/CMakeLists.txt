@@ -15,15 +15,6 @@ riser_add_test(drag_test SOURCES drag_test.cpp LIBS riser_solver)
 riser_add_test(rng_test SOURCES rng_test.cpp LIBS riser_solver)
 # The kernels' bits in every build of x86-64-v3 or above (RISER_ISA): goldens of the AVX2 build.
 riser_add_test(isa_bits_test SOURCES isa_bits_test.cpp LIBS riser_solver)
-# The run's golden (run_bits_test) is of the Release build's code generation. A sanitizer build
-# (or another build type) inlines and vectorises Eigen's code differently: its bits are its own
-# (docs/riser.md, ninth pass), so that test skips there, saying why. The kernels' goldens
-# (isa_bits_test) hold in every build.
-if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT RISER_SANITIZE)
-  set(RISER_GOLDEN_BITS_BUILD 1)
-else()
-  set(RISER_GOLDEN_BITS_BUILD 0)
-endif()
 riser_add_test(statistics_test SOURCES statistics_test.cpp LIBS riser_analysis)
 riser_add_test(sqlite_db_test SOURCES sqlite_db_test.cpp LIBS riser_store)
 riser_add_test(h5_file_test SOURCES h5_file_test.cpp LIBS riser_store)
@@ -62,6 +53,15 @@ if(RISER_WITH_SERVICE)
   # Sub-models per scene (issue 8): numbers, models.auto verdicts, dilute riser and dense box runs.
   riser_add_test(submodels_test SOURCES submodels_test.cpp LIBS riser_casespec riser_coupled)
   # A demo run's bits on 1 and 2 threads in every build of x86-64-v3 or above (RISER_ISA).
+  # The run's golden (run_bits_test) is of the Release build's code generation. A sanitizer build
+  # (or another build type) inlines and vectorises Eigen's code differently: its bits are its own
+  # (docs/riser.md, ninth pass), so that test skips there, saying why. The kernels' goldens
+  # (isa_bits_test) hold in every build.
+  if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT RISER_SANITIZE)
+    set(RISER_GOLDEN_BITS_BUILD 1)
+  else()
+    set(RISER_GOLDEN_BITS_BUILD 0)
+  endif()
   riser_add_test(run_bits_test SOURCES run_bits_test.cpp LIBS riser_casespec riser_coupled)
   target_compile_definitions(run_bits_test PRIVATE RISER_GOLDEN_BITS_BUILD=${RISER_GOLDEN_BITS_BUILD})
   include(${CMAKE_CURRENT_LIST_DIR}/stability.cmake)

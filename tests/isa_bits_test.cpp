@@ -14,24 +14,12 @@
 #include <cstdio>
 #include <vector>
 
+#include "bits_hash.h"
 #include "solver/drag_difelice.h"
 #include "solver/fixed_order_dot.h"
 
 namespace riser::solver {
 namespace {
-
-// FNV-1a over the bit patterns of the values.
-std::uint64_t HashBits(const double* x, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint64_t b = std::bit_cast<std::uint64_t>(x[i]);
-    for (int k = 0; k < 8; ++k) {
-      h ^= (b >> (8 * k)) & 0xffU;
-      h *= 1099511628211ULL;
-    }
-  }
-  return h;
-}
 
 // A fixed sequence of doubles of mixed sign and magnitude in (-1, 1) (an LCG's top 53 bits), the
 // same on every machine.
@@ -162,7 +150,8 @@ TEST(DragBlock, HasTheBitsOfTheAvx2BuildOnEveryFmaBuild) {
     DiFeliceDragCoefficientBlock(d, rho_g, mu, eps, slip_sq, k);
     all.insert(all.end(), k, k + kDragBlock);
   }
-  const std::uint64_t h = HashBits(all.data(), all.size());
+  std::uint64_t h = riser::testing::kFnvOffset;
+  riser::testing::MixBits(h, all.data(), all.size());
   std::printf("drag block hash 0x%016llx\n", static_cast<unsigned long long>(h));
   // The same inputs in an AVX-512 build with Eigen's exp() and sqrt() hash to 0x9623cc6c973770b3.
   EXPECT_EQ(h, 0x950200340753a0cbULL);

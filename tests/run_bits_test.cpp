@@ -12,11 +12,11 @@
 #include <omp.h>
 #endif
 
-#include <bit>
 #include <cstdint>
 #include <cstdio>
 #include <vector>
 
+#include "bits_hash.h"
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
 #include "solver/riser_simulation.h"
@@ -27,13 +27,7 @@ namespace {
 namespace sv = riser::solver;
 
 void Mix(std::uint64_t& h, const std::vector<double>& x) {
-  for (double v : x) {
-    const std::uint64_t b = std::bit_cast<std::uint64_t>(v);
-    for (int k = 0; k < 8; ++k) {
-      h ^= (b >> (8 * k)) & 0xffU;
-      h *= 1099511628211ULL;
-    }
-  }
+  riser::testing::MixBits(h, x.data(), x.size());
 }
 
 // FNV-1a of the parcels' state and the gas fields after `steps` steps of the demo riser.
@@ -45,7 +39,7 @@ std::uint64_t DemoRunHash(int steps, int threads, std::size_t& parcels, std::uin
 #endif
   sv::RiserSimulation sim(ToSolverParams(testing::LoadExample("riser_demo")));
   for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
-  std::uint64_t h = 1469598103934665603ULL;
+  std::uint64_t h = riser::testing::kFnvOffset;
   const auto& p = sim.parcels();
   for (const auto* v : {&p.x, &p.y, &p.u, &p.v, &p.omega}) Mix(h, *v);
   const auto& f = sim.fields();
