@@ -469,30 +469,39 @@ Mra MultiResolution(std::span<const double> x, double rate_hz, const MraOptions&
   return mra;
 }
 
-WaveletClusterEstimate WaveletClusterFrequency(const Mra& mra, double rate_hz,
-                                               const WaveletClusterOptions& options) {
-  WaveletClusterEstimate est;
-  if (mra.detail.empty() || !(rate_hz > 0)) return est;
-  std::size_t best = 0;  // 1-based level; 0 = none yet
-  for (std::size_t j = 1; j <= mra.detail.size(); ++j) {
-    const SampleStats s = Summarize(mra.detail[j - 1]);
-    est.level_variance.push_back(s.stddev * s.stddev);
-    if (mra.detail_band[j - 1].low_hz >= options.max_cluster_hz) continue;
-    if (best == 0 || est.level_variance[j - 1] > est.level_variance[best - 1]) best = j;
-  }
-  if (best == 0) best = mra.detail.size();
-  std::vector<double> counted(mra.detail[best - 1]);
-  for (std::size_t j = best + 1; j <= mra.detail.size(); ++j)
+WaveletClusterEstimate CountWaveletClusters(const Mra& mra, double rate_hz, int level,
+                                            const WaveletClusterOptions& options) {
+  if (level < 1 || level > static_cast<int>(mra.detail.size()))
+    throw std::invalid_argument("cluster band D" + std::to_string(level) + ": the analysis has " +
+                                std::to_string(mra.detail.size()) + " detail level(s)");
+  if (!(rate_hz > 0)) throw std::invalid_argument("sampling rate must be > 0");
+  const auto j0 = static_cast<std::size_t>(level);
+  std::vector<double> counted(mra.detail[j0 - 1]);
+  for (std::size_t j = j0 + 1; j <= mra.detail.size(); ++j)
     for (std::size_t i = 0; i < counted.size(); ++i) counted[i] += mra.detail[j - 1][i];
   const SampleStats s = Summarize(counted);
-  est.level = static_cast<int>(best);
-  est.band = mra.detail_band[best - 1];
+  WaveletClusterEstimate est;
+  est.level = level;
+  est.band = mra.detail_band[j0 - 1];
   est.counted_band = {mra.approx_band.high_hz, est.band.high_hz};
   est.threshold = s.mean + options.peak_sigma * s.stddev;
   est.rearm_level = s.mean;
   est.peaks = CountAlternatingPeaks(counted, est.threshold, est.rearm_level);
   est.frequency_hz = static_cast<double>(est.peaks) * rate_hz / static_cast<double>(counted.size());
   return est;
+}
+
+std::vector<double> DetailLevelEnergies(std::span<const double> x, const Wavelet& w,
+                                        WaveletMode mode, int levels) {
+  const auto coeffs = Wavedec(x, w, mode, levels);  // {cA_L, cD_L, ..., cD_1}
+  std::vector<double> e(static_cast<std::size_t>(levels), 0.0);
+  const double n = static_cast<double>(x.size());
+  for (int j = 1; j <= levels; ++j) {
+    double sum = 0;
+    for (const double d : coeffs[static_cast<std::size_t>(levels - j + 1)]) sum += d * d;
+    e[static_cast<std::size_t>(j - 1)] = sum / n;
+  }
+  return e;
 }
 
 }  // namespace riser::analysis

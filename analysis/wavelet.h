@@ -107,11 +107,6 @@ struct Mra {
 Mra MultiResolution(std::span<const double> x, double rate_hz, const MraOptions& options = {});
 
 struct WaveletClusterOptions {
-  // Only detail levels whose band starts below this frequency are candidates. Cluster
-  // frequencies in the paper and the measurements it cites lie at or below 20 Hz (Manyele et al.
-  // 5-20 Hz near walls, Sharma et al. 6-9 Hz, Helland et al. 7-12 Hz); the finer levels carry
-  // the dispersed particles' high-frequency fluctuations and sensor noise.
-  double max_cluster_hz = 20;
   // A positive peak counts as a cluster when the cluster-scale signal rises above its mean +
   // peak_sigma * sigma; the next one counts only after the signal has fallen back below its mean,
   // i.e. through the negative half-wave between clusters (the paper's "alternative larger positive
@@ -123,38 +118,40 @@ struct WaveletClusterOptions {
   double peak_sigma = 0.5;
 };
 
-// The cluster frequency read off the multi-resolution analysis (Sec. 4, Fig. 20: "the positive
-// peaks represent the passing of a cluster"; "the particle cluster is a kind of low frequency
-// slow wave"; in the paper the 0.52-1.04 Hz component carries the large positive and negative
-// peaks). Definition:
-// 1. the cluster band is the candidate detail level D_j with the largest variance, the band where
-//    the cluster fluctuation puts most of its energy (reported like the paper's 0.52-1.04 Hz);
-// 2. the cluster-scale signal is D_j + D_{j+1} + ... + D_L: the fluctuation with the finer
+// The cluster frequency read off the multi-resolution analysis in a given cluster band D_j
+// (Sec. 4, Fig. 20: "the positive peaks represent the passing of a cluster"; "the particle cluster
+// is a kind of low frequency slow wave"). Which level is the cluster band is decided by evidence,
+// against white noise (signal_analysis.h, WaveletBandTest); this function only counts:
+// 1. the cluster-scale signal is D_j + D_{j+1} + ... + D_L: the fluctuation with the finer
 //    (dispersed-particle) scales and the remainder A_L removed, a band pass
 //    [fs / 2^(L+1), fs / 2^j]. Counting in D_j alone would be enough for smooth clusters, whose
 //    fundamental dominates, but for sharp clusters (short against their spacing) the harmonics
 //    put the most energy in a band above the rate, where each cluster rings as several peaks;
 //    adding the coarser details restores one bump per cluster;
-// 3. its large positive peaks are counted as WaveletClusterOptions describes, and the cluster
+// 2. its large positive peaks are counted as WaveletClusterOptions describes, and the cluster
 //    frequency is that count over the observation time N / fs.
 // This is a band-limited rate: clusters closer together than about one period of the cluster band
 // merge into one peak, so for irregular (Poisson-like) arrivals it reads lower than Soong's
-// count (20-50% low for Poisson trains of 0.75-5 Hz in 64-s synthetic records), and a train whose
-// rate sits on a band edge may be assigned to the neighbouring level.
+// count (20-50% low for Poisson trains of 0.75-5 Hz in 64-s synthetic records).
 struct WaveletClusterEstimate {
-  int level = 0;                       // j of the cluster band D_j; 0 if the MRA is empty
-  FrequencyBand band;                  // the band of D_j, Hz
-  FrequencyBand counted_band;          // band of the counted signal D_j + ... + D_L, Hz
-  double threshold = 0;                // mean + peak_sigma * sigma of the counted signal
-  double rearm_level = 0;              // its mean, to be crossed downwards between peaks
-  std::size_t peaks = 0;               // counted positive peaks
-  double frequency_hz = 0;             // peaks / (N / fs), clusters per second
-  std::vector<double> level_variance;  // variance of D_1..D_L (index j-1), signal^2
+  int level = 0;               // j of the cluster band D_j
+  FrequencyBand band;          // the band of D_j, Hz
+  FrequencyBand counted_band;  // band of the counted signal D_j + ... + D_L, Hz
+  double threshold = 0;        // mean + peak_sigma * sigma of the counted signal
+  double rearm_level = 0;      // its mean, to be crossed downwards between peaks
+  std::size_t peaks = 0;       // counted positive peaks
+  double frequency_hz = 0;     // peaks / (N / fs), clusters per second
 };
 
-// The definition above. If no level's band starts below max_cluster_hz, the coarsest detail D_L
-// is the cluster band.
-WaveletClusterEstimate WaveletClusterFrequency(const Mra& mra, double rate_hz,
-                                               const WaveletClusterOptions& options = {});
+// The count above in band D_level, 1 <= level <= mra.levels (std::invalid_argument otherwise).
+WaveletClusterEstimate CountWaveletClusters(const Mra& mra, double rate_hz, int level,
+                                            const WaveletClusterOptions& options = {});
+
+// Energy per sample of each detail level's coefficients, sum_k d_jk^2 / N for j = 1..L (index
+// j - 1) of Wavedec(x, ...): with periodization and N a multiple of 2^L this is exactly the
+// variance (divisor N) of the component D_j, whose mean is zero; white noise of variance sigma^2
+// puts sigma^2 n_j / N there, n_j the coefficients of level j (about sigma^2 / 2^j).
+std::vector<double> DetailLevelEnergies(std::span<const double> x, const Wavelet& w,
+                                        WaveletMode mode, int levels);
 
 }  // namespace riser::analysis

@@ -1,5 +1,6 @@
 // Cost of the probe-signal analysis of `riser analyze` and of the worker's per-probe analysis:
-// Soong's clusters, the Welch PSD and the db4 multi-resolution analysis, per signal length.
+// Soong's clusters, the Welch PSD, the db4 multi-resolution analysis and the whole analysis with
+// its noise null model, per signal length.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "analysis/clusters.h"
+#include "analysis/signal_analysis.h"
 #include "analysis/spectrum.h"
 #include "analysis/wavelet.h"
 
@@ -44,6 +46,16 @@ void BM_MultiResolutionDb4L7(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 BENCHMARK(BM_MultiResolutionDb4L7)->Arg(1 << 12)->Arg(1 << 16)->Arg(1 << 20);
+
+// The whole per-probe analysis of a result: clusters, both spectra, the MRA and the noise null
+// model (200 permuted copies, each with its clusters, level energies and both spectra). 1331
+// samples: 10 s at 133.12 Hz; 10650: 10 s at 1064.96 Hz.
+void BM_AnalyzeSignalWithNull(benchmark::State& state) {
+  const auto x = Signal(static_cast<std::size_t>(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(riser::analysis::AnalyzeSignal(x, 133.12));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_AnalyzeSignalWithNull)->Arg(1331)->Arg(10650)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -131,6 +131,40 @@ double CollisionFrequency(double eps_s, double g0, double d_p, double g_m_s) {
   return sv::NumberDensity(eps_s, d_p) * std::numbers::pi * d_p * d_p * g0 * g_m_s;
 }
 
+std::vector<ProbeEstimate> EstimateProbes(const sv::CaseParams& p, const Derived& d) {
+  std::vector<ProbeEstimate> out;
+  if (p.scene != sv::Scene::kRiser) return out;
+  const double domain_area = p.width_m * p.height_m;
+  const double interval = p.sample_rate_hz > 0 ? 1.0 / p.sample_rate_hz : 0.0;
+  const double sweep = std::max(0.0, d.transport_velocity_m_s) * interval;  // v T [m]
+  for (const auto& pr : p.probes) {
+    ProbeEstimate e;
+    e.name = pr.name;
+    double lateral = 0;  // the window's width across the flow [m]
+    switch (pr.window) {
+      case sv::ProbeWindow::kCell:
+        lateral = d.dx_m;
+        e.window_area_m2 = d.dx_m * d.dy_m;
+        break;
+      case sv::ProbeWindow::kRectangle:
+        lateral = pr.width_m;
+        e.window_area_m2 = pr.width_m * pr.height_m;
+        break;
+      case sv::ProbeWindow::kDisc:
+        lateral = 2.0 * pr.radius_m;
+        e.window_area_m2 = std::numbers::pi * pr.radius_m * pr.radius_m;
+        break;
+    }
+    if (domain_area > 0) e.mean_parcels = d.parcels_in_domain * e.window_area_m2 / domain_area;
+    e.effective_parcels = e.mean_parcels;
+    if (pr.averaging == sv::ProbeAveraging::kSampleInterval && e.window_area_m2 > 0) {
+      e.effective_parcels = e.mean_parcels * (1.0 + lateral * sweep / e.window_area_m2);
+    }
+    out.push_back(e);
+  }
+  return out;
+}
+
 namespace {
 
 void Line(std::string& out, const char* label, double value, const char* unit,
@@ -171,6 +205,12 @@ std::string FormatDerived(const sv::CaseParams& p, const Derived& d) {
     Line(out, "residence time (dilute estimate)", d.residence_time_s, "s");
     Line(out, "parcels expected in the domain", d.parcels_in_domain, "-", "dilute estimate");
     Line(out, "mean solids fraction (dilute estimate)", d.mean_eps_s, "-");
+    for (const auto& e : EstimateProbes(p, d)) {
+      char note[128];
+      std::snprintf(note, sizeof note, "window %.3g mm2, %.3g parcels at an instant",
+                    e.window_area_m2 * 1e6, e.mean_parcels);
+      Line(out, ("parcels per sample, probe " + e.name).c_str(), e.effective_parcels, "-", note);
+    }
   }
   if (p.scene == sv::Scene::kPeriodicBox) {
     Line(out, "parcels in the box", d.parcels_in_domain, "-");

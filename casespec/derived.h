@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "solver/case_params.h"
 
@@ -50,6 +51,30 @@ Derived Derive(const solver::CaseParams& p);
 // n = 6 eps_s / (pi d^3) and |g| the relative speed scale (w_t in the riser, sqrt(pi theta) in the
 // box). 0 for eps_s <= 0 or d_p <= 0.
 double CollisionFrequency(double eps_s, double g0, double d_p, double g_m_s);
+
+// Parcels a probe sample rests on, in the dilute riser estimate (RISER scene only).
+//   mean_parcels = parcels_in_domain x window_area / (width x height): parcels in the window at an
+//     instant (the window's area: the cell dx dy, the rectangle, or pi r^2);
+//   effective_parcels = SAMPLE_INTERVAL: the parcels the box-car over T = 1/sample_rate_hz sees,
+//     those in the window plus those crossing it at v = max(transport velocity, 0) during T, i.e.
+//     the parcels in the area the window sweeps, window_area + window width x v T:
+//     mean_parcels (1 + width v T / window_area) (= (h + v T) / h for a rectangle or cell of
+//     height h; a disc's mean chord is pi r / 2); INSTANTANEOUS: mean_parcels.
+// Counting noise dominates a sample resting on few parcels: its relative spread is about
+// 1/sqrt(effective_parcels).
+struct ProbeEstimate {
+  std::string name;
+  double window_area_m2 = 0;
+  double mean_parcels = 0;
+  double effective_parcels = 0;
+};
+
+// Below this many effective parcels per sample a probe measures counting noise (`riser validate`
+// warns).
+inline constexpr double kMinProbeParcels = 10;
+
+// One estimate per probe of p (in order) for a RISER case; empty for the other scenes.
+std::vector<ProbeEstimate> EstimateProbes(const solver::CaseParams& p, const Derived& d);
 
 // Human-readable table of the derived quantities, one per line with units.
 std::string FormatDerived(const solver::CaseParams& p, const Derived& d);

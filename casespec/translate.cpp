@@ -86,6 +86,28 @@ sv::ModelSwitches ToModels(const Case& c) {
   return m;
 }
 
+// The probe's window from the fields it sets: radius_m a disc; width_m and/or height_m a
+// rectangle, the unset one the cell size; none the cell. Needs the grid fields of p.
+sv::Probe ToProbe(const riser::v1::Probe& pr, const sv::CaseParams& p) {
+  sv::Probe out;
+  out.name = pr.name();
+  out.x_m = pr.x_m();
+  out.y_m = pr.y_m();
+  if (pr.radius_m() > 0) {
+    out.window = sv::ProbeWindow::kDisc;
+    out.radius_m = pr.radius_m();
+  } else if (pr.width_m() > 0 || pr.height_m() > 0) {
+    out.window = sv::ProbeWindow::kRectangle;
+    const double dx = p.nx > 0 ? p.width_m / p.nx : 0.0;
+    const double dy = p.ny > 0 ? p.height_m / p.ny : 0.0;
+    out.width_m = pr.width_m() > 0 ? pr.width_m() : dx;
+    out.height_m = pr.height_m() > 0 ? pr.height_m() : dy;
+  }
+  out.averaging = pr.averaging() == riser::v1::INSTANTANEOUS ? sv::ProbeAveraging::kInstantaneous
+                                                             : sv::ProbeAveraging::kSampleInterval;
+  return out;
+}
+
 }  // namespace
 
 ExplicitModels ExplicitSwitches(const Case& c) {
@@ -151,17 +173,23 @@ sv::CaseParams ToSolverParams(const Case& c) {
   p.sample_rate_hz = c.time().sample_rate_hz();
   p.averaging_start_s = c.time().averaging_start_s();
 
-  for (const auto& pr : c.probes()) p.probes.push_back({pr.name(), pr.x_m(), pr.y_m()});
+  for (const auto& pr : c.probes()) p.probes.push_back(ToProbe(pr, p));
   if (p.probes.empty() && p.scene == sv::Scene::kRiser && p.nx > 0) {
-    // Default probes: five heights, each at the centre and in the first cell off the left wall.
+    // Default probes: five heights, each at the centre and in the first cell off the left wall;
+    // each measures its cell, averaged over the sample interval.
     const double dx = p.width_m / p.nx;
     for (int pct : {10, 30, 50, 70, 90}) {
-      const double y = p.height_m * pct / 100.0;
+      sv::Probe pr;
+      pr.y_m = p.height_m * pct / 100.0;
       char name[32];
       std::snprintf(name, sizeof name, "centre_y%02d", pct);
-      p.probes.push_back({name, 0.5 * p.width_m, y});
+      pr.name = name;
+      pr.x_m = 0.5 * p.width_m;
+      p.probes.push_back(pr);
       std::snprintf(name, sizeof name, "wall_y%02d", pct);
-      p.probes.push_back({name, 0.5 * dx, y});
+      pr.name = name;
+      pr.x_m = 0.5 * dx;
+      p.probes.push_back(pr);
     }
   }
 

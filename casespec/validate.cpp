@@ -1,9 +1,11 @@
 #include "casespec/validate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <set>
+#include <utility>
 
 #include "casespec/derived.h"
 #include "casespec/translate.h"
@@ -397,15 +399,93 @@ std::vector<Violation> Validate(const Case& c, std::set<std::string>* evaluated,
     ck.Require(names.insert(pr.name()).second, "probes.name.unique", base + ".name",
                "\"" + pr.name() + "\"", "must be unique among the probes",
                "results are stored under the probe's name");
-    if (geom_ok) {
-      ck.Require(pr.x_m() > 0 && pr.x_m() < c.geometry().width_m(), "probes.x_m.inside",
-                 base + ".x_m", Num(pr.x_m()),
-                 "must be inside the domain (0, " + Num(c.geometry().width_m()) + ")",
-                 "a probe samples the cell that contains it");
-      ck.Require(pr.y_m() > 0 && pr.y_m() < c.geometry().height_m(), "probes.y_m.inside",
-                 base + ".y_m", Num(pr.y_m()),
-                 "must be inside the domain (0, " + Num(c.geometry().height_m()) + ")",
-                 "a probe samples the cell that contains it");
+    // The window: sizes >= 0, a disc or a rectangle, no larger than the riser.
+    bool size_ok = true;
+    for (const auto& [field, v] : {std::pair<const char*, double>{"width_m", pr.width_m()},
+                                   {"height_m", pr.height_m()},
+                                   {"radius_m", pr.radius_m()}}) {
+      size_ok &= ck.Require(v >= 0, std::string("probes.") + field + ".min", base + "." + field,
+                            Num(v), "must be >= 0", "0 leaves the window's size to the grid cell");
+    }
+    const bool disc = pr.radius_m() > 0;
+    const bool rectangle = pr.width_m() > 0 || pr.height_m() > 0;
+    if (size_ok) {
+      size_ok = ck.Require(!(disc && rectangle), "probes.window.shape", base + ".radius_m",
+                           Num(pr.radius_m()), "must be 0 when width_m or height_m is set",
+                           "a window is a disc or a rectangle, not both");
+    }
+    if (size_ok && geom_ok) {
+      const double w = c.geometry().width_m(), h = c.geometry().height_m();
+      size_ok &=
+          ck.Require(pr.width_m() <= w, "probes.width_m.max", base + ".width_m", Num(pr.width_m()),
+                     "must be <= geometry.width_m = " + Num(w), "a window wider than the riser");
+      size_ok &= ck.Require(pr.height_m() <= h, "probes.height_m.max", base + ".height_m",
+                            Num(pr.height_m()), "must be <= geometry.height_m = " + Num(h),
+                            "a window taller than the riser");
+      const bool narrow = w <= h;
+      size_ok &=
+          ck.Require(2 * pr.radius_m() <= std::min(w, h), "probes.radius_m.max", base + ".radius_m",
+                     Num(pr.radius_m()),
+                     std::string("2 radius_m must be <= geometry.") +
+                         (narrow ? "width_m = " : "height_m = ") + Num(std::min(w, h)),
+                     std::string("a window ") + (narrow ? "wider" : "taller") + " than the riser");
+    }
+    if (!disc && !rectangle) {
+      if (geom_ok) {
+        ck.Require(pr.x_m() > 0 && pr.x_m() < c.geometry().width_m(), "probes.x_m.inside",
+                   base + ".x_m", Num(pr.x_m()),
+                   "must be inside the domain (0, " + Num(c.geometry().width_m()) + ")",
+                   "a probe samples the cell that contains it");
+        ck.Require(pr.y_m() > 0 && pr.y_m() < c.geometry().height_m(), "probes.y_m.inside",
+                   base + ".y_m", Num(pr.y_m()),
+                   "must be inside the domain (0, " + Num(c.geometry().height_m()) + ")",
+                   "a probe samples the cell that contains it");
+      }
+    } else if (size_ok && geom_ok && grid_ok) {
+      // The window's extent as the solver takes it (an unset side of a rectangle is the cell's).
+      const sv::Probe& sp = p.probes[k];
+      const double half_x = disc ? sp.radius_m : 0.5 * sp.width_m;
+      const double half_y = disc ? sp.radius_m : 0.5 * sp.height_m;
+      const auto inside = [&](const char* field, double centre, double half, double extent) {
+        const double lo = centre - half, hi = centre + half;
+        const double tol = 1e-9 * extent;  // a window flush with a wall, up to rounding
+        ck.Require(lo >= -tol && hi <= extent + tol, std::string("probes.") + field + ".window",
+                   base + "." + field, Num(centre),
+                   "the window [" + Num(lo) + ", " + Num(hi) +
+                       "] m must lie inside the riser [0, " + Num(extent) + "] m",
+                   "move the probe or narrow the window");
+      };
+      inside("x_m", pr.x_m(), half_x, c.geometry().width_m());
+      inside("y_m", pr.y_m(), half_y, c.geometry().height_m());
+    }
+  }
+  // The box-car of SAMPLE_INTERVAL, the default probes' averaging too, averages whole steps: at
+  // least one per sample interval. A fixed step longer than the interval (or an adaptive dt_min_s)
+  // is time.sample_rate_hz.step already.
+  const double rate = t.sample_rate_hz();
+  const double dt_small = t.has_adaptive() ? t.adaptive().dt_min_s() : t.fixed_dt_s();
+  if (dt_ok && rate > 0 && rate <= 1e6 && 1.0 / rate >= dt_small) {
+    const double interval = 1.0 / rate;
+    const double dt_large = t.has_adaptive() ? t.adaptive().dt_max_s() : t.fixed_dt_s();
+    const std::string rule = "needs the sample interval 1/time.sample_rate_hz = " + Num(interval) +
+                             " s >= the step " + Num(dt_large) + " s (" +
+                             (t.has_adaptive() ? "time.adaptive.dt_max_s" : "time.fixed_dt_s") +
+                             ")";
+    const std::string why =
+        "an averaging time shorter than the step: a box-car needs at least one step per sample; "
+        "sample less often, lower the step or use INSTANTANEOUS";
+    for (int k = 0; k < c.probes_size(); ++k) {
+      const auto averaging = c.probes(k).averaging();
+      if (averaging == riser::v1::INSTANTANEOUS) continue;
+      ck.Require(
+          interval >= dt_large, "probes.averaging.step",
+          "probes[" + std::to_string(k) + "].averaging",
+          averaging == riser::v1::SAMPLE_INTERVAL ? "SAMPLE_INTERVAL" : "unset (SAMPLE_INTERVAL)",
+          rule, why);
+    }
+    if (c.probes_size() == 0 && riser) {
+      ck.Require(interval >= dt_large, "probes.averaging.step", "probes",
+                 "unset (default probes, SAMPLE_INTERVAL)", rule, why);
     }
   }
 

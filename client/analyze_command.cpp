@@ -3,15 +3,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <ostream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "analysis/clusters.h"
+#include "analysis/signal_analysis.h"
 #include "analysis/signal_csv.h"
-#include "analysis/spectrum.h"
-#include "analysis/wavelet.h"
 #include "client/commands.h"
 
 namespace riser::client {
@@ -39,56 +38,98 @@ std::string Band(const analysis::FrequencyBand& b) {
 // Everything computed for one column.
 struct ColumnResult {
   std::string name;
-  analysis::ClusterStats clusters;
-  analysis::Spectrum spectrum;
-  analysis::WaveletClusterEstimate wavelet;
+  analysis::SignalAnalysis a;
 };
+
+std::string OptHz(const std::optional<double>& hz) { return hz ? Num(*hz) + " Hz" : "none"; }
+
+std::string JsonOpt(const std::optional<double>& v) { return v ? JsonNum(*v) : "null"; }
+
+std::string JsonBand(const analysis::FrequencyBand& b) {
+  // Appended piecewise, as Band.
+  std::string s(1, '[');
+  s += JsonNum(b.low_hz);
+  s += ", ";
+  s += JsonNum(b.high_hz);
+  s += ']';
+  return s;
+}
 
 void PrintText(const std::string& path, const AnalyzeOptions& o, std::size_t n,
                const std::vector<ColumnResult>& cols, std::ostream& out) {
-  const auto& sp = cols.front().spectrum;
+  const auto& sp = cols.front().a.welch.spectrum;
   out << path << ": " << cols.size() << " column(s), " << n << " samples at " << Num(o.rate_hz)
       << " Hz (" << Num(static_cast<double>(n) / o.rate_hz) << " s)\n";
   out << "settings: clusters above mean + " << Num(o.sigma) << " sigma; Welch PSD "
       << sp.segment_length << "-sample Hann segments x " << sp.segments << ", df "
       << Num(sp.resolution_hz) << " Hz; wavelet " << o.wavelet << ", " << o.mode << ", " << o.levels
-      << " levels\n";
+      << " levels; noise null: " << o.permutations << " permuted copies, seed " << o.null_seed
+      << "\n";
   for (const ColumnResult& c : cols) {
-    const auto& s = c.clusters;
+    const auto& s = c.a.clusters;
+    const auto& nl = c.a.null;
     const bool any = s.count > 0;
-    out << "\n[" << c.name << "]\n";
+    out << "\n[" << c.name << "]" << (c.a.verdict.noise_dominated ? "  NOISE-DOMINATED" : "")
+        << "\n";
     out << "  cluster count            " << s.count;
     if (s.edge_clusters_dropped > 0)
       out << " (+" << s.edge_clusters_dropped << " cut by the record's ends, not counted)";
     out << "\n";
-    out << "  mean duration (Eq. 34)   " << (any ? Num(s.mean_duration_s) + " s" : "n/a") << "\n";
-    out << "  time fraction            " << Num(s.time_fraction) << "\n";
-    out << "  frequency                " << Num(s.frequency_hz) << " Hz\n";
+    out << "  mean duration (Eq. 34)   " << (any ? Num(s.mean_duration_s) + " s" : "n/a")
+        << "   null " << Num(nl.mean_duration_s.mean) << " s\n";
+    out << "  time fraction            " << Num(s.time_fraction) << "   null "
+        << Num(nl.time_fraction.mean) << "\n";
+    out << "  frequency                " << Num(s.frequency_hz) << " Hz   null "
+        << Num(nl.frequency_hz.mean) << " +- " << Num(nl.frequency_hz.sd) << " Hz (z "
+        << Num(nl.frequency_z, 3) << ")\n";
     out << "  mean eps_s in clusters   " << (any ? Num(s.mean_eps_s_in_cluster) : "n/a") << "\n";
     out << "  threshold                " << Num(s.threshold) << " (mean " << Num(s.mean) << " + "
         << Num(o.sigma) << " x sigma " << Num(s.stddev) << ")\n";
-    out << "  dominant PSD frequency   " << Num(c.spectrum.dominant_hz) << " Hz\n";
-    const auto& w = c.wavelet;
-    out << "  wavelet cluster freq.    " << Num(w.frequency_hz) << " Hz (cluster band D" << w.level
-        << " " << Band(w.band) << "; " << w.peaks << " peaks of D" << w.level;
-    if (w.level < o.levels) out << "+...+D" << o.levels;
-    out << " " << Band(w.counted_band) << ")\n";
+    out << "  noise-dominated          " << (c.a.verdict.noise_dominated ? "yes: " : "no")
+        << c.a.verdict.reason << "\n";
+    out << "  dominant PSD frequency   " << OptHz(c.a.welch.dominant_hz()) << " (Welch peak "
+        << Num(c.a.welch.peak_hz) << " Hz, p " << Num(c.a.welch.p_value, 3) << "); periodogram "
+        << OptHz(c.a.periodogram.dominant_hz()) << " (peak " << Num(c.a.periodogram.peak_hz)
+        << " Hz, p " << Num(c.a.periodogram.p_value, 3) << ")\n";
+    const auto& w = c.a.wavelet;
+    if (w.estimate) {
+      const auto& e = *w.estimate;
+      out << "  wavelet cluster freq.    " << Num(e.frequency_hz) << " Hz (cluster band D"
+          << e.level << " " << Band(e.band) << "; " << e.peaks << " peaks of D" << e.level;
+      if (e.level < o.levels) out << "+...+D" << o.levels;
+      out << " " << Band(e.counted_band) << ")\n";
+    } else {
+      out << "  wavelet cluster freq.    none: no level exceeds white noise significantly\n";
+    }
+    out << "  wavelet levels           variance / white noise (p):";
+    for (const auto& t : w.levels) {
+      out << " D" << t.level << " "
+          << Num(t.white_noise_variance > 0 ? t.variance / t.white_noise_variance : 0.0, 3)
+          << (t.significant ? "*" : "") << " (" << Num(t.p_value, 2) << ")";
+    }
+    out << "\n";
   }
+  out << "\n* significant (p < 0.01 after the Bonferroni factor); the null model and the tests: "
+         "docs/analysis.md\n";
 }
 
 void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
                const std::vector<ColumnResult>& cols, std::ostream& out) {
-  const auto& sp = cols.front().spectrum;
+  const auto& sp = cols.front().a.welch.spectrum;
   out << "{\"file\": " << JsonString(path) << ", \"rate_hz\": " << JsonNum(o.rate_hz)
       << ", \"samples\": " << n
       << ", \"observation_s\": " << JsonNum(static_cast<double>(n) / o.rate_hz)
       << ", \"sigma\": " << JsonNum(o.sigma) << ", \"wavelet\": " << JsonString(o.wavelet)
       << ", \"mode\": " << JsonString(o.mode) << ", \"levels\": " << o.levels
       << ", \"welch_segment\": " << sp.segment_length << ", \"welch_segments\": " << sp.segments
-      << ", \"psd_resolution_hz\": " << JsonNum(sp.resolution_hz) << ", \"columns\": [";
+      << ", \"psd_resolution_hz\": " << JsonNum(sp.resolution_hz)
+      << ", \"null_permutations\": " << o.permutations << ", \"null_seed\": " << o.null_seed
+      << ", \"columns\": [";
   for (std::size_t k = 0; k < cols.size(); ++k) {
     const ColumnResult& c = cols[k];
-    const auto& s = c.clusters;
+    const auto& s = c.a.clusters;
+    const auto& nl = c.a.null;
+    const auto& v = c.a.verdict;
     const double nan = std::nan("");
     out << (k ? ", " : "") << "{\"name\": " << JsonString(c.name)
         << ", \"clusters\": {\"count\": " << s.count
@@ -98,13 +139,44 @@ void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
         << ", \"mean_eps_s_in_cluster\": " << JsonNum(s.count ? s.mean_eps_s_in_cluster : nan)
         << ", \"threshold\": " << JsonNum(s.threshold) << ", \"mean\": " << JsonNum(s.mean)
         << ", \"stddev\": " << JsonNum(s.stddev)
-        << ", \"edge_clusters_dropped\": " << s.edge_clusters_dropped << "}"
-        << ", \"spectrum\": {\"dominant_hz\": " << JsonNum(c.spectrum.dominant_hz) << "}"
-        << ", \"wavelet\": {\"cluster_frequency_hz\": " << JsonNum(c.wavelet.frequency_hz)
-        << ", \"level\": " << c.wavelet.level << ", \"band_hz\": ["
-        << JsonNum(c.wavelet.band.low_hz) << ", " << JsonNum(c.wavelet.band.high_hz)
-        << "], \"counted_band_hz\": [" << JsonNum(c.wavelet.counted_band.low_hz) << ", "
-        << JsonNum(c.wavelet.counted_band.high_hz) << "], \"peaks\": " << c.wavelet.peaks << "}}";
+        << ", \"edge_clusters_dropped\": " << s.edge_clusters_dropped
+        << ", \"noise_dominated\": " << (v.noise_dominated ? "true" : "false")
+        << ", \"noise_reason\": " << JsonString(v.reason)
+        << ", \"null_time_fraction\": " << JsonNum(nl.time_fraction.mean)
+        << ", \"null_frequency_hz\": " << JsonNum(nl.frequency_hz.mean)
+        << ", \"null_frequency_sd_hz\": " << JsonNum(nl.frequency_hz.sd)
+        << ", \"null_mean_duration_s\": "
+        << JsonNum(nl.mean_duration_s.n ? nl.mean_duration_s.mean : nan)
+        << ", \"frequency_z\": " << JsonNum(nl.frequency_z)
+        << ", \"null_permutations\": " << nl.permutations << ", \"null_seed\": " << nl.seed
+        << ", \"dispersion_index\": " << JsonOpt(v.dispersion_index) << "}";
+    const auto& w = c.a.welch;
+    const auto& pg = c.a.periodogram;
+    out << ", \"spectrum\": {\"dominant_hz\": " << JsonOpt(w.dominant_hz())
+        << ", \"peak_hz\": " << JsonNum(w.peak_hz) << ", \"peak_p\": " << JsonNum(w.p_value)
+        << ", \"white_noise_psd\": " << JsonNum(w.white_noise_psd)
+        << ", \"periodogram_dominant_hz\": " << JsonOpt(pg.dominant_hz())
+        << ", \"periodogram_peak_hz\": " << JsonNum(pg.peak_hz)
+        << ", \"periodogram_peak_p\": " << JsonNum(pg.p_value) << "}";
+    const auto& wb = c.a.wavelet;
+    out << ", \"wavelet\": {\"cluster_frequency_hz\": "
+        << (wb.estimate ? JsonNum(wb.estimate->frequency_hz) : "null")
+        << ", \"level\": " << wb.cluster_level
+        << ", \"band_hz\": " << (wb.estimate ? JsonBand(wb.estimate->band) : "null")
+        << ", \"counted_band_hz\": " << (wb.estimate ? JsonBand(wb.estimate->counted_band) : "null")
+        << ", \"significant_band_hz\": "
+        << (wb.cluster_level ? JsonBand(wb.significant_band) : "null")
+        << ", \"peaks\": " << (wb.estimate ? std::to_string(wb.estimate->peaks) : "null")
+        << ", \"levels\": [";
+    for (std::size_t j = 0; j < wb.levels.size(); ++j) {
+      const auto& t = wb.levels[j];
+      out << (j ? ", " : "") << "{\"level\": " << t.level << ", \"band_hz\": " << JsonBand(t.band)
+          << ", \"variance\": " << JsonNum(t.variance)
+          << ", \"white_noise_variance\": " << JsonNum(t.white_noise_variance)
+          << ", \"null_sd\": " << JsonNum(t.null_sd) << ", \"p\": " << JsonNum(t.p_value)
+          << ", \"significant\": " << (t.significant ? "true" : "false") << "}";
+    }
+    out << "]}}";
   }
   out << "]}\n";
 }
@@ -137,6 +209,15 @@ int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ost
     err << "--levels " << o.levels << ": must be >= 1\n";
     return kExitBadInput;
   }
+  if (!(o.max_cluster_hz >= 0) || !std::isfinite(o.max_cluster_hz)) {
+    err << "--max-cluster-hz " << Num(o.max_cluster_hz)
+        << ": must be >= 0 Hz (0: every wavelet level may be the cluster band)\n";
+    return kExitBadInput;
+  }
+  if (o.permutations == 1) {
+    err << "--permutations 1: the null model's spread needs at least 2 copies (0 turns it off)\n";
+    return kExitBadInput;
+  }
   if (o.segment == 1) {
     err << "--segment 1: a Welch segment needs at least 2 samples\n";
     return kExitBadInput;
@@ -165,16 +246,18 @@ int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ost
   }
 
   std::vector<ColumnResult> results;
+  analysis::SignalAnalysisOptions so;
+  so.sigma = o.sigma;
+  so.welch_segment = o.segment;
+  so.mra = {.wavelet = wavelet->name, .levels = o.levels, .mode = *mode};
+  so.max_cluster_hz = o.max_cluster_hz;
+  so.null_permutations = o.permutations;
+  so.null_seed = o.null_seed;
   try {
     for (std::size_t c = 0; c < table.names.size(); ++c) {
       ColumnResult r;
       r.name = table.names[c];
-      const std::vector<double>& x = table.columns[c];
-      r.clusters = analysis::DetectClusters(x, o.rate_hz, o.sigma);
-      r.spectrum = analysis::WelchPsd(x, o.rate_hz, {.segment_length = o.segment});
-      const analysis::Mra mra = analysis::MultiResolution(
-          x, o.rate_hz, {.wavelet = wavelet->name, .levels = o.levels, .mode = *mode});
-      r.wavelet = analysis::WaveletClusterFrequency(mra, o.rate_hz);
+      r.a = analysis::AnalyzeSignal(table.columns[c], o.rate_hz, so);
       results.push_back(std::move(r));
     }
   } catch (const std::invalid_argument& e) {

@@ -40,6 +40,12 @@ int main(int argc, char** argv) {
                       "wavelet boundary mode as PyWavelets' (default periodization)");
   analyze->add_option("--segment", analyze_opts.segment,
                       "Welch segment length in samples (default 2 floor(N/9): 8 segments)");
+  analyze->add_option("--permutations", analyze_opts.permutations,
+                      "permuted copies of the noise null model (default 200)");
+  analyze->add_option("--null-seed", analyze_opts.null_seed,
+                      "seed of the permutations (default 1853189228)");
+  analyze->add_option("--max-cluster-hz", analyze_opts.max_cluster_hz,
+                      "only wavelet levels whose band starts below this; 0 (default): no cap");
 
   std::string result_path, report_dir;
   auto* report = app.add_subcommand(

@@ -17,6 +17,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include "casespec/case_file.h"
 #include "client/commands.h"
@@ -289,6 +290,20 @@ grpc::Status ListAllRuns(const rpc::Connection& conn, const Common& c, v1::ListR
     const grpc::Status s = conn.stub().ListRuns(ctx.get(), req, &page);
     if (!s.ok()) return s;
     for (auto& r : *page.mutable_runs()) *all->add_runs() = std::move(r);
+    if (page.next_page_token().empty()) return grpc::Status::OK;
+    req.set_page_token(page.next_page_token());
+  }
+}
+
+grpc::Status QueryAllMetrics(const rpc::Connection& conn, const Common& c,
+                             v1::QueryMetricsRequest req, v1::QueryMetricsResponse* all) {
+  req.set_page_size(10000);
+  while (true) {
+    v1::QueryMetricsResponse page;
+    auto ctx = conn.Context(Timeout(c));
+    const grpc::Status s = conn.stub().QueryMetrics(ctx.get(), req, &page);
+    if (!s.ok()) return s;
+    for (auto& row : *page.mutable_rows()) *all->add_rows() = std::move(row);
     if (page.next_page_token().empty()) return grpc::Status::OK;
     req.set_page_token(page.next_page_token());
   }
@@ -751,6 +766,21 @@ struct MetricsArgs {
   std::optional<std::uint32_t> sweep_point;
 };
 
+// The per-probe metric a worker uploads for each run: 1 when the probe's cluster statistics are
+// not distinguishable from its noise null model (counting noise), 0 when they are. Its ensemble
+// mean is the fraction of the seeds flagged.
+constexpr const char* kNoiseMetric = "noise_dominated";
+
+// Whether a --metric filter leaves the noise_dominated rows out of the answer.
+bool FilterDropsNoise(const std::string& metric) {
+  return !metric.empty() && metric != kNoiseMetric;
+}
+
+// A table cell: `text`, or for an empty one "-" in the text table and nothing in CSV.
+std::string CellOrDash(const std::string& text, bool csv) {
+  return text.empty() ? (csv ? "" : "-") : text;
+}
+
 int Metrics(const Common& c, const MetricsArgs& a, std::ostream& out, std::ostream& err) {
   const IdKind kind = KindOf(a.id);
   if (kind == IdKind::kBad) return BadId(a.id, err);
@@ -763,18 +793,11 @@ int Metrics(const Common& c, const MetricsArgs& a, std::ostream& out, std::ostre
   req.set_probe(a.probe);
   req.set_metric(a.metric);
   if (a.sweep_point) req.set_sweep_point(*a.sweep_point);
-  req.set_page_size(10000);
   auto r = Connect(c, err);
   if (!r.conn) return r.exit_code;
   v1::QueryMetricsResponse all;
-  while (true) {
-    v1::QueryMetricsResponse page;
-    auto ctx = r.conn->Context(Timeout(c));
-    const grpc::Status s = r.conn->stub().QueryMetrics(ctx.get(), req, &page);
-    if (!s.ok()) return RpcFailed("QueryMetrics", s, *r.conn, err);
-    for (auto& row : *page.mutable_rows()) *all.add_rows() = std::move(row);
-    if (page.next_page_token().empty()) break;
-    req.set_page_token(page.next_page_token());
+  if (grpc::Status s = QueryAllMetrics(*r.conn, c, req, &all); !s.ok()) {
+    return RpcFailed("QueryMetrics", s, *r.conn, err);
   }
   if (c.json) {
     out << ToJson(all) << "\n";
@@ -784,13 +807,47 @@ int Metrics(const Common& c, const MetricsArgs& a, std::ostream& out, std::ostre
     out << a.id << ": no metrics (yet): metrics appear as runs succeed\n";
     return kExitOk;
   }
-  Table t({"run", "sweep_point", "seed", "probe", "metric", "value"});
+  // The noise verdict of each (run, probe): from the rows fetched, or, when --metric left them
+  // out and some row has a probe, from a second query with the same filters.
+  std::map<std::pair<std::string, std::string>, bool> noise_dominated;
+  auto collect = [&](const v1::QueryMetricsResponse& rows) {
+    for (const auto& row : rows.rows()) {
+      if (row.metric() == kNoiseMetric && !row.probe().empty()) {
+        noise_dominated[{row.run_id(), row.probe()}] = row.value() != 0;
+      }
+    }
+  };
+  const bool any_probe = std::any_of(all.rows().begin(), all.rows().end(),
+                                     [](const v1::MetricRow& row) { return !row.probe().empty(); });
+  if (FilterDropsNoise(a.metric) && any_probe) {
+    v1::QueryMetricsRequest noise_req = req;
+    noise_req.set_metric(kNoiseMetric);
+    v1::QueryMetricsResponse noise_rows;
+    if (grpc::Status s = QueryAllMetrics(*r.conn, c, noise_req, &noise_rows); !s.ok()) {
+      return RpcFailed("QueryMetrics", s, *r.conn, err);
+    }
+    collect(noise_rows);
+  } else {
+    collect(all);
+  }
+  Table t({"run", "sweep_point", "seed", "probe", "noise", "metric", "value"});
+  bool any_noise = false;
   for (const auto& row : all.rows()) {
+    std::string noise;
+    if (const auto it = noise_dominated.find({row.run_id(), row.probe()});
+        it != noise_dominated.end()) {
+      noise = it->second ? "yes" : "no";
+      any_noise = true;
+    }
     t.Add({row.run_id(), std::to_string(row.sweep_point()), std::to_string(row.seed()),
-           row.probe().empty() ? (c.csv ? "" : "-") : row.probe(), row.metric(),
+           CellOrDash(row.probe(), c.csv), CellOrDash(noise, c.csv), row.metric(),
            Num(row.value(), c.csv)});
   }
   t.Print(out, c.csv);
+  if (any_noise && !c.csv) {
+    out << "\nnoise: yes = the probe's cluster statistics are not distinguishable from its noise "
+           "null model (docs/analysis.md)\n";
+  }
   return kExitOk;
 }
 
@@ -816,19 +873,55 @@ int EnsembleStats(const Common& c, const EnsembleArgs& a, std::ostream& out, std
     out << ToJson(stats) << "\n";
     return kExitOk;
   }
+  // "k/n" per (sweep point, probe): k of the n runs flagged noise_dominated (k = mean x n,
+  // rounded), from the statistics fetched or, when --metric left them out and some row has a
+  // probe, from a second call with the same probe filter.
+  std::map<std::pair<std::uint32_t, std::string>, std::string> noise_counts;
+  auto collect = [&](const v1::EnsembleStats& answer) {
+    for (const auto& m : answer.stats()) {
+      if (m.metric() != kNoiseMetric || m.probe().empty()) continue;
+      const long flagged = std::lround(m.mean() * m.n());
+      noise_counts[{m.sweep_point(), m.probe()}] =
+          std::to_string(flagged) + "/" + std::to_string(m.n());
+    }
+  };
+  const bool any_probe = std::any_of(stats.stats().begin(), stats.stats().end(),
+                                     [](const v1::MetricStats& m) { return !m.probe().empty(); });
+  if (FilterDropsNoise(a.metric) && any_probe) {
+    v1::GetEnsembleStatsRequest noise_req = req;
+    noise_req.set_metric(kNoiseMetric);
+    v1::EnsembleStats noise_stats;
+    auto noise_ctx = r.conn->Context(Timeout(c));
+    const grpc::Status ns =
+        r.conn->stub().GetEnsembleStats(noise_ctx.get(), noise_req, &noise_stats);
+    if (!ns.ok()) return RpcFailed("GetEnsembleStats", ns, *r.conn, err);
+    collect(noise_stats);
+  } else {
+    collect(stats);
+  }
   if (!c.csv) {
     const auto& e = stats.ensemble();
     out << e.ensemble_id() << " '" << e.case_name() << "': " << Counts(e)
         << (e.done() ? "" : " (statistics are partial: n counts the runs so far)") << "\n\n";
   }
-  Table t({"sweep_point", "sweep", "probe", "metric", "n", "mean", "std", "ci95_low", "ci95_high"});
+  Table t({"sweep_point", "sweep", "probe", "noise", "metric", "n", "mean", "std", "ci95_low",
+           "ci95_high"});
+  bool any_noise = false;
   for (const auto& m : stats.stats()) {
-    t.Add({std::to_string(m.sweep_point()), SweepText(m.sweep()),
-           m.probe().empty() ? (c.csv ? "" : "-") : m.probe(), m.metric(), std::to_string(m.n()),
-           Num(m.mean(), c.csv), Num(m.stddev(), c.csv), Num(m.ci95_low(), c.csv),
-           Num(m.ci95_high(), c.csv)});
+    std::string noise;
+    if (const auto it = noise_counts.find({m.sweep_point(), m.probe()}); it != noise_counts.end()) {
+      noise = it->second;
+      any_noise = true;
+    }
+    t.Add({std::to_string(m.sweep_point()), SweepText(m.sweep()), CellOrDash(m.probe(), c.csv),
+           CellOrDash(noise, c.csv), m.metric(), std::to_string(m.n()), Num(m.mean(), c.csv),
+           Num(m.stddev(), c.csv), Num(m.ci95_low(), c.csv), Num(m.ci95_high(), c.csv)});
   }
   t.Print(out, c.csv);
+  if (any_noise && !c.csv) {
+    out << "\nnoise: k/n = in k of the n runs the probe's cluster statistics are not "
+           "distinguishable from its noise null model (docs/analysis.md)\n";
+  }
   return kExitOk;
 }
 

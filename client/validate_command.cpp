@@ -1,5 +1,8 @@
 #include <cstdio>
 #include <ostream>
+#include <sstream>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "casespec/case_file.h"
@@ -26,6 +29,63 @@ const char* CollisionName(solver::CollisionScheme s) {
   return "?";
 }
 
+// One error or warning as --json lists it; a text warning is its message.
+struct Entry {
+  std::string rule_id;
+  std::string path;
+  std::string value;
+  std::string message;
+};
+
+std::string TwoDigits(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2g", v);
+  return buf;
+}
+
+// One warning per probe of a valid RISER case whose sample rests on fewer than kMinProbeParcels
+// parcels (casespec::EstimateProbes).
+std::vector<Entry> CountingNoiseWarnings(const riser::v1::Case& c, const solver::CaseParams& params,
+                                         const casespec::Derived& derived) {
+  std::vector<Entry> out;
+  const auto estimates = casespec::EstimateProbes(params, derived);
+  // With REAL_PARTICLES_PER_S a lighter parcel means more parcels at the same solids flow; with
+  // PARCELS_PER_S the parcel rate has to rise with it.
+  const std::string more_parcels =
+      c.parcels().inflow_counts() == riser::v1::REAL_PARTICLES_PER_S
+          ? "lower parcels.real_per_parcel"
+          : "lower parcels.real_per_parcel and raise parcels.inflow_rate by the same factor";
+  for (std::size_t k = 0; k < estimates.size(); ++k) {
+    const auto& e = estimates[k];
+    if (e.effective_parcels >= casespec::kMinProbeParcels) continue;
+    const bool box_car = params.probes[k].averaging == solver::ProbeAveraging::kSampleInterval;
+    Entry w;
+    w.rule_id = "probes.counting_noise";
+    w.path = c.probes_size() > 0 ? "probes[" + std::to_string(k) + "]" : "probes";
+    w.value = TwoDigits(e.effective_parcels);
+    w.message = "probe " + e.name + " will measure counting noise: about " + w.value +
+                " parcels per sample; widen the window, " + more_parcels +
+                (box_car ? " or average longer (a lower time.sample_rate_hz)"
+                         : " or average over the sample interval (averaging SAMPLE_INTERVAL)");
+    out.push_back(std::move(w));
+  }
+  return out;
+}
+
+// "name(x,y)", with the window when it is not the cell and "instantaneous" when it is not averaged.
+std::string ProbeLabel(const solver::Probe& pr) {
+  std::ostringstream s;
+  s << pr.name << "(" << pr.x_m << "," << pr.y_m;
+  if (pr.window == solver::ProbeWindow::kRectangle) {
+    s << "; " << pr.width_m << " x " << pr.height_m << " m";
+  } else if (pr.window == solver::ProbeWindow::kDisc) {
+    s << "; radius " << pr.radius_m << " m";
+  }
+  if (pr.averaging == solver::ProbeAveraging::kInstantaneous) s << "; instantaneous";
+  s << ")";
+  return s.str();
+}
+
 }  // namespace
 
 int RunValidate(const std::string& case_path, const std::vector<std::string>& overrides, bool json,
@@ -38,20 +98,35 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
   }
   std::vector<casespec::Violation> warnings;  // step limits waived by a stability study
   const auto violations = casespec::Validate(read.value, nullptr, &warnings);
+  const auto params = casespec::ToSolverParams(read.value);  // as Validate, also of a bad case
+  // The estimates, and the probes' counting noise from them, need a valid case.
+  casespec::Derived derived;
+  std::vector<Entry> noise;
+  if (violations.empty()) {
+    derived = casespec::Derive(params);
+    noise = CountingNoiseWarnings(read.value, params, derived);
+  }
   if (json) {
-    auto list = [&](const std::vector<casespec::Violation>& vs) {
-      for (std::size_t k = 0; k < vs.size(); ++k) {
-        const auto& v = vs[k];
-        out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(v.rule_id) << "\", \"path\": \""
-            << JsonEscape(v.path) << "\", \"value\": \"" << JsonEscape(v.value)
-            << "\", \"message\": \"" << JsonEscape(v.ToString()) << "\"}";
+    auto list = [&](const std::vector<Entry>& ws) {
+      for (std::size_t k = 0; k < ws.size(); ++k) {
+        const auto& w = ws[k];
+        out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(w.rule_id) << "\", \"path\": \""
+            << JsonEscape(w.path) << "\", \"value\": \"" << JsonEscape(w.value)
+            << "\", \"message\": \"" << JsonEscape(w.message) << "\"}";
       }
     };
+    auto as_entries = [](const std::vector<casespec::Violation>& vs) {
+      std::vector<Entry> ws;
+      for (const auto& v : vs) ws.push_back({v.rule_id, v.path, v.value, v.ToString()});
+      return ws;
+    };
+    std::vector<Entry> all_warnings = as_entries(warnings);
+    all_warnings.insert(all_warnings.end(), noise.begin(), noise.end());
     out << "{\"case\": \"" << JsonEscape(case_path)
         << "\", \"valid\": " << (violations.empty() ? "true" : "false") << ", \"errors\": [";
-    list(violations);
+    list(as_entries(violations));
     out << "], \"warnings\": [";
-    list(warnings);
+    list(all_warnings);
     out << "]}\n";
     return violations.empty() ? kExitOk : kExitBadInput;
   }
@@ -63,7 +138,6 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
     err << case_path << ": " << violations.size() << " error(s); the case is not valid\n";
     return kExitBadInput;
   }
-  const auto params = casespec::ToSolverParams(read.value);
   const auto& m = params.models;
   out << case_path << ": valid " << riser::v1::Scene_Name(read.value.scene()) << " case '"
       << params.name << "'\n";
@@ -84,11 +158,10 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
       << "\n";
   if (!params.probes.empty()) {
     out << "probes:";
-    for (const auto& pr : params.probes)
-      out << " " << pr.name << "(" << pr.x_m << "," << pr.y_m << ")";
+    for (const auto& pr : params.probes) out << " " << ProbeLabel(pr);
     out << "\n";
   }
-  const auto derived = casespec::Derive(params);
+  for (const auto& w : noise) out << "warning: " << w.message << "\n";
   out << casespec::FormatDerived(params, derived);
   const double tol = params.models_auto.tolerance > 0 ? params.models_auto.tolerance
                                                       : casespec::kDefaultReportTolerance;

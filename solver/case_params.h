@@ -20,10 +20,29 @@ enum class DepthModel { kSlab, kMonolayer };
 // What parcels.inflow_rate counts.
 enum class InflowCounts { kParcels, kRealParticles };
 
+// The measuring window of a probe (docs/analysis.md, "Probes"): what an optical-fibre or
+// capacitance probe sees of the flow.
+enum class ProbeWindow {
+  kCell,       // the grid cell that contains (x_m, y_m)
+  kRectangle,  // width_m x height_m centred on (x_m, y_m)
+  kDisc,       // a disc of radius_m centred on (x_m, y_m)
+};
+
+// How a probe turns the window's deposited solids into one sample.
+enum class ProbeAveraging {
+  kSampleInterval,  // box-car: every step's window solids, time-weighted over the sample interval
+  kInstantaneous,   // the window's solids at the step that takes the sample
+};
+
 struct Probe {
   std::string name;  // label used in results
   double x_m = 0;    // lateral position [m]
   double y_m = 0;    // height [m]
+  ProbeWindow window = ProbeWindow::kCell;
+  double width_m = 0;   // kRectangle: window width [m]
+  double height_m = 0;  // kRectangle: window height [m]
+  double radius_m = 0;  // kDisc: window radius [m]
+  ProbeAveraging averaging = ProbeAveraging::kSampleInterval;
 };
 
 struct ModelSwitches {

@@ -117,6 +117,14 @@ ParcelPushConfig ParcelPushConfig::FromCase(const CaseParams& c) {
   return p;
 }
 
+Lattice CellCentreLattice(const Grid& grid, ParcelBoundary boundary) {
+  const EdgeRule rule =
+      boundary == ParcelBoundary::kPeriodic ? EdgeRule::kPeriodic : EdgeRule::kFold;
+  return {{grid.dx(), 0.5, grid.nx, rule},
+          {grid.dy(), 0.5, grid.ny, rule},
+          static_cast<std::size_t>(grid.nx)};
+}
+
 ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint64_t next_id)
     : cfg_(cfg), grid_(grid) {
   const double dx = grid.dx();
@@ -128,7 +136,7 @@ ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint6
     lat_u_ = {{dx, 0.0, nx, EdgeRule::kPeriodic}, {dy, 0.5, ny, EdgeRule::kPeriodic}, sx + 1};
     lat_v_ = {{dx, 0.5, nx, EdgeRule::kPeriodic}, {dy, 0.0, ny, EdgeRule::kPeriodic}, sx};
     lat_gy_ = lat_v_;
-    lat_c_ = {{dx, 0.5, nx, EdgeRule::kPeriodic}, {dy, 0.5, ny, EdgeRule::kPeriodic}, sx};
+    lat_c_ = CellCentreLattice(grid, cfg.boundary);
   } else {
     lat_u_ = {
         {dx, 0.0, nx + 1, EdgeRule::kExtrapolate}, {dy, 0.5, ny, EdgeRule::kExtrapolate}, sx + 1};
@@ -136,7 +144,7 @@ ParcelPush::ParcelPush(const ParcelPushConfig& cfg, const Grid& grid, std::uint6
         {dx, 0.5, nx, cfg.wall_tangential_rule}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate}, sx};
     lat_gy_ = {
         {dx, 0.5, nx, EdgeRule::kExtrapolate}, {dy, 0.0, ny + 1, EdgeRule::kExtrapolate}, sx};
-    lat_c_ = {{dx, 0.5, nx, EdgeRule::kFold}, {dy, 0.5, ny, EdgeRule::kFold}, sx};
+    lat_c_ = CellCentreLattice(grid, cfg.boundary);
   }
   // Move evaluates shared axes once: the y-faces, dp/dy faces and cells have the same x nodes,
   // the y-faces and dp/dy faces the same y axis, the x-faces and cells the same y nodes.

@@ -32,6 +32,10 @@ namespace riser::solver {
 //  kPeriodic: wrap in x and y; no inflow or outflow (periodic box scene).
 enum class ParcelBoundary { kRiser, kPeriodic };
 
+// The lattice of the cell-centred fields (eps_g, the drag and solids deposits) under a boundary
+// mode: fold at walls, inlet and outlet (scattering conserves totals), wrap when periodic.
+Lattice CellCentreLattice(const Grid& grid, ParcelBoundary boundary);
+
 // Everything the parcel step needs, resolved from the case (FromCase) or set by a test.
 struct ParcelPushConfig {
   double d_p = 1e-4;           // particle diameter [m]

@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <utility>
 
+#include "solver/parcel_push.h"
+#include "solver/porosity.h"
 #include "solver/radial_distribution.h"
 
 namespace riser::solver {
@@ -95,6 +99,138 @@ Histogram MakeHistogram(double lo, double hi, double width) {
 
 }  // namespace
 
+namespace {
+
+// Length of [a0, a1] ∩ [b0, b1].
+double Overlap1D(double a0, double a1, double b0, double b1) {
+  return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
+}
+
+// Area of the disc (cx, cy, r) inside the rectangle [x0, x1] x [y0, y1]: the chord of each of
+// kStrips vertical strips (midpoint rule in x), clamped to [y0, y1]. The integrand is smooth but
+// for the square-root ends of the chord; 256 strips per cell put the relative error of a cell's
+// share below 1e-5, and the window's area is taken as the sum of the shares, so a uniform field
+// reads its exact mean whatever the error.
+double DiscInRectangle(double cx, double cy, double r, double x0, double x1, double y0, double y1) {
+  constexpr int kStrips = 256;
+  const double a = std::max(x0, cx - r), b = std::min(x1, cx + r);
+  if (!(b > a)) return 0.0;
+  const double h = (b - a) / kStrips;
+  double area = 0;
+  for (int k = 0; k < kStrips; ++k) {
+    const double x = a + (k + 0.5) * h;
+    const double half = std::sqrt(std::max(0.0, r * r - (x - cx) * (x - cx)));
+    area += Overlap1D(cy - half, cy + half, y0, y1);
+  }
+  return area * h;
+}
+
+}  // namespace
+
+ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
+  ProbeWindowGeometry g;
+  const double dx = grid.dx(), dy = grid.dy();
+  switch (p.window) {
+    case ProbeWindow::kCell: {
+      const int i = std::clamp(static_cast<int>(std::floor(p.x_m / dx)), 0, grid.nx - 1);
+      const int j = std::clamp(static_cast<int>(std::floor(p.y_m / dy)), 0, grid.ny - 1);
+      g.x0_m = i * dx;
+      g.x1_m = (i + 1) * dx;
+      g.y0_m = j * dy;
+      g.y1_m = (j + 1) * dy;
+      break;
+    }
+    case ProbeWindow::kRectangle:
+      g.x0_m = p.x_m - 0.5 * p.width_m;
+      g.x1_m = p.x_m + 0.5 * p.width_m;
+      g.y0_m = p.y_m - 0.5 * p.height_m;
+      g.y1_m = p.y_m + 0.5 * p.height_m;
+      break;
+    case ProbeWindow::kDisc:
+      g.radius_m = p.radius_m;
+      g.x0_m = p.x_m - p.radius_m;
+      g.x1_m = p.x_m + p.radius_m;
+      g.y0_m = p.y_m - p.radius_m;
+      g.y1_m = p.y_m + p.radius_m;
+      break;
+  }
+  const int i0 = std::clamp(static_cast<int>(std::floor(g.x0_m / dx)), 0, grid.nx - 1);
+  const int i1 = std::clamp(static_cast<int>(std::ceil(g.x1_m / dx)) - 1, 0, grid.nx - 1);
+  const int j0 = std::clamp(static_cast<int>(std::floor(g.y0_m / dy)), 0, grid.ny - 1);
+  const int j1 = std::clamp(static_cast<int>(std::ceil(g.y1_m / dy)) - 1, 0, grid.ny - 1);
+  const double cell_area = dx * dy;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = i0; i <= i1; ++i) {
+      const double cx0 = i * dx, cx1 = (i + 1) * dx, cy0 = j * dy, cy1 = (j + 1) * dy;
+      double a = 0;
+      if (p.window == ProbeWindow::kDisc) {
+        a = DiscInRectangle(p.x_m, p.y_m, p.radius_m, cx0, cx1, cy0, cy1);
+      } else {
+        a = Overlap1D(g.x0_m, g.x1_m, cx0, cx1) * Overlap1D(g.y0_m, g.y1_m, cy0, cy1);
+      }
+      if (!(a > 0)) continue;
+      g.nodes.push_back(grid.cell(i, j));
+      g.overlap.push_back(a / cell_area);
+      g.area_m2 += a;
+    }
+  }
+  // A parcel deposits into the four cell-centred nodes around it (Eq. 27 reversed), so the
+  // window's nodes receive from parcels in their cells and the ring around them; periodic grids
+  // wrap (the box scene has no probes, but the search stays correct).
+  g.ci0 = std::max(0, i0 - 1);
+  g.ci1 = std::min(grid.nx - 1, i1 + 1);
+  g.cj0 = std::max(0, j0 - 1);
+  g.cj1 = std::min(grid.ny - 1, j1 + 1);
+  if (grid.periodic_x) {
+    g.ci0 = 0;
+    g.ci1 = grid.nx - 1;
+  }
+  if (grid.periodic_y) {
+    g.cj0 = 0;
+    g.cj1 = grid.ny - 1;
+  }
+  return g;
+}
+
+double CountingVarianceOfEpsS(double mean_parcels, double poisson_var_parcels,
+                              double real_per_parcel, double window_area_m2, double d_p,
+                              DepthModel model, double depth_m, double eps_s_max) {
+  if (!(mean_parcels > 0) || !(poisson_var_parcels > 0) || !(window_area_m2 > 0)) return 0.0;
+  const auto eps_of = [&](double parcels) {
+    return std::min(eps_s_max, SolidsFractionOfCell(parcels * real_per_parcel, window_area_m2, d_p,
+                                                    model, depth_m));
+  };
+  if (model == DepthModel::kSlab) {
+    // Linear: eps_s = c x parcels, so the variance is c^2 times the count's (exact), unless the
+    // packing bound would cut it.
+    const double c = eps_of(1.0);
+    if (c * mean_parcels < eps_s_max) return c * c * poisson_var_parcels;
+  }
+  const double n_eff = mean_parcels * mean_parcels / poisson_var_parcels;
+  const double unit = poisson_var_parcels / mean_parcels;  // parcels per independent unit
+  // E f and E f^2 over N ~ Poisson(n_eff), summed from the mode outwards until the terms vanish.
+  const auto mode = static_cast<long>(std::floor(n_eff));
+  const double log_mode_p = mode * std::log(n_eff) - n_eff - std::lgamma(mode + 1.0);
+  double m1 = 0, m2 = 0;
+  for (int dir : {1, -1}) {
+    double log_p = log_mode_p;
+    for (long k = dir > 0 ? mode : mode - 1; k >= 0; k += dir) {
+      if (dir < 0) {
+        log_p -= std::log(n_eff) - std::log(static_cast<double>(k + 1));
+      } else if (k > mode) {
+        log_p += std::log(n_eff) - std::log(static_cast<double>(k));
+      }
+      const double pk = std::exp(log_p);
+      const double f = eps_of(unit * static_cast<double>(k));
+      m1 += pk * f;
+      m2 += pk * f * f;
+      if (pk < 1e-17 && std::abs(static_cast<double>(k) - n_eff) > 10.0 * std::sqrt(n_eff) + 10)
+        break;
+    }
+  }
+  return std::max(0.0, m2 - m1 * m1);
+}
+
 RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
     : params_(params),
       grid_(grid),
@@ -105,14 +241,19 @@ RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
       fc_(MakeBins(params.eps_s_max)),
       fc_g0_one_(MakeBins(params.eps_s_max)),
       fc_ktgf_(MakeBins(params.eps_s_max)) {
+  deposit_ = CellCentreLattice(grid, params.scene == Scene::kPeriodicBox ? ParcelBoundary::kPeriodic
+                                                                         : ParcelBoundary::kRiser);
   for (const auto& p : params.probes) {
     ProbeSignal s;
     s.name = p.name;
     s.x_m = p.x_m;
     s.y_m = p.y_m;
-    s.cell = CellOf(p.x_m, p.y_m);
+    s.window = p.window;
+    s.averaging = p.averaging;
+    s.geometry = WindowOnGrid(p, grid);
     probes_.push_back(std::move(s));
   }
+  acc_.resize(probes_.size());
   const std::size_t n = grid.cells();
   for (auto* v : {&n_, &su_, &sv_, &suu_, &svv_, &sum_eps_, &sum_ug_x_, &sum_ug_y_, &sum_pu_,
                   &sum_pv_, &sum_n_}) {
@@ -134,10 +275,120 @@ void RiserSampler::AfterStep(double t_s, double dt_s, const GasFields& fields,
     TakeSnapshot(t_s, fields, parcels);
     while (next_snapshot_ <= t_s + tol) next_snapshot_ += params_.snapshot_interval_s;
   }
-  if (params_.sample_rate_hz > 0 && t_s + tol >= next_sample_) {
-    Sample(t_s, dt_s, fields, parcels, dsmc);
+  if (params_.sample_rate_hz > 0) {
     const double interval = 1.0 / params_.sample_rate_hz;
-    while (next_sample_ <= t_s + tol) next_sample_ += interval;
+    const bool sampling = t_s + tol >= next_sample_;
+    // The first sample's box-car opens one interval before it; every later one right after the
+    // sample before it, so each step counts in exactly one sample.
+    if (!accumulating_ && t_s + tol > next_sample_ - interval) accumulating_ = true;
+    if (accumulating_) AccumulateProbes(dt_s, sampling, parcels, dsmc);
+    if (sampling) {
+      Sample(t_s, dt_s, fields, parcels, dsmc);
+      SampleProbes();
+      while (next_sample_ <= t_s + tol) next_sample_ += interval;
+    }
+  }
+}
+
+void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& parcels,
+                                    const DsmcCollisions* dsmc) {
+  const double weight_per_parcel = params_.real_per_parcel;
+  // The parcels of cells [c0, c1] of one row: a contiguous range of sorted slots (the sort's keys
+  // are row-major cells); without a sort, every parcel.
+  const CellSort* sort = dsmc != nullptr ? &dsmc->sort() : nullptr;
+  const bool sorted =
+      sort != nullptr && sort->cells() == grid_.cells() && sort->order().size() == parcels.size();
+  std::vector<double> local;  // one probe's overlap per node of its search box
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    ProbeSignal& pr = probes_[k];
+    if (pr.averaging == ProbeAveraging::kInstantaneous && !sampling) continue;
+    const double w_step = pr.averaging == ProbeAveraging::kInstantaneous ? 1.0 : dt_s;
+    const ProbeWindowGeometry& g = pr.geometry;
+    const int bw = g.ci1 - g.ci0 + 1;
+    local.assign(static_cast<std::size_t>(bw) * (g.cj1 - g.cj0 + 1), 0.0);
+    for (std::size_t q = 0; q < g.nodes.size(); ++q) {
+      const int i = static_cast<int>(g.nodes[q] % grid_.nx),
+                j = static_cast<int>(g.nodes[q] / grid_.nx);
+      local[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)] = g.overlap[q];
+    }
+    ProbeAccumulator& a = acc_[k];
+    double solids = 0, su = 0, sv = 0;
+    const auto visit = [&](std::size_t p) {
+      const Stencil st = StencilAt(parcels.x[p], parcels.y[p], deposit_);
+      double w = 0;
+      for (int n = 0; n < 4; ++n) {
+        const int i = static_cast<int>(st.idx[n] % deposit_.stride);
+        const int j = static_cast<int>(st.idx[n] / deposit_.stride);
+        if (i < g.ci0 || i > g.ci1 || j < g.cj0 || j > g.cj1) continue;
+        w += st.w[n] * local[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
+      }
+      if (!(w > 0)) return;
+      const double real = w * weight_per_parcel;
+      solids += real;
+      su += real * parcels.u[p];
+      sv += real * parcels.v[p];
+      a.id.push_back(parcels.id[p]);
+      a.share.push_back(w_step * real);
+    };
+    if (sorted) {
+      const bool identity = sort->order_is_identity();
+      for (int j = g.cj0; j <= g.cj1; ++j) {
+        const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
+        const std::size_t e = sort->cell_end(grid_.cell(g.ci1, j));
+        for (std::size_t slot = b; slot < e; ++slot) visit(identity ? slot : sort->order()[slot]);
+      }
+    } else {
+      const double x0 = g.ci0 * grid_.dx(), x1 = (g.ci1 + 1) * grid_.dx();
+      const double y0 = g.cj0 * grid_.dy(), y1 = (g.cj1 + 1) * grid_.dy();
+      for (std::size_t p = 0; p < parcels.size(); ++p) {
+        const double x = parcels.x[p], y = parcels.y[p];
+        // Parcels beyond the grid deposit into its edge nodes: keep them when the box touches the
+        // edge.
+        const bool in_x = (x >= x0 || g.ci0 == 0) && (x < x1 || g.ci1 == grid_.nx - 1);
+        const bool in_y = (y >= y0 || g.cj0 == 0) && (y < y1 || g.cj1 == grid_.ny - 1);
+        if (in_x && in_y) visit(p);
+      }
+    }
+    a.weight += w_step;
+    a.solids += w_step * solids;
+    a.su += w_step * su;
+    a.sv += w_step * sv;
+  }
+}
+
+void RiserSampler::SampleProbes() {
+  std::vector<std::size_t> order;
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    ProbeSignal& pr = probes_[k];
+    ProbeAccumulator& a = acc_[k];
+    const double solids = a.weight > 0 ? a.solids / a.weight : 0.0;  // real particles
+    const double eps = pr.geometry.area_m2 > 0
+                           ? std::min(params_.eps_s_max,
+                                      SolidsFractionOfCell(solids, pr.geometry.area_m2, params_.d_p,
+                                                           params_.depth_model, params_.depth_m))
+                           : 0.0;
+    pr.eps_s.push_back(eps);
+    pr.vp_x.push_back(a.solids > 0 ? a.su / a.solids : 0.0);
+    pr.vp_y.push_back(a.solids > 0 ? a.sv / a.solids : 0.0);
+    pr.parcels.push_back(solids / params_.real_per_parcel);
+    // Each parcel's time-averaged window weight g = sum of its shares / (weight x real per
+    // parcel), summed over its steps in step order (a stable sort by id keeps it), and the
+    // squares added in id order: the same bits on any thread count.
+    order.resize(a.id.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t l, std::size_t r) { return a.id[l] < a.id[r]; });
+    const double scale = a.weight > 0 ? 1.0 / (a.weight * params_.real_per_parcel) : 0.0;
+    double var = 0;
+    for (std::size_t q = 0; q < order.size();) {
+      const std::uint64_t id = a.id[order[q]];
+      double g = 0;
+      for (; q < order.size() && a.id[order[q]] == id; ++q) g += a.share[order[q]];
+      g *= scale;
+      var += g * g;
+    }
+    pr.parcels_poisson_var.push_back(var);
+    a = ProbeAccumulator{};
   }
 }
 
@@ -214,13 +465,6 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
         fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
       }
     }
-  }
-  for (auto& p : probes_) {
-    const std::size_t c = p.cell;
-    p.eps_s.push_back(1.0 - fields.eps_g[c]);
-    p.vp_x.push_back(n_[c] > 0 ? su_[c] / n_[c] : 0.0);
-    p.vp_y.push_back(n_[c] > 0 ? sv_[c] / n_[c] : 0.0);
-    p.parcels.push_back(n_[c]);
   }
   // Tracks: the parcels present at the first sample, chosen evenly over their ids.
   if (!tracks_chosen_ && params_.tracked_parcels > 0 && parcels.size() > 0) {
@@ -319,7 +563,13 @@ void RiserSampler::Save(StateWriter& w) const {
     w.PutDoubles(p + "vp_x", probes_[k].vp_x);
     w.PutDoubles(p + "vp_y", probes_[k].vp_y);
     w.PutDoubles(p + "parcels", probes_[k].parcels);
+    w.PutDoubles(p + "parcels_poisson_var", probes_[k].parcels_poisson_var);
+    const ProbeAccumulator& a = acc_[k];
+    w.PutDoubles(p + "acc", {a.weight, a.solids, a.su, a.sv});
+    w.PutU64s(p + "acc_id", a.id);
+    w.PutDoubles(p + "acc_share", a.share);
   }
+  w.PutInt(s + "probes_accumulating", accumulating_ ? 1 : 0);
   w.PutInt(s + "tracks_chosen", tracks_chosen_ ? 1 : 0);
   std::vector<std::uint64_t> ids;
   for (const auto& t : tracks_) ids.push_back(t.id);
@@ -368,7 +618,17 @@ void RiserSampler::Load(const StateReader& r) {
     probes_[k].vp_x = r.GetDoubles(p + "vp_x");
     probes_[k].vp_y = r.GetDoubles(p + "vp_y");
     probes_[k].parcels = r.GetDoubles(p + "parcels");
+    probes_[k].parcels_poisson_var = r.GetDoubles(p + "parcels_poisson_var");
+    const auto acc = r.GetDoubles(p + "acc");
+    ProbeAccumulator& a = acc_[k];
+    a.weight = acc.at(0);
+    a.solids = acc.at(1);
+    a.su = acc.at(2);
+    a.sv = acc.at(3);
+    a.id = r.GetU64s(p + "acc_id");
+    a.share = r.GetDoubles(p + "acc_share");
   }
+  accumulating_ = r.GetInt(s + "probes_accumulating") != 0;
   tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;
   const auto ids = r.GetU64s(s + "track_ids");
   tracks_.assign(ids.size(), Track{});

@@ -12,19 +12,54 @@
 #include "solver/case_params.h"
 #include "solver/collision_dsmc.h"
 #include "solver/fields.h"
+#include "solver/interpolation.h"
 #include "solver/parcels.h"
 #include "solver/state_archive.h"
 
 namespace riser::solver {
 
+// One probe's measuring window on the grid (docs/analysis.md, "Probes"): which cells it covers and
+// by how much.
+struct ProbeWindowGeometry {
+  double x0_m = 0, x1_m = 0, y0_m = 0, y1_m = 0;  // bounding box [m]
+  double radius_m = 0;                            // kDisc only
+  double area_m2 = 0;                             // sum over cells of overlap x cell area
+  // Cell-centred nodes with a non-zero overlap and their overlap fractions o_c = |window ∩ cell|
+  // / |cell|, in node order.
+  std::vector<std::size_t> nodes;
+  std::vector<double> overlap;
+  // Cells whose parcels can deposit into those nodes (the nodes' cells and one ring around
+  // them), inclusive.
+  int ci0 = 0, ci1 = 0, cj0 = 0, cj1 = 0;
+};
+
+// The window of probe p on the grid (cell, rectangle or disc; docs/analysis.md). Parts of the
+// window outside the grid are dropped (the validator keeps windows inside the domain).
+ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid);
+
 struct ProbeSignal {
   std::string name;
   double x_m = 0, y_m = 0;
-  std::size_t cell = 0;            // grid cell the probe samples
-  std::vector<double> eps_s;       // instantaneous solids fraction of the cell [-]
-  std::vector<double> vp_x, vp_y;  // mean parcel velocity in the cell (0 if empty) [m/s]
-  std::vector<double> parcels;     // parcels in the cell at the sample
+  ProbeWindow window = ProbeWindow::kCell;
+  ProbeAveraging averaging = ProbeAveraging::kSampleInterval;
+  ProbeWindowGeometry geometry;
+  // Per sample:
+  std::vector<double> eps_s;       // the window's solids fraction [-] (Eq. 28-29 or slab)
+  std::vector<double> vp_x, vp_y;  // the window's parcel velocity, weighted as eps_s (0 if none)
+  std::vector<double> parcels;     // parcels in the window (deposit-weighted, averaged as eps_s)
+  // sum over parcels of (time-averaged window weight)^2 [parcels^2]: for independent parcels the
+  // variance of that sample's parcel count (Campbell's theorem; Poisson counting noise).
+  std::vector<double> parcels_poisson_var;
 };
+
+// The counting-noise variance of a probe's eps_s implied by its parcels: a Poisson number N of
+// parcels with mean n_eff = mean_parcels^2 / poisson_var_parcels, each worth poisson_var_parcels /
+// mean_parcels parcels (the same mean and variance of the parcel count), through eps_s(count) of
+// the window (slab: linear, and the variance is exact; monolayer: Eq. 29, exact for whole parcels
+// in an unweighted window, else matched in the first two moments of the count).
+double CountingVarianceOfEpsS(double mean_parcels, double poisson_var_parcels,
+                              double real_per_parcel, double window_area_m2, double d_p,
+                              DepthModel model, double depth_m, double eps_s_max);
 
 struct Track {
   std::uint64_t id = 0;
@@ -61,7 +96,9 @@ class RiserSampler {
   RiserSampler(const CaseParams& params, const Grid& grid);
 
   // Called after each step with the state at time t_s; samples when a sample time has passed.
-  // dt_s is the step just taken (the DSMC counters are per step).
+  // dt_s is the step just taken (the DSMC counters are per step). dsmc is the step's DSMC, whose
+  // cell sort holds the parcels' current order (the probes read each window's parcels from it),
+  // or nullptr when the step ran no collisions (the probes then scan every parcel).
   void AfterStep(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
                  const DsmcCollisions* dsmc);
 
@@ -96,12 +133,31 @@ class RiserSampler {
               const DsmcCollisions* dsmc);
   void TakeSnapshot(double t_s, const GasFields& fields, const Parcels& parcels);
   std::size_t CellOf(double x, double y) const;
+  // Adds this step's window solids of every probe to its accumulator (weight: dt for
+  // kSampleInterval; the sampling step alone, weight 1, for kInstantaneous).
+  void AccumulateProbes(double dt_s, bool sampling, const Parcels& parcels,
+                        const DsmcCollisions* dsmc);
+  // Closes every probe's accumulator into one sample.
+  void SampleProbes();
+
+  // A probe's running box-car: sums of weight x (window solids, solids-weighted velocities) and
+  // each parcel's weight x window weight, in step and parcel order.
+  struct ProbeAccumulator {
+    double weight = 0;      // sum of dt (or 1 for an instantaneous sample)
+    double solids = 0;      // sum of weight x window real particles
+    double su = 0, sv = 0;  // sum of weight x window real particles x u (v)
+    std::vector<std::uint64_t> id;
+    std::vector<double> share;  // weight x window real particles of parcel id[k]
+  };
 
   CaseParams params_;
   Grid grid_;
   double next_sample_ = 0, next_snapshot_ = 0;
   std::vector<double> times_;
   std::vector<ProbeSignal> probes_;
+  std::vector<ProbeAccumulator> acc_;
+  bool accumulating_ = false;  // the first sample's interval has begun
+  Lattice deposit_;            // the solids deposit's lattice (ParcelPush's cell lattice)
   std::vector<Track> tracks_;
   bool tracks_chosen_ = false;
   std::vector<Snapshot> snapshots_;

@@ -195,6 +195,12 @@ H5Reader::~H5Reader() {
   if (file_ >= 0) H5Fclose(file_);
 }
 
+bool H5Reader::HasAttribute(const std::string& object, const std::string& attr) const {
+  const htri_t r = H5Aexists_by_name(file_, object.c_str(), attr.c_str(), H5P_DEFAULT);
+  if (r < 0) throw H5Error(path_ + ": cannot look up attribute " + attr + " of " + object);
+  return r > 0;
+}
+
 bool H5Reader::Exists(const std::string& name) const {
   if (name == "/") return true;
   // H5Lexists needs every parent to exist: walk the path.

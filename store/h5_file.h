@@ -67,6 +67,8 @@ class H5Reader {
   H5Reader& operator=(const H5Reader&) = delete;
 
   bool Exists(const std::string& name) const;
+  // Whether the object (which must exist) carries the attribute.
+  bool HasAttribute(const std::string& object, const std::string& attr) const;
   std::vector<double> ReadVector(const std::string& name) const;  // any rank, flattened
   std::vector<std::int64_t> ReadVectorInt(const std::string& name) const;
   std::vector<hsize_t> Shape(const std::string& name) const;

@@ -1,7 +1,7 @@
 # Tests of the analysis module (ctest -R Analysis).
 riser_add_test(analysis_test
   SOURCES analysis_clusters_test.cpp analysis_spectrum_test.cpp analysis_wavelet_test.cpp
-          analysis_signal_csv_test.cpp
+          analysis_signal_csv_test.cpp analysis_noise_null_test.cpp
   LIBS riser_analysis)
 
 # `riser analyze` end to end, in-process and through the real executable; needs the client.

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -76,14 +77,23 @@ TEST(AnalysisCli, TextOutputListsClusterSpectrumAndWaveletNumbers) {
   EXPECT_NE(t.find("2 column(s), 1000 samples at 100 Hz (10 s)"), std::string::npos) << t;
   EXPECT_NE(t.find("[centre]\n  cluster count            5\n"), std::string::npos) << t;
   EXPECT_NE(t.find("mean duration (Eq. 34)   0.195994 s"), std::string::npos) << t;
-  EXPECT_NE(t.find("time fraction            0.097997\n"), std::string::npos) << t;
+  EXPECT_NE(t.find("time fraction            0.097997   null "), std::string::npos) << t;
   EXPECT_NE(t.find("frequency                0.5 Hz"), std::string::npos) << t;
   EXPECT_NE(t.find("mean eps_s in clusters   1\n"), std::string::npos) << t;
   EXPECT_NE(t.find("threshold                0.7003 (mean 0.1 + 2 x sigma 0.30015)"),
             std::string::npos)
       << t;
-  EXPECT_NE(t.find("[wall]\n  cluster count            0\n  mean duration (Eq. 34)   n/a"),
+  // The centre's clusters last 20 samples: the permuted copies cross the threshold 18 times as
+  // often, so the centre is not noise. The wall's sine never crosses mean + 2 sigma (its peak is
+  // sqrt(2) sigma): no clusters in it or its copies, reported as such.
+  EXPECT_NE(t.find("noise-dominated          no\n"), std::string::npos) << t;
+  EXPECT_NE(t.find("[wall]  NOISE-DOMINATED\n  cluster count            0\n  mean duration (Eq. 34)"
+                   "   n/a"),
             std::string::npos)
+      << t;
+  EXPECT_NE(
+      t.find("noise-dominated          yes: no clusters in the signal or its permuted copies"),
+      std::string::npos)
       << t;
   // Welch default: 2 floor(1000 / 9) = 222 samples, df = 100 / 222 = 0.45 Hz; 2.5 Hz lies
   // between bins 5 (2.252 Hz) and 6 (2.703 Hz), nearer to 6.
@@ -119,6 +129,36 @@ TEST(AnalysisCli, JsonCarriesTheSameNumbers) {
   // The wavelet estimate counts the five sharp pulses once each (see
   // AnalysisWavelet.ClusterFrequencyCountsSharpClustersOnce): 5 / 10 s.
   EXPECT_NEAR(JsonValue(j, "cluster_frequency_hz", centre), 0.5, 1e-12);
+  // The noise null model beside the statistics.
+  EXPECT_NE(j.find("\"noise_dominated\": false", centre), std::string::npos) << j;
+  EXPECT_LT(j.find("\"noise_dominated\": false", centre), wall);
+  EXPECT_NE(j.find("\"noise_dominated\": true", wall), std::string::npos) << j;
+  EXPECT_GT(JsonValue(j, "null_frequency_hz", centre), 5.0);  // the copies' crossings
+  EXPECT_LT(JsonValue(j, "frequency_z", centre), -3.0);
+  EXPECT_EQ(JsonValue(j, "null_permutations", centre), 200);
+  EXPECT_NE(j.find("\"dispersion_index\": null", centre), std::string::npos) << j;
+  EXPECT_NE(j.find("\"white_noise_variance\": ", centre), std::string::npos) << j;
+}
+
+TEST(AnalysisCli, WhiteNoiseCsvIsNoiseWithNoBandAndNoDominantFrequency) {
+  // 1331 samples (10 s at 133.12 Hz) of Gaussian noise. Soong's criterion still finds about
+  // N p (1 - p) = 30 "clusters" (p = 0.0228 above mean + 2 sigma), at about 3 Hz; the permuted
+  // copies find the same, so the column is noise-dominated, and neither the spectrum nor the
+  // wavelet levels stand out from white noise.
+  std::mt19937_64 gen(2026);
+  std::normal_distribution<double> normal(0.01, 0.002);
+  std::string text = "noise\n";
+  for (int i = 0; i < 1331; ++i) text += std::to_string(normal(gen)) + "\n";
+  const fs::path csv = WriteFile("noise.csv", text);
+  std::ostringstream out, err;
+  ASSERT_EQ(RunAnalyze(csv.string(), {.rate_hz = 133.12, .json = true}, out, err), kExitOk)
+      << err.str();
+  const std::string j = out.str();
+  EXPECT_GT(JsonValue(j, "count"), 10);
+  EXPECT_NE(j.find("\"noise_dominated\": true"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"dominant_hz\": null"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"cluster_frequency_hz\": null"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"level\": 0,"), std::string::npos) << j;
 }
 
 TEST(AnalysisCli, SigmaFlagChangesTheThreshold) {
@@ -153,6 +193,8 @@ TEST(AnalysisCli, BadInputExits2NamingFileLineColumnOrFlag) {
            " has 1000 samples, which allow at most 7 level(s) "
            "of db4"},
       {{}, {.rate_hz = 100, .segment = 1}, "--segment 1"},
+      {{}, {.rate_hz = 100, .permutations = 1}, "--permutations 1: the null model's spread"},
+      {{}, {.rate_hz = 100, .max_cluster_hz = -1}, "--max-cluster-hz -1: must be >= 0 Hz"},
   };
   int k = 0;
   for (const Case& c : cases) {

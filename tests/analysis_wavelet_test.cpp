@@ -1,5 +1,6 @@
 // Daubechies DWT and multi-resolution analysis: filters, agreement with PyWavelets, perfect
 // reconstruction, bands, and the cluster frequency of a synthetic pulse train.
+#include "analysis/signal_analysis.h"
 #include "analysis/wavelet.h"
 
 #include <gtest/gtest.h>
@@ -258,20 +259,23 @@ std::vector<double> PulseTrain(double rate_hz, double sigma_t, std::uint64_t see
 TEST(AnalysisWavelet, ClusterFrequencyRecoversThePulseRate) {
   // Pulse trains at 0.75, 1.5 and 3 Hz (48, 96, 192 pulses in 64 s), pulse widths 0.1, 0.06,
   // 0.03 s, so that each train's fundamental sits mid-band in D7 = [0.5, 1], D6 = [1, 2] and
-  // D5 = [2, 4] Hz. The largest-variance detail must be that level, and its positive peaks
-  // must count every pulse: frequency within one pulse (1/64 Hz) of the rate.
+  // D5 = [2, 4] Hz. The band test must find that level significant with the largest excess over
+  // white noise of the same variance, and its positive peaks must count every pulse: frequency
+  // within one pulse (1/64 Hz) of the rate.
   struct Train {
     double rate_hz, sigma_t;
     int level;
   };
   for (const Train& tr : {Train{0.75, 0.1, 7}, Train{1.5, 0.06, 6}, Train{3.0, 0.03, 5}}) {
     const auto x = PulseTrain(tr.rate_hz, tr.sigma_t, 42);
-    const Mra mra = MultiResolution(x, 128.0);
-    const WaveletClusterEstimate est = WaveletClusterFrequency(mra, 128.0);
-    EXPECT_EQ(est.level, tr.level) << tr.rate_hz << " Hz";
+    const SignalAnalysis a = AnalyzeSignal(x, 128.0);
+    ASSERT_EQ(a.wavelet.cluster_level, tr.level) << tr.rate_hz << " Hz";
+    ASSERT_TRUE(a.wavelet.estimate.has_value());
+    const WaveletClusterEstimate& est = *a.wavelet.estimate;
     EXPECT_NEAR(est.frequency_hz, tr.rate_hz, 1.0 / 64 + 1e-12) << tr.rate_hz << " Hz";
     EXPECT_DOUBLE_EQ(est.band.low_hz, 128.0 / std::ldexp(1.0, tr.level + 1));
-    ASSERT_EQ(est.level_variance.size(), 7u);
+    ASSERT_EQ(a.wavelet.levels.size(), 7u);
+    EXPECT_TRUE(a.wavelet.levels[tr.level - 1].significant);
   }
 }
 
@@ -281,28 +285,40 @@ TEST(AnalysisWavelet, ClusterFrequencyCountsSharpClustersOnce) {
   // each pulse rings as several peaks; counting in D_j + ... + D_L must still give 30 +- 1.
   std::vector<double> x(6000);
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = (i % 200 >= 100 && i % 200 < 120) ? 1 : 0;
-  const Mra mra = MultiResolution(x, 100.0);
-  const WaveletClusterEstimate est = WaveletClusterFrequency(mra, 100.0);
+  const SignalAnalysis a = AnalyzeSignal(x, 100.0);
+  ASSERT_TRUE(a.wavelet.estimate.has_value());
+  const WaveletClusterEstimate& est = *a.wavelet.estimate;
   EXPECT_GT(est.band.low_hz, 0.5);  // the energy band lies above the rate
   EXPECT_NEAR(est.frequency_hz, 0.5, 1.0 / 60 + 1e-12) << est.peaks << " peaks";
   EXPECT_DOUBLE_EQ(est.counted_band.low_hz, 100.0 / 256);
   EXPECT_DOUBLE_EQ(est.counted_band.high_hz, est.band.high_hz);
 }
 
-TEST(AnalysisWavelet, CandidateLevelsStopAtTheClusterFrequencyCap) {
-  // A 10 Hz sine lies in D3 = [8, 16] Hz at fs = 128 and carries all the variance. With the
-  // default 20 Hz cap D2 (from 16 Hz) and D3 (from 8 Hz) are candidates; D3 is chosen and counts
-  // one peak per period, 10 Hz (320 peaks in 32 s, +-1). With a 5 Hz cap only D4..D7 (from 4 Hz
-  // down) qualify and the estimate moves to one of them.
+TEST(AnalysisWavelet, ClusterFrequencyCapIsAUserOptionOnly) {
+  // A 10 Hz sine lies in D3 = [8, 16] Hz at fs = 128 and carries all the variance. Without a cap
+  // (the default) D3 is the cluster band and counts one peak per period, 10 Hz (320 peaks in
+  // 32 s, +-1). With a 5 Hz cap only D4..D7 (from 4 Hz down) are admissible; they hold only the
+  // filters' leakage, so the band moves there or there is none.
   std::vector<double> x(4096);
   for (std::size_t i = 0; i < x.size(); ++i)
     x[i] = std::sin(2 * kPi * 10 * static_cast<double>(i) / 128);
+  const SignalAnalysis all = AnalyzeSignal(x, 128.0);
+  EXPECT_EQ(all.wavelet.cluster_level, 3);
+  ASSERT_TRUE(all.wavelet.estimate.has_value());
+  EXPECT_NEAR(all.wavelet.estimate->frequency_hz, 10.0, 1.0 / 32 + 1e-12);
+  SignalAnalysisOptions cap;
+  cap.max_cluster_hz = 5;
+  const SignalAnalysis capped = AnalyzeSignal(x, 128.0, cap);
+  EXPECT_TRUE(capped.wavelet.cluster_level == 0 || capped.wavelet.cluster_level >= 4)
+      << capped.wavelet.cluster_level;
+}
+
+TEST(AnalysisWavelet, CountingNeedsALevelOfTheAnalysis) {
+  const auto x = TestSignal(1024, 5);
   const Mra mra = MultiResolution(x, 128.0);
-  const auto all = WaveletClusterFrequency(mra, 128.0);
-  EXPECT_EQ(all.level, 3);
-  EXPECT_NEAR(all.frequency_hz, 10.0, 1.0 / 32 + 1e-12);
-  const auto capped = WaveletClusterFrequency(mra, 128.0, {.max_cluster_hz = 5});
-  EXPECT_GE(capped.level, 4);
+  EXPECT_THROW(CountWaveletClusters(mra, 128.0, 0), std::invalid_argument);
+  EXPECT_THROW(CountWaveletClusters(mra, 128.0, 8), std::invalid_argument);
+  EXPECT_NO_THROW(CountWaveletClusters(mra, 128.0, 7));
 }
 
 TEST(AnalysisWavelet, RejectsUnknownWaveletsAndTooManyLevels) {

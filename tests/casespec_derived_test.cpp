@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <tuple>
 
 #include "casespec/derived.h"
 #include "casespec/translate.h"
@@ -87,6 +88,62 @@ TEST(DerivedQuantities, ChannelReynoldsAndCfl) {
   EXPECT_NEAR(d.cfl, 0.6, 1e-9);
 }
 
+TEST(ProbeEstimates, DemoCellProbeRestsOnTwoParcelsPerSample) {
+  // riser_demo: 1e6 real particles/s / 100 = 1e4 parcels/s; transport velocity 4.9 - 0.41812 =
+  // 4.48188 m/s, residence 1 m / 4.48188 m/s = 0.223121 s: 2231.21 parcels in 0.08 m x 1 m.
+  // A default probe's window is its cell, 2 mm x 6.6667 mm = 1.33333e-5 m2 = 1.66667e-4 of the
+  // domain: 0.371868 parcels at an instant. The box-car over T = 1 / 133.12 Hz = 7.51202 ms also
+  // sees the parcels crossing the cell: v T = 0.0336680 m, (dy + v T) / dy = 6.05020, so
+  // 0.371868 x 6.05020 = 2.24987 parcels per sample. INSTANTANEOUS: 0.371868.
+  auto c = LoadExample("riser_demo");
+  auto p = ToSolverParams(c);
+  const Derived d = Derive(p);
+  const auto e = EstimateProbes(p, d);
+  ASSERT_EQ(e.size(), 10u);
+  for (const auto& x : e) {
+    EXPECT_NEAR(x.window_area_m2, 1.33333e-5, 1e-10) << x.name;
+    EXPECT_NEAR(x.mean_parcels, 0.371868, 2e-6) << x.name;
+    EXPECT_NEAR(x.effective_parcels, 2.24987, 2e-5) << x.name;
+    EXPECT_LT(x.effective_parcels, kMinProbeParcels);
+  }
+  EXPECT_EQ(e[0].name, "centre_y10");
+  p.probes[0].averaging = solver::ProbeAveraging::kInstantaneous;
+  EXPECT_NEAR(EstimateProbes(p, d)[0].effective_parcels, 0.371868, 2e-6);
+}
+
+TEST(ProbeEstimates, RectangleAndDiscSweepTheirArea) {
+  // The demo's 2231.21 parcels in 0.08 m2 (27891 per m2), v T = 0.0336680 m as above.
+  // Rectangle 20 mm x 50 mm: 1e-3 m2 holds 27.8901 parcels; swept area 1e-3 + 0.02 x 0.033668 m2,
+  // i.e. x (1 + 0.033668 / 0.05) = x 1.67336: 46.6701 per sample.
+  // Disc r = 5 mm: pi r^2 = 7.85398e-5 m2 holds 2.19048; swept area pi r^2 + 2 r v T, i.e.
+  // x (1 + 0.01 x 0.033668 / 7.85398e-5) = x 5.28674: 11.5805 per sample.
+  auto c = LoadExample("riser_demo");
+  for (const auto& [name, w, h, r] :
+       {std::tuple{"rect", 0.02, 0.05, 0.0}, std::tuple{"disc", 0.0, 0.0, 0.005}}) {
+    auto* pr = c.add_probes();
+    pr->set_name(name);
+    pr->set_x_m(0.04);
+    pr->set_y_m(0.5);
+    pr->set_width_m(w);
+    pr->set_height_m(h);
+    pr->set_radius_m(r);
+  }
+  const auto p = ToSolverParams(c);
+  const auto e = EstimateProbes(p, Derive(p));
+  ASSERT_EQ(e.size(), 2u);
+  EXPECT_NEAR(e[0].window_area_m2, 1e-3, 1e-15);
+  EXPECT_NEAR(e[0].mean_parcels, 27.8901, 1e-3);
+  EXPECT_NEAR(e[0].effective_parcels, 46.6701, 1e-3);
+  EXPECT_NEAR(e[1].window_area_m2, std::numbers::pi * 2.5e-5, 1e-15);
+  EXPECT_NEAR(e[1].mean_parcels, 2.19048, 1e-4);
+  EXPECT_NEAR(e[1].effective_parcels, 11.5805, 1e-3);
+}
+
+TEST(ProbeEstimates, OnlyARiserHasThem) {
+  const auto p = ToSolverParams(LoadExample("box_cooling"));
+  EXPECT_TRUE(EstimateProbes(p, Derive(p)).empty());
+}
+
 TEST(SceneDefaults, EachSceneSwitchesOnOnlyWhatItNeeds) {
   const auto riser = ToSolverParams(LoadExample("riser_table1")).models;
   EXPECT_TRUE(riser.gas_solve && riser.les && riser.two_way_coupling && riser.rotation);
@@ -110,6 +167,47 @@ TEST(CaseTranslation, RiserGetsDefaultProbesAtCentreAndWall) {
   EXPECT_DOUBLE_EQ(p.probes[0].x_m, 0.04);
   EXPECT_DOUBLE_EQ(p.probes[1].x_m, 0.001);  // first cell centre off the wall: dx / 2 = 1 mm
   EXPECT_DOUBLE_EQ(p.probes[9].y_m, 0.9);
+  for (const auto& pr : p.probes) {
+    EXPECT_EQ(pr.window, solver::ProbeWindow::kCell) << pr.name;
+    EXPECT_EQ(pr.averaging, solver::ProbeAveraging::kSampleInterval) << pr.name;
+  }
+}
+
+TEST(CaseTranslation, ProbeWindowFollowsTheFieldsSet) {
+  // riser_table1: dx = 0.08 m / 40 = 2 mm, dy = 1 m / 150 = 6.6667 mm.
+  auto c = LoadExample("riser_table1");
+  const auto add = [&](const char* name, double w, double h, double r) {
+    auto* pr = c.add_probes();
+    pr->set_name(name);
+    pr->set_x_m(0.04);
+    pr->set_y_m(0.5);
+    pr->set_width_m(w);
+    pr->set_height_m(h);
+    pr->set_radius_m(r);
+    return pr;
+  };
+  add("cell", 0, 0, 0);
+  add("rect", 0.02, 0.03, 0);
+  add("wide", 0.02, 0, 0);
+  add("tall", 0, 0.03, 0)->set_averaging(riser::v1::INSTANTANEOUS);
+  add("disc", 0, 0, 0.005)->set_averaging(riser::v1::SAMPLE_INTERVAL);
+  const auto p = ToSolverParams(c);
+  ASSERT_EQ(p.probes.size(), 5u);  // explicit probes replace the defaults
+  EXPECT_EQ(p.probes[0].window, solver::ProbeWindow::kCell);
+  EXPECT_EQ(p.probes[1].window, solver::ProbeWindow::kRectangle);
+  EXPECT_DOUBLE_EQ(p.probes[1].width_m, 0.02);
+  EXPECT_DOUBLE_EQ(p.probes[1].height_m, 0.03);
+  EXPECT_EQ(p.probes[2].window, solver::ProbeWindow::kRectangle);
+  EXPECT_DOUBLE_EQ(p.probes[2].width_m, 0.02);
+  EXPECT_DOUBLE_EQ(p.probes[2].height_m, 1.0 / 150);
+  EXPECT_EQ(p.probes[3].window, solver::ProbeWindow::kRectangle);
+  EXPECT_DOUBLE_EQ(p.probes[3].width_m, 0.002);
+  EXPECT_DOUBLE_EQ(p.probes[3].height_m, 0.03);
+  EXPECT_EQ(p.probes[3].averaging, solver::ProbeAveraging::kInstantaneous);
+  EXPECT_EQ(p.probes[4].window, solver::ProbeWindow::kDisc);
+  EXPECT_DOUBLE_EQ(p.probes[4].radius_m, 0.005);
+  EXPECT_EQ(p.probes[4].averaging, solver::ProbeAveraging::kSampleInterval);
+  EXPECT_EQ(p.probes[0].averaging, solver::ProbeAveraging::kSampleInterval);  // unset
 }
 
 }  // namespace

@@ -77,6 +77,26 @@ TEST(CaseOverride, IndexesRepeatedMessages) {
   EXPECT_NE(errs[0].message.find("past the end"), std::string::npos) << errs[0].message;
 }
 
+TEST(CaseFile, ProbeWindowAndAveragingParseAndOverride) {
+  const auto r = ParseCaseText(
+      "probes { name: \"w\" x_m: 0.04 y_m: 0.5 width_m: 0.02 height_m: 0.01 }\n"
+      "probes { name: \"d\" x_m: 0.04 y_m: 0.7 radius_m: 0.005 averaging: INSTANTANEOUS }\n",
+      "probes.textproto");
+  ASSERT_TRUE(r.ok()) << r.errors[0].ToString();
+  auto c = r.value;
+  ASSERT_EQ(c.probes_size(), 2);
+  EXPECT_DOUBLE_EQ(c.probes(0).width_m(), 0.02);
+  EXPECT_DOUBLE_EQ(c.probes(0).height_m(), 0.01);
+  EXPECT_EQ(c.probes(0).averaging(), riser::v1::PROBE_AVERAGING_UNSPECIFIED);
+  EXPECT_DOUBLE_EQ(c.probes(1).radius_m(), 0.005);
+  EXPECT_EQ(c.probes(1).averaging(), riser::v1::INSTANTANEOUS);
+  EXPECT_TRUE(ApplyOverride(c, "probes[0].averaging=SAMPLE_INTERVAL").empty());
+  EXPECT_TRUE(ApplyOverride(c, "probes[1].radius_m=0.01").empty());
+  EXPECT_EQ(c.probes(0).averaging(), riser::v1::SAMPLE_INTERVAL);
+  EXPECT_DOUBLE_EQ(c.probes(1).radius_m(), 0.01);
+  EXPECT_FALSE(ApplyOverride(c, "probes[0].averaging=BOXCAR").empty());
+}
+
 TEST(CaseOverride, UnknownFieldNamesTheMessageAndColumn) {
   auto c = LoadExample("riser_table1");
   // "gas." is 4 characters: the bad part starts at column 5.

@@ -71,6 +71,18 @@ void AddProbe(Case& c, const std::string& name, double x, double y) {
   p->set_y_m(y);
 }
 
+// A probe with a window: width and height (a rectangle) or radius (a disc); 0 leaves a size unset.
+void AddWindow(Case& c, const std::string& name, double x, double y, double width, double height,
+               double radius) {
+  auto* p = c.add_probes();
+  p->set_name(name);
+  p->set_x_m(x);
+  p->set_y_m(y);
+  p->set_width_m(width);
+  p->set_height_m(height);
+  p->set_radius_m(radius);
+}
+
 std::vector<BadCase> BadCases() {
   const std::string R = "riser_table1", B = "box_cooling", S = "single_parcel", C = "gas_channel";
   return {
@@ -295,6 +307,78 @@ std::vector<BadCase> BadCases() {
        "probes.y_m.inside",
        "probes[0].y_m = 0: must be inside the domain (0, 1)",
        [](Case& c) { AddProbe(c, "p", 0.04, 0.0); }},
+      {R,
+       {},
+       "probes.width_m.min",
+       "probes[0].width_m = -0.01: must be >= 0",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, -0.01, 0, 0); }},
+      {R,
+       {},
+       "probes.height_m.min",
+       "probes[0].height_m = -0.01: must be >= 0",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0, -0.01, 0); }},
+      {R,
+       {},
+       "probes.radius_m.min",
+       "probes[0].radius_m = -0.005: must be >= 0",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0, 0, -0.005); }},
+      {R,
+       {},
+       "probes.window.shape",
+       "probes[0].radius_m = 0.005: must be 0 when width_m or height_m is set (a window is a disc "
+       "or a rectangle, not both)",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0.01, 0, 0.005); }},
+      {R,
+       {},
+       "probes.width_m.max",
+       "probes[0].width_m = 0.1: must be <= geometry.width_m = 0.08 (a window wider than the "
+       "riser)",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0.1, 0.01, 0); }},
+      {R,
+       {},
+       "probes.height_m.max",
+       "probes[0].height_m = 1.5: must be <= geometry.height_m = 1",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0.01, 1.5, 0); }},
+      {R,
+       {},
+       "probes.radius_m.max",
+       "probes[0].radius_m = 0.05: 2 radius_m must be <= geometry.width_m = 0.08",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.5, 0, 0, 0.05); }},
+      // A 10 mm wide window centred 1 mm off the wall: [0.001 - 0.005, 0.001 + 0.005] m.
+      {R,
+       {},
+       "probes.x_m.window",
+       "probes[1].x_m = 0.001: the window [-0.004, 0.006] m must lie inside the riser [0, 0.08] m "
+       "(move the probe or narrow the window)",
+       [](Case& c) {
+         AddWindow(c, "centre", 0.04, 0.5, 0.01, 0.01, 0);
+         AddWindow(c, "wall", 0.001, 0.5, 0.01, 0.01, 0);
+       }},
+      // A disc of radius 10 mm centred 5 mm above the inlet.
+      {R,
+       {},
+       "probes.y_m.window",
+       "probes[0].y_m = 0.005: the window [-0.005, 0.015] m must lie inside the riser [0, 1] m",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.005, 0, 0, 0.01); }},
+      // A 20 mm wide window whose height is the cell's, dy = 1 m / 150 = 6.667 mm, at the top.
+      {R,
+       {},
+       "probes.y_m.window",
+       "probes[0].y_m = 0.998: the window [0.9946666667, 1.001333333] m must lie inside",
+       [](Case& c) { AddWindow(c, "p", 0.04, 0.998, 0.02, 0, 0); }},
+      // 1 / 10 kHz = 1e-4 s: above dt_min = 1e-7 s but below dt_max = 2e-4 s; the default probes
+      // and an explicit probe average over the sample interval.
+      {R,
+       {"time.sample_rate_hz=10000"},
+       "probes.averaging.step",
+       "probes = unset (default probes, SAMPLE_INTERVAL): needs the sample interval "
+       "1/time.sample_rate_hz = 0.0001 s >= the step 0.0002 s (time.adaptive.dt_max_s) (an "
+       "averaging time shorter than the step"},
+      {R,
+       {"time.sample_rate_hz=10000"},
+       "probes.averaging.step",
+       "probes[0].averaging = unset (SAMPLE_INTERVAL): needs the sample interval",
+       [](Case& c) { AddProbe(c, "p", 0.04, 0.5); }},
       {R, {"output.snapshot_interval_s=-1"}, "output.snapshot_interval_s.min", "must be >= 0"},
       {R, {"output.snapshot_interval_s=20"}, "output.snapshot_interval_s.max", "must be <= 12"},
       {R, {"output.tracked_parcels=20000"}, "output.tracked_parcels.max", "must be <= 10000"},
@@ -346,6 +430,43 @@ TEST(CaseValidation, EveryRuleTheValidatorChecksHasABadCase) {
     EXPECT_TRUE(covered.count(id)) << "rule " << id << " has no bad case in this test";
   }
   EXPECT_GE(evaluated.size(), 90u);
+}
+
+// Windows that fit: flush with a wall, the whole width, a disc touching both walls; averaging
+// INSTANTANEOUS needs no step per sample.
+TEST(CaseValidation, ProbeWindowsInsideTheRiserAreValid) {
+  Case c = LoadExample("riser_table1");
+  AddWindow(c, "flush_left", 0.0035, 0.5, 0.007, 0.01, 0);
+  AddWindow(c, "flush_right", 0.08 - 0.0035, 0.5, 0.007, 0.01, 0);
+  AddWindow(c, "whole_width", 0.04, 0.5, 0.08, 0, 0);
+  AddWindow(c, "disc", 0.04, 0.96, 0, 0, 0.04);
+  AddWindow(c, "height_only", 0.001, 0.2, 0, 0.05, 0);  // width dx = 2 mm: [0, 0.002] m
+  const auto v = Validate(c);
+  EXPECT_TRUE(v.empty()) << v[0].ToString();
+
+  ASSERT_TRUE(ApplyOverride(c, "time.sample_rate_hz=10000").empty());
+  for (int k = 0; k < c.probes_size(); ++k) {
+    c.mutable_probes(k)->set_averaging(riser::v1::INSTANTANEOUS);
+  }
+  const auto w = Validate(c);
+  EXPECT_TRUE(w.empty()) << w[0].ToString();
+  // With SAMPLE_INTERVAL each probe is refused on its own path.
+  c.mutable_probes(2)->set_averaging(riser::v1::SAMPLE_INTERVAL);
+  const auto x = Validate(c);
+  ASSERT_EQ(x.size(), 1u);
+  EXPECT_EQ(x[0].path, "probes[2].averaging");
+  EXPECT_EQ(x[0].value, "SAMPLE_INTERVAL");
+}
+
+// A fixed step longer than the sample interval is time.sample_rate_hz.step, not also one error per
+// probe.
+TEST(CaseValidation, FixedStepAboveTheIntervalIsOneError) {
+  Case c = LoadExample("riser_table1");
+  ASSERT_TRUE(ApplyOverride(c, "time.fixed_dt_s=1e-4").empty());
+  ASSERT_TRUE(ApplyOverride(c, "time.sample_rate_hz=20000").empty());
+  const auto v = Validate(c);
+  ASSERT_EQ(v.size(), 1u) << v[0].ToString();
+  EXPECT_EQ(v[0].rule_id, "time.sample_rate_hz.step");
 }
 
 // models.unguarded_stability_study: the step-limit rules become warnings (same rule id and

@@ -315,6 +315,9 @@ double T975(unsigned dof) {
 bool Near(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
 
 // Checks the server's ensemble statistics against the ones recomputed from the per-run rows.
+// Every metric comes from expected_n runs, except the frequencies that a run reports only where
+// they are significant (the dominant frequencies, the wavelet cluster frequency), which come from
+// at most that many.
 void ExpectStatsMatchRows(const v1::EnsembleStats& stats, const v1::QueryMetricsResponse& rows,
                           unsigned expected_n) {
   std::map<std::tuple<unsigned, std::string, std::string>, std::vector<double>> groups;
@@ -328,8 +331,14 @@ void ExpectStatsMatchRows(const v1::EnsembleStats& stats, const v1::QueryMetrics
     const auto it = groups.find({m.sweep_point(), m.probe(), m.metric()});
     ASSERT_NE(it, groups.end());
     const auto& x = it->second;
-    ASSERT_EQ(x.size(), expected_n);
-    EXPECT_EQ(m.n(), expected_n);
+    const bool optional = m.metric() == "dominant_hz" || m.metric() == "periodogram_dominant_hz" ||
+                          m.metric() == "wavelet_cluster_hz";
+    if (optional) {
+      ASSERT_LE(x.size(), expected_n);
+    } else {
+      ASSERT_EQ(x.size(), expected_n);
+    }
+    EXPECT_EQ(m.n(), x.size());
     double mean = 0;
     for (double v : x) mean += v;
     mean /= x.size();
@@ -367,9 +376,11 @@ TEST_F(E2E, EnsembleOfThreeSeedsOnTwoWorkers) {
     metrics.insert(r.metric());
   }
   EXPECT_EQ(runs.size(), 3u);
-  for (const char* m : {"count", "time_fraction", "frequency_hz", "mean_duration_s",
-                        "mean_eps_s_in_cluster", "threshold", "dominant_hz", "mean_eps_s",
-                        "std_eps_s", "wall_time_s", "steps", "mass_balance_error"}) {
+  for (const char* m :
+       {"count", "time_fraction", "frequency_hz", "mean_duration_s", "mean_eps_s_in_cluster",
+        "threshold", "noise_dominated", "null_frequency_hz", "null_time_fraction",
+        "dispersion_index", "mean_parcels", "mean_eps_s", "std_eps_s", "wall_time_s", "steps",
+        "mass_balance_error"}) {
     EXPECT_TRUE(metrics.count(m)) << m;
   }
   // Filters.
@@ -378,7 +389,7 @@ TEST_F(E2E, EnsembleOfThreeSeedsOnTwoWorkers) {
   EXPECT_EQ(one.rows_size(), 3);
   for (const auto& r : one.rows()) EXPECT_EQ(r.metric(), "frequency_hz");
   const auto csv = RiserOk({"metrics", ens, "--metric", "threshold", "--csv"});
-  EXPECT_EQ(csv.out.rfind("run,sweep_point,seed,probe,metric,value\n", 0), 0u) << csv.out;
+  EXPECT_EQ(csv.out.rfind("run,sweep_point,seed,probe,noise,metric,value\n", 0), 0u) << csv.out;
 
   const auto stats = ParseJson<v1::EnsembleStats>(RiserOk({"ensemble", ens, "--json"}).out);
   ExpectStatsMatchRows(stats, rows, 3);

@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """Tests of `riser report` (client/report/riser_report.py) on synthetic result files.
 
-The files are written here with h5py in the public HDF5 layout of issue 6, so no solver run is
-needed. Run: /usr/bin/python3 tests/report_test.py   (unittest; exit 0 when all pass)
+The files are written here with h5py in the public HDF5 layout of issue 6 with the noise null
+model, probe windows and significance attributes (write_synthetic), or without them as older
+results are (legacy=True), so no solver run is needed.
+Run: /usr/bin/python3 tests/report_test.py   (unittest; exit 0 when all pass)
 Also: /usr/bin/python3 tests/report_test.py --write-synthetic OUT.h5   (used by
 tests/report_command_test.cpp to get the same file).
 """
@@ -20,20 +22,31 @@ SCRIPT = os.environ.get("RISER_REPORT_SCRIPT",
                         os.path.join(SOURCE_DIR, "client", "report", "riser_report.py"))
 PYTHON = "/usr/bin/python3"
 
-# Metric values chosen to print exactly with 4 significant digits.
+# Metric values chosen to print exactly with 4 significant digits. The null-model fields:
+# centre_y50 is noise-dominated and its PSD peak not significant (no dominant_hz in the file);
+# wall_y50 has no wavelet cluster band (no cluster_frequency_hz); a legacy file has neither.
 METRICS = {
     "centre_y10": dict(count=5, time_fraction=0.125, frequency_hz=2.5, mean_duration_s=0.05,
                        mean_eps_s_in_cluster=0.1875, threshold=0.0625, dominant_hz=1.25,
-                       wavelet_hz=3.75),
+                       wavelet_hz=3.75, noise=0, null_time_fraction=0.03125,
+                       null_frequency_hz=0.625, mean_parcels=12.5, dispersion=6.25,
+                       significant=True, band=True),
     "centre_y50": dict(count=3, time_fraction=0.0625, frequency_hz=1.5, mean_duration_s=0.04125,
                        mean_eps_s_in_cluster=0.09375, threshold=0.03125, dominant_hz=0.75,
-                       wavelet_hz=1.875),
+                       wavelet_hz=1.875, noise=1, null_time_fraction=0.05859375,
+                       null_frequency_hz=1.4375, mean_parcels=2.375, dispersion=1.3125,
+                       significant=False, band=True,
+                       reason="counting noise: variance 1.3 x the Poisson floor (< 2)"),
     "wall_y10": dict(count=8, time_fraction=0.21875, frequency_hz=4.0, mean_duration_s=0.0546875,
                      mean_eps_s_in_cluster=0.3125, threshold=0.15625, dominant_hz=2.25,
-                     wavelet_hz=4.375),
+                     wavelet_hz=4.375, noise=0, null_time_fraction=0.046875,
+                     null_frequency_hz=1.125, mean_parcels=31.25, dispersion=9.5,
+                     significant=True, band=True),
     "wall_y50": dict(count=0, time_fraction=0.0, frequency_hz=0.0, mean_duration_s=0.0,
                      mean_eps_s_in_cluster=0.0, threshold=0.046875, dominant_hz=0.5,
-                     wavelet_hz=1.625),
+                     wavelet_hz=1.625, noise=0, null_time_fraction=0.0078125,
+                     null_frequency_hz=0.25, mean_parcels=18.75, dispersion=3.5,
+                     significant=True, band=False),
 }
 EXPECTED_PNGS = [
     "fig04_snapshots.png", "fig05_track.png", "fig06_eps_wall.png", "fig07_eps_centre.png",
@@ -45,9 +58,11 @@ EXPECTED_PNGS = [
 ]
 
 
-def write_synthetic(path, short=False):
+def write_synthetic(path, short=False, legacy=False):
     """A small riser result in the contract layout. short=True: a run too short for the
-    cluster, spectrum and wavelet analysis (those groups absent) with empty bins."""
+    cluster, spectrum and wavelet analysis (those groups absent) with empty bins. legacy=True:
+    without the noise null model, probe-window attributes and significance attributes (as
+    results written before them), dominant_hz and cluster_frequency_hz always present."""
     import h5py
     import numpy as np
     rng = np.random.default_rng(7)
@@ -93,9 +108,24 @@ def write_synthetic(path, short=False):
             f[f"probes/{name}/parcels"] = n_par
             f[f"probes/{name}/vp_x"] = np.where(n_par > 0, 0.2 * rng.standard_normal(ns), 0.0)
             f[f"probes/{name}/vp_y"] = np.where(n_par > 0, 3 + rng.standard_normal(ns), 0.0)
+            m = METRICS[name]
+            if not legacy:
+                pg = f[f"probes/{name}"]
+                f[f"probes/{name}/parcels_poisson_var"] = 0.5 * n_par
+                for k, v in (("x_m", px), ("y_m", py), ("window_x0_m", px - 0.005),
+                             ("window_x1_m", px + 0.005), ("window_y0_m", py - 0.0125),
+                             ("window_y1_m", py + 0.0125), ("radius_m", 0.0),
+                             ("window_area_m2", 0.01 * 0.025), ("averaging_s", 1 / rate),
+                             ("mean_parcels", m["mean_parcels"]),
+                             ("poisson_variance_parcels", 0.5 * m["mean_parcels"]),
+                             ("effective_parcels", 2 * m["mean_parcels"]),
+                             ("variance_parcels", 0.5 * m["mean_parcels"] * m["dispersion"]),
+                             ("dispersion_index", m["dispersion"])):
+                    pg.attrs[k] = np.float64(v)
+                pg.attrs["window"] = "rectangle"
+                pg.attrs["averaging"] = "SAMPLE_INTERVAL"
             if short:
                 continue
-            m = METRICS[name]
             c = f.create_group(f"clusters/{name}")
             c.attrs["count"] = m["count"]
             for k in ("time_fraction", "frequency_hz", "mean_duration_s",
@@ -106,12 +136,40 @@ def write_synthetic(path, short=False):
             starts = np.linspace(0.1, 3.0, m["count"])
             c["start_s"] = starts
             c["end_s"] = starts + m["mean_duration_s"]
+            if not legacy:
+                c.attrs["noise_dominated"] = np.int64(m["noise"])
+                c.attrs["noise_reason"] = m.get("reason", "")
+                c.attrs["null_time_fraction"] = np.float64(m["null_time_fraction"])
+                c.attrs["null_frequency_hz"] = np.float64(m["null_frequency_hz"])
+                c.attrs["null_mean_duration_s"] = np.float64(0.03)
+                c.attrs["null_frequency_sd_hz"] = np.float64(0.25)
+                c.attrs["null_mean_duration_sd_s"] = np.float64(0.01)
+                c.attrs["null_time_fraction_sd"] = np.float64(0.01)
+                c.attrs["frequency_z"] = np.float64(
+                    (m["frequency_hz"] - m["null_frequency_hz"]) / 0.25)
+                c.attrs["null_permutations"] = np.int64(20)
+                c.attrs["null_seed"] = np.int64(1)
+                c.attrs["dispersion_index"] = np.float64(m["dispersion"])
             fr = np.arange(65) * rate / 128
             psd = 1e-4 / (1 + (fr - m["dominant_hz"]) ** 2)
             s = f.create_group(f"spectra/{name}")
             s["freq_hz"] = fr
             s["psd"] = psd
-            s.attrs["dominant_hz"] = np.array([m["dominant_hz"]])
+            if legacy or m["significant"]:
+                s.attrs["dominant_hz"] = np.array([m["dominant_hz"]])
+            if not legacy:
+                s["periodogram_freq_hz"] = np.arange(257) * rate / 512
+                s["periodogram"] = 1e-4 / (1 + (s["periodogram_freq_hz"][()]
+                                                - m["dominant_hz"]) ** 2)
+                s.attrs["white_noise_psd"] = np.float64(2 * float(np.var(eps)) / rate)
+                s.attrs["peak_hz"] = np.float64(m["dominant_hz"])
+                s.attrs["peak_z"] = np.float64(8.0 if m["significant"] else 1.5)
+                s.attrs["periodogram_peak_hz"] = np.float64(m["dominant_hz"])
+                s.attrs["periodogram_peak_z"] = np.float64(6.0 if m["significant"] else 1.0)
+                s.attrs["dominant_significant"] = np.int64(m["significant"])
+                s.attrs["periodogram_dominant_significant"] = np.int64(m["significant"])
+                if m["significant"]:
+                    s.attrs["periodogram_dominant_hz"] = np.float64(m["dominant_hz"])
             w = f.create_group(f"wavelet/{name}")
             levels = 4
             rest = eps.copy()
@@ -125,8 +183,28 @@ def write_synthetic(path, short=False):
             w.attrs["wavelet"] = np.bytes_("db4")
             w.attrs["levels"] = levels
             w.attrs["mode"] = np.bytes_("periodization")
-            w.attrs["cluster_level"] = 3  # detail_3: 8-16 Hz at 128 Hz
-            w.attrs["cluster_frequency_hz"] = np.array([m["wavelet_hz"]])
+            if legacy:
+                w.attrs["cluster_level"] = 3  # detail_3: 8-16 Hz at 128 Hz
+                w.attrs["cluster_frequency_hz"] = np.array([m["wavelet_hz"]])
+            else:
+                var = np.array([float(np.var(w[f"detail_{j}"][()]))
+                                for j in range(1, levels + 1)])
+                white = np.full(levels, var.mean())
+                sd = 0.1 * white
+                z = (var - white) / sd
+                if m["band"]:
+                    z[2] = 5.0
+                sig = (z > 3).astype(float)
+                w["level_variance"] = var
+                w["white_noise_variance"] = white
+                w["null_sd"] = sd
+                w["level_z"] = z
+                w["significant"] = sig
+                w.attrs["cluster_level"] = np.int64(3 if m["band"] else 0)
+                w.attrs["has_cluster_band"] = np.int64(1 if m["band"] else 0)
+                if m["band"]:
+                    w.attrs["cluster_frequency_hz"] = np.float64(m["wavelet_hz"])
+                    w.attrs["cluster_band_hz"] = np.array([8.0, 16.0])
         nb = 12
         edges = np.linspace(0, 0.6, nb + 1)
         centres = 0.5 * (edges[:-1] + edges[1:])
@@ -178,6 +256,51 @@ def run_report(result, out_dir, *extra):
                           capture_output=True, text=True, timeout=300)
 
 
+# Columns of the metric table (report.md), by position.
+COL_ORDER = ["probe", "x", "y", "noise", "count", "time_fraction", "null_tf", "frequency",
+             "null_f", "duration", "mean_eps", "threshold", "parcels", "dispersion", "dominant",
+             "wavelet", "band"]
+COL = {k: i for i, k in enumerate(COL_ORDER)}
+
+
+def read(path):
+    with open(path, encoding="utf-8") as fh:
+        return fh.read()
+
+
+def import_report():
+    sys.dont_write_bytecode = True
+    sys.path.insert(0, os.path.dirname(SCRIPT))
+    try:
+        import riser_report
+    finally:
+        sys.path.pop(0)
+    return riser_report
+
+
+def figure_texts(result, out_dir):
+    """Every text drawn on each figure (titles, axis labels, legend entries, annotations), one
+    string per file name, from riser_report.main run in-process with savefig wrapped."""
+    rr = import_report()
+    texts = {}
+    saved = rr.savefig
+
+    def recording_savefig(fig, out, name):
+        import matplotlib.text
+        texts[name] = "\n".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+        return saved(fig, out, name)
+
+    rr.savefig = recording_savefig
+    try:
+        rcs = [rr.main([result, "-o", out_dir]),
+               rr.main([result, "-o", out_dir, "--wavelet-probe", "centre_y50"])]
+    finally:
+        rr.savefig = saved
+    if rcs != [0, 0]:
+        raise AssertionError(f"riser_report.main returned {rcs}")
+    return texts
+
+
 def fmt4(v):
     if float(v).is_integer():
         return str(int(v))
@@ -221,8 +344,11 @@ class ReportTest(unittest.TestCase):
             self.assertNotIn("skipped", text.lower(), page)
             for probe, m in METRICS.items():
                 self.assertIn(probe, text, page)
-                for key in ("time_fraction", "frequency_hz", "mean_duration_s", "threshold",
-                            "dominant_hz", "wavelet_hz"):
+                keys = ["time_fraction", "frequency_hz", "mean_duration_s", "threshold",
+                        "null_time_fraction", "null_frequency_hz", "mean_parcels", "dispersion"]
+                keys += ["dominant_hz"] if m["significant"] else []
+                keys += ["wavelet_hz"] if m["band"] else []
+                for key in keys:
                     self.assertIn(fmt4(m[key]), text, f"{page}: {probe} {key}")
                 if m["count"] > 0:
                     self.assertIn(fmt4(m["mean_eps_s_in_cluster"]), text, f"{page}: {probe}")
@@ -230,16 +356,103 @@ class ReportTest(unittest.TestCase):
             self.assertIn("8–16", text, page)
             self.assertIn("synthetic", text, page)
 
+    def md_row(self, probe, out=None):
+        md = self.page("report.md") if out is None else read(os.path.join(out, "report.md"))
+        row = next(line for line in md.splitlines() if line.startswith(f"| {probe} |"))
+        return [c.strip() for c in row.strip("|").split("|")]
+
     def test_table_rows_hold_the_values_in_order(self):
+        self.assertEqual(self.md_row("wall_y10"),
+                         ["wall_y10", "0.005", "0.1", "no", "8", "0.2188", "0.04688", "4",
+                          "1.125", "0.05469", "0.3125", "0.1562", "31.25", "9.5", "2.25",
+                          "4.375", "8–16"])
+        cells = self.md_row("wall_y50")
+        self.assertEqual(cells[COL["count"]], "0")
+        self.assertEqual(cells[COL["mean_eps"]], "–")  # no cluster: no mean eps_s inside one
+
+    def test_table_flags_noise_dominated_probes(self):
+        for probe, m in METRICS.items():
+            self.assertEqual(self.md_row(probe)[COL["noise"]], "yes" if m["noise"] else "no",
+                             probe)
+        html_text = self.page("index.html")
+        self.assertIn('<tr class="noise"><td>centre_y50</td><td>', html_text)
+        self.assertEqual(html_text.count('<tr class="noise">'), 1)
+        for page in ("index.html", "report.md"):
+            text = self.page(page)
+            # the legend under the table, and the flagged probe's reason
+            self.assertIn("noise = yes marks a noise-dominated probe (null model)", text, page)
+            self.assertIn("Poisson counting floor", text, page)
+            self.assertIn("docs/analysis.md", text, page)
+            self.assertIn("Noise-dominated probes:", text, page)
+            self.assertIn("centre_y50: counting noise: variance 1.3 x the Poisson floor (&lt; 2)"
+                          if page == "index.html" else
+                          "centre_y50: counting noise: variance 1.3 x the Poisson floor (< 2)",
+                          text, page)
+
+    def test_table_says_none_and_no_band(self):
+        cells = self.md_row("centre_y50")  # PSD peak not significant: no dominant_hz
+        self.assertEqual(cells[COL["dominant"]], "none (not significant)")
+        self.assertEqual(cells[COL["wavelet"]], "1.875")
+        self.assertEqual(cells[COL["band"]], "8–16")
+        cells = self.md_row("wall_y50")  # no wavelet cluster band
+        self.assertEqual(cells[COL["dominant"]], "0.5")
+        self.assertEqual(cells[COL["wavelet"]], "no band")
+        self.assertEqual(cells[COL["band"]], "–")
+        html_text = self.page("index.html")
+        self.assertIn("<td>none (not significant)</td>", html_text)
+        self.assertIn("<td>no band</td>", html_text)
+
+    def test_figures_mark_noise_dominated_probes(self):
+        texts = figure_texts(self.full, os.path.join(self.tmp, "texts"))
+        for name in ("fig15_cluster_time_fraction.png", "fig16_cluster_frequency.png",
+                     "fig17_cluster_mean_eps.png"):
+            self.assertIn("noise-dominated (null model)", texts[name], name)
+        self.assertIn("noise-dominated (null model)", texts["fig07_eps_centre.png"])
+        self.assertIn("centre_y50\ny=0.5 m\n(noise-dominated)", texts["fig07_eps_centre.png"])
+        self.assertNotIn("noise-dominated", texts["fig06_eps_wall.png"])
+        psd = texts["fig19_psd.png"]
+        self.assertIn("centre_y50 (noise-dominated), no significant peak", psd)
+        self.assertIn("wall_y10, dominant 2.25 Hz", psd)
+        self.assertIn("dashed: white-noise level", psd)
+        self.assertIn("no cluster band", texts["fig20_wavelet_wall_y50.png"])
+        self.assertNotIn("(clusters)", texts["fig20_wavelet_wall_y50.png"])
+        self.assertIn("z = 5 *", texts["fig20_wavelet_centre_y50.png"])
+        self.assertIn("(clusters)", texts["fig20_wavelet_centre_y50.png"])
+        self.assertIn("centre_y50 (noise-dominated)", texts["fig20_wavelet_centre_y50.png"])
         md = self.page("report.md")
-        row = next(line for line in md.splitlines() if line.startswith("| wall_y10 |"))
-        cells = [c.strip() for c in row.strip("|").split("|")]
-        self.assertEqual(cells, ["wall_y10", "0.005", "0.1", "8", "0.2188", "4", "0.05469",
-                                 "0.3125", "0.1562", "2.25", "4.375", "8–16"])
-        row = next(line for line in md.splitlines() if line.startswith("| wall_y50 |"))
-        cells = [c.strip() for c in row.strip("|").split("|")]
-        self.assertEqual(cells[3], "0")
-        self.assertEqual(cells[7], "–")  # no cluster: no mean eps_s inside one
+        self.assertIn("Hollow markers: noise-dominated probes (null model): centre_y50.", md)
+        self.assertIn("no level is marked as the cluster band", md)  # Fig. 20 at wall_y50
+
+    def test_legacy_file_without_null_model(self):
+        legacy = os.path.join(self.tmp, "legacy.h5")
+        write_synthetic(legacy, legacy=True)
+        out = os.path.join(self.tmp, "legacy_out")
+        p = run_report(legacy, out)
+        self.assertEqual(p.returncode, 0, p.stderr + p.stdout)
+        self.assertEqual(p.stderr, "")
+        for name in EXPECTED_PNGS:
+            self.assertTrue(os.path.isfile(os.path.join(out, name)), name)
+        for page in ("index.html", "report.md"):
+            text = read(os.path.join(out, page))
+            self.assertNotIn("skipped", text.lower(), page)
+            self.assertNotIn("Noise-dominated probes:", text, page)
+            self.assertNotIn("Hollow markers", text, page)
+            self.assertNotIn("none (not significant)", text, page)
+            self.assertNotIn("no band", text, page)
+        for probe, m in METRICS.items():
+            cells = self.md_row(probe, out)
+            self.assertEqual(len(cells), len(COL_ORDER))
+            self.assertEqual(cells[COL["noise"]], "", probe)  # unknown: blank
+            for key in ("null_tf", "null_f", "parcels", "dispersion"):
+                self.assertEqual(cells[COL[key]], "–", f"{probe} {key}")
+            self.assertEqual(cells[COL["dominant"]], fmt4(m["dominant_hz"]), probe)
+            self.assertEqual(cells[COL["wavelet"]], fmt4(m["wavelet_hz"]), probe)
+            self.assertEqual(cells[COL["band"]], "8–16", probe)
+        texts = figure_texts(legacy, os.path.join(self.tmp, "legacy_texts"))
+        for name, text in texts.items():
+            self.assertNotIn("noise-dominated", text, name)
+        self.assertIn("(clusters)", texts["fig20_wavelet_wall_y50.png"])
+        self.assertIn("wall_y50, dominant 0.5 Hz", texts["fig19_psd.png"])
 
     def test_zero_count_bins_left_out(self):
         md = self.page("report.md")
@@ -249,12 +462,7 @@ class ReportTest(unittest.TestCase):
         self.assertIn("Tracked parcel 3 (40 samples)", self.page("report.md"))
 
     def test_main_in_process(self):
-        sys.dont_write_bytecode = True
-        sys.path.insert(0, os.path.dirname(SCRIPT))
-        try:
-            import riser_report
-        finally:
-            sys.path.pop(0)
+        riser_report = import_report()
         out = os.path.join(self.tmp, "inproc")
         rc = riser_report.main([self.full, "-o", out, "--wavelet-probe", "centre_y10",
                                 "--max-snapshots", "1"])

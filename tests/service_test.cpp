@@ -1,5 +1,7 @@
 // riser-server in process on a loopback port picked by the OS, with real gRPC stubs: the whole
-// client and worker protocol, auth, bad input, and load.
+// client and worker protocol, auth, bad input, and load; and the `riser metrics` and `riser
+// ensemble` tables against it.
+#include <google/protobuf/util/json_util.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
@@ -11,8 +13,11 @@
 #include <filesystem>
 #include <mutex>
 #include <random>
+#include <sstream>
 #include <thread>
 
+#include "client/commands.h"
+#include "client/service_commands.h"
 #include "server/ensemble_plan.h"
 #include "server/file_io.h"
 #include "service_test_util.h"
@@ -797,6 +802,277 @@ TEST(ServiceTls, ServesOverTlsWithCertificateAndKeyFiles) {
   EXPECT_TRUE(st.ok()) << st.error_message();
   // A plaintext client cannot talk to it.
   EXPECT_FALSE(f.stub().ValidateCase(Ctx(kClientToken, 2).get(), req, &resp).ok());
+}
+
+// ------------------------------------------------------------------ the CLI's noise column
+
+// `riser metrics` and `riser ensemble` run in process against the server. Three seeds upload
+// noise_dominated for wall_y10 (1, 1, 0) and wall_y20 (0, 0, 0); wall_y30 has no verdict (as a
+// result from before the noise null model) and `steps` is run-level, as is the server's
+// wall_time_s.
+class CliNoiseColumnTest : public ServiceTest {
+ protected:
+  struct CliResult {
+    int exit_code = -1;
+    std::string out;
+    std::string err;
+  };
+
+  void SetUp() override {
+    const auto sub = Submit(3);
+    ASSERT_EQ(sub.run_ids_size(), 3);
+    ensemble_id_ = sub.ensemble_id();
+    run_ids_.assign(sub.run_ids().begin(), sub.run_ids().end());
+    for (int k = 0; k < 3; ++k) {
+      const auto lease = Lease();
+      ASSERT_EQ(lease.run_id(), run_ids_[k]);
+      v1::UploadResultResponse up;
+      const auto st = Upload(lease, ResultFile(k + 1.0),
+                             {{"wall_y10", "frequency_hz", 2.0 + k},
+                              {"wall_y10", "noise_dominated", k < 2 ? 1.0 : 0.0},
+                              {"wall_y20", "frequency_hz", 5.0 + k},
+                              {"wall_y20", "noise_dominated", 0.0},
+                              {"wall_y30", "frequency_hz", 8.0 + k},
+                              {"", "steps", 10.0 + k}},
+                             &up);
+      ASSERT_TRUE(st.ok()) << st.error_message();
+    }
+  }
+
+  // `riser ARGS... --server <this server> --token <client token>`.
+  CliResult Riser(std::vector<std::string> args) {
+    args.insert(args.begin(), "riser");
+    for (const std::string& a :
+         {std::string("--server"), f_.address(), std::string("--token"), kClientToken}) {
+      args.push_back(a);
+    }
+    std::vector<const char*> argv;
+    for (const auto& a : args) argv.push_back(a.c_str());
+    CLI::App app;
+    client::ServiceCommands service(app);
+    CliResult r;
+    try {
+      app.parse(static_cast<int>(argv.size()), argv.data());
+    } catch (const CLI::ParseError& e) {
+      r.err = e.what();
+      return r;
+    }
+    std::ostringstream out, err;
+    r.exit_code = service.Run(out, err).value_or(-1);
+    r.out = out.str();
+    r.err = err.str();
+    return r;
+  }
+
+  // The rows of the text table whose header line starts with `first_column`, each cell by its
+  // column's name (cells hold no spaces here); the table ends at a blank line.
+  static std::vector<std::map<std::string, std::string>> TableRows(
+      const std::string& text, const std::string& first_column) {
+    std::istringstream in(text);
+    std::string line;
+    std::vector<std::string> header;
+    std::vector<std::map<std::string, std::string>> rows;
+    while (std::getline(in, line)) {
+      std::istringstream words(line);
+      std::vector<std::string> cells;
+      for (std::string w; words >> w;) cells.push_back(w);
+      if (header.empty()) {
+        if (!cells.empty() && cells[0] == first_column) header = cells;
+        continue;
+      }
+      if (cells.empty()) break;
+      EXPECT_EQ(cells.size(), header.size()) << line;
+      std::map<std::string, std::string> row;
+      for (std::size_t k = 0; k < cells.size() && k < header.size(); ++k) row[header[k]] = cells[k];
+      rows.push_back(row);
+    }
+    return rows;
+  }
+
+  // CSV lines (no quoted cells here) split at the commas; the header first.
+  static std::vector<std::vector<std::string>> CsvLines(const std::string& text) {
+    std::vector<std::vector<std::string>> lines;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) {
+      std::vector<std::string> cells;
+      std::size_t start = 0;
+      while (true) {
+        const std::size_t comma = line.find(',', start);
+        cells.push_back(line.substr(start, comma - start));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+      lines.push_back(cells);
+    }
+    return lines;
+  }
+
+  static constexpr const char* kMetricsLegend =
+      "noise: yes = the probe's cluster statistics are not distinguishable from its noise null "
+      "model (docs/analysis.md)";
+  static constexpr const char* kEnsembleLegend =
+      "noise: k/n = in k of the n runs the probe's cluster statistics are not distinguishable "
+      "from its noise null model (docs/analysis.md)";
+
+  std::string ensemble_id_;
+  std::vector<std::string> run_ids_;
+};
+
+TEST_F(CliNoiseColumnTest, MetricsTableSaysYesNoOrDashPerRunAndProbe) {
+  const auto r = Riser({"metrics", ensemble_id_});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  const auto rows = TableRows(r.out, "run");
+  ASSERT_EQ(rows.size(), 3u * 7u) << r.out;  // with the server's wall_time_s
+  for (const auto& row : rows) {
+    SCOPED_TRACE(row.at("run") + " " + row.at("probe") + " " + row.at("metric"));
+    const bool first_two = row.at("run") == run_ids_[0] || row.at("run") == run_ids_[1];
+    if (row.at("probe") == "wall_y10") {
+      EXPECT_EQ(row.at("noise"), first_two ? "yes" : "no");
+    } else if (row.at("probe") == "wall_y20") {
+      EXPECT_EQ(row.at("noise"), "no");
+    } else {
+      EXPECT_EQ(row.at("noise"), "-");  // wall_y30 (no verdict), the run-level steps, wall_time_s
+    }
+  }
+  EXPECT_NE(r.out.find(std::string("\n\n") + kMetricsLegend + "\n"), std::string::npos) << r.out;
+}
+
+TEST_F(CliNoiseColumnTest, MetricsCsvHasTheNoiseColumnEmptyWithoutAVerdictAndNoLegend) {
+  const auto r = Riser({"metrics", run_ids_[2], "--csv"});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  const auto lines = CsvLines(r.out);
+  ASSERT_EQ(lines.size(), 1u + 7u) << r.out;
+  EXPECT_EQ(lines[0], (std::vector<std::string>{"run", "sweep_point", "seed", "probe", "noise",
+                                                "metric", "value"}));
+  std::map<std::pair<std::string, std::string>, std::string> noise;
+  for (std::size_t k = 1; k < lines.size(); ++k) {
+    ASSERT_EQ(lines[k].size(), 7u) << r.out;
+    EXPECT_EQ(lines[k][0], run_ids_[2]);
+    noise[{lines[k][3], lines[k][5]}] = lines[k][4];
+  }
+  EXPECT_EQ(noise.at({"wall_y10", "frequency_hz"}), "no");
+  EXPECT_EQ(noise.at({"wall_y10", "noise_dominated"}), "no");
+  EXPECT_EQ(noise.at({"wall_y20", "frequency_hz"}), "no");
+  EXPECT_EQ(noise.at({"wall_y30", "frequency_hz"}), "");
+  EXPECT_EQ(noise.at({"", "steps"}), "");
+  EXPECT_EQ(r.out.find("noise:"), std::string::npos) << r.out;
+
+  const auto first = CsvLines(Riser({"metrics", run_ids_[0], "--csv"}).out);
+  for (std::size_t k = 1; k < first.size(); ++k) {
+    if (first[k][3] == "wall_y10") {
+      EXPECT_EQ(first[k][4], "yes") << first[k][5];
+    }
+  }
+}
+
+TEST_F(CliNoiseColumnTest, MetricsFilteredByMetricJoinsTheNoiseRowsOfASecondQuery) {
+  const auto r = Riser({"metrics", ensemble_id_, "--metric", "frequency_hz", "--csv"});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  const auto lines = CsvLines(r.out);
+  ASSERT_EQ(lines.size(), 1u + 9u) << r.out;
+  std::map<std::pair<std::string, std::string>, std::string> noise;
+  for (std::size_t k = 1; k < lines.size(); ++k) {
+    EXPECT_EQ(lines[k][5], "frequency_hz");  // the noise rows themselves are not listed
+    noise[{lines[k][0], lines[k][3]}] = lines[k][4];
+  }
+  EXPECT_EQ(noise.at({run_ids_[0], "wall_y10"}), "yes");
+  EXPECT_EQ(noise.at({run_ids_[1], "wall_y10"}), "yes");
+  EXPECT_EQ(noise.at({run_ids_[2], "wall_y10"}), "no");
+  for (const auto& run : run_ids_) {
+    EXPECT_EQ(noise.at({run, "wall_y20"}), "no");
+    EXPECT_EQ(noise.at({run, "wall_y30"}), "");
+  }
+
+  // With --probe as well: the second query keeps the probe filter.
+  const auto one =
+      Riser({"metrics", ensemble_id_, "--probe", "wall_y10", "--metric", "frequency_hz"});
+  ASSERT_EQ(one.exit_code, client::kExitOk) << one.err;
+  const auto rows = TableRows(one.out, "run");
+  ASSERT_EQ(rows.size(), 3u) << one.out;
+  EXPECT_EQ(rows[0].at("noise"), "yes");
+  EXPECT_EQ(rows[1].at("noise"), "yes");
+  EXPECT_EQ(rows[2].at("noise"), "no");
+  EXPECT_NE(one.out.find(kMetricsLegend), std::string::npos) << one.out;
+
+  // A probe without a verdict: no legend.
+  const auto old = Riser({"metrics", ensemble_id_, "--probe", "wall_y30"});
+  ASSERT_EQ(old.exit_code, client::kExitOk) << old.err;
+  for (const auto& row : TableRows(old.out, "run")) EXPECT_EQ(row.at("noise"), "-");
+  EXPECT_EQ(old.out.find("noise:"), std::string::npos) << old.out;
+}
+
+TEST_F(CliNoiseColumnTest, MetricsJsonIsTheRawAnswerWithoutTheNoiseJoin) {
+  const auto r = Riser({"metrics", ensemble_id_, "--metric", "frequency_hz", "--json"});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  v1::QueryMetricsResponse rows;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(r.out, &rows).ok()) << r.out;
+  EXPECT_EQ(rows.rows_size(), 9);
+  for (const auto& row : rows.rows()) EXPECT_EQ(row.metric(), "frequency_hz");
+  EXPECT_EQ(r.out.find("noise"), std::string::npos) << r.out;
+}
+
+TEST_F(CliNoiseColumnTest, EnsembleTableCountsTheFlaggedSeedsAsKOfN) {
+  const auto r = Riser({"ensemble", ensemble_id_});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  const auto rows = TableRows(r.out, "sweep_point");
+  // Two metrics of wall_y10 and of wall_y20, one of wall_y30, steps and wall_time_s.
+  ASSERT_EQ(rows.size(), 7u) << r.out;
+  for (const auto& row : rows) {
+    SCOPED_TRACE(row.at("probe") + " " + row.at("metric"));
+    EXPECT_EQ(row.at("n"), "3");
+    if (row.at("probe") == "wall_y10") {
+      EXPECT_EQ(row.at("noise"), "2/3");
+    } else if (row.at("probe") == "wall_y20") {
+      EXPECT_EQ(row.at("noise"), "0/3");
+    } else {
+      EXPECT_EQ(row.at("noise"), "-");
+    }
+  }
+  EXPECT_NE(r.out.find(std::string("\n\n") + kEnsembleLegend + "\n"), std::string::npos) << r.out;
+
+  const auto csv = Riser({"ensemble", ensemble_id_, "--csv"});
+  ASSERT_EQ(csv.exit_code, client::kExitOk) << csv.err;
+  const auto lines = CsvLines(csv.out);
+  ASSERT_EQ(lines.size(), 1u + 7u) << csv.out;
+  EXPECT_EQ(lines[0], (std::vector<std::string>{"sweep_point", "sweep", "probe", "noise", "metric",
+                                                "n", "mean", "std", "ci95_low", "ci95_high"}));
+  for (std::size_t k = 1; k < lines.size(); ++k) {
+    const std::string& probe = lines[k][2];
+    EXPECT_EQ(lines[k][3], probe == "wall_y10"   ? "2/3"
+                           : probe == "wall_y20" ? "0/3"
+                                                 : "")
+        << probe << " " << lines[k][4];
+  }
+  EXPECT_EQ(csv.out.find("noise:"), std::string::npos) << csv.out;
+}
+
+TEST_F(CliNoiseColumnTest, EnsembleFilteredByMetricTakesKOfNFromASecondCall) {
+  const auto r = Riser({"ensemble", ensemble_id_, "--metric", "frequency_hz", "--csv"});
+  ASSERT_EQ(r.exit_code, client::kExitOk) << r.err;
+  const auto lines = CsvLines(r.out);
+  ASSERT_EQ(lines.size(), 1u + 3u) << r.out;
+  std::map<std::string, std::string> noise;
+  for (std::size_t k = 1; k < lines.size(); ++k) {
+    EXPECT_EQ(lines[k][4], "frequency_hz");
+    noise[lines[k][2]] = lines[k][3];
+  }
+  EXPECT_EQ(noise, (std::map<std::string, std::string>{
+                       {"wall_y10", "2/3"}, {"wall_y20", "0/3"}, {"wall_y30", ""}}));
+
+  const auto one =
+      Riser({"ensemble", ensemble_id_, "--probe", "wall_y20", "--metric", "frequency_hz"});
+  ASSERT_EQ(one.exit_code, client::kExitOk) << one.err;
+  const auto rows = TableRows(one.out, "sweep_point");
+  ASSERT_EQ(rows.size(), 1u) << one.out;
+  EXPECT_EQ(rows[0].at("noise"), "0/3");
+  EXPECT_NE(one.out.find(kEnsembleLegend), std::string::npos) << one.out;
+
+  const auto json = Riser({"ensemble", ensemble_id_, "--metric", "frequency_hz", "--json"});
+  ASSERT_EQ(json.exit_code, client::kExitOk) << json.err;
+  v1::EnsembleStats stats;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(json.out, &stats).ok()) << json.out;
+  EXPECT_EQ(stats.stats_size(), 3);
+  for (const auto& m : stats.stats()) EXPECT_EQ(m.metric(), "frequency_hz");
 }
 
 }  // namespace

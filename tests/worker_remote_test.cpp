@@ -85,9 +85,26 @@ TEST(WorkerRemote, MetricRowsAreTheResultFilesNumbers) {
                           "mean_eps_s_in_cluster", "threshold"}) {
       EXPECT_EQ(m.at({p, a}), h.ReadDoubleAttribute("/clusters/" + p, a)) << a;
     }
-    EXPECT_EQ(m.at({p, "dominant_hz"}), h.ReadDoubleAttribute("/spectra/" + p, "dominant_hz"));
-    EXPECT_EQ(m.at({p, "wavelet_cluster_hz"}),
-              h.ReadDoubleAttribute("/wavelet/" + p, "cluster_frequency_hz"));
+    // The dominant and wavelet frequencies exist only where significant, in the file as in the
+    // rows.
+    const std::string sg = "/spectra/" + p, wg = "/wavelet/" + p;
+    EXPECT_EQ(m.count({p, "dominant_hz"}), h.HasAttribute(sg, "dominant_hz") ? 1u : 0u);
+    if (h.HasAttribute(sg, "dominant_hz")) {
+      EXPECT_EQ(m.at({p, "dominant_hz"}), h.ReadDoubleAttribute(sg, "dominant_hz"));
+    }
+    EXPECT_EQ(m.count({p, "wavelet_cluster_hz"}),
+              h.HasAttribute(wg, "cluster_frequency_hz") ? 1u : 0u);
+    if (h.HasAttribute(wg, "cluster_frequency_hz")) {
+      EXPECT_EQ(m.at({p, "wavelet_cluster_hz"}), h.ReadDoubleAttribute(wg, "cluster_frequency_hz"));
+    }
+    // The noise null model and the verdict.
+    EXPECT_EQ(m.at({p, "noise_dominated"}),
+              static_cast<double>(h.ReadIntAttribute("/clusters/" + p, "noise_dominated")));
+    for (const char* a :
+         {"null_time_fraction", "null_frequency_hz", "null_mean_duration_s", "dispersion_index"}) {
+      EXPECT_EQ(m.at({p, a}), h.ReadDoubleAttribute("/clusters/" + p, a)) << a;
+    }
+    EXPECT_EQ(m.at({p, "mean_parcels"}), h.ReadDoubleAttribute("/probes/" + p, "mean_parcels"));
     const auto s = analysis::Summarize(h.ReadVector("/probes/" + p + "/eps_s"));
     EXPECT_EQ(m.at({p, "mean_eps_s"}), s.mean);
     EXPECT_EQ(m.at({p, "std_eps_s"}), s.stddev);

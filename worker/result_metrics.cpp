@@ -38,18 +38,38 @@ std::vector<riser::v1::MetricRow> MetricsFromResult(const std::string& path) {
                              "mean_eps_s_in_cluster", "threshold"}) {
       Add(rows, probe, name, r.ReadDoubleAttribute(c, name));
     }
-    if (r.Exists("/spectra/" + probe)) {
-      Add(rows, probe, "dominant_hz", r.ReadDoubleAttribute("/spectra/" + probe, "dominant_hz"));
+    // The noise null model and the verdict (results written before it have none).
+    if (r.HasAttribute(c, "noise_dominated")) {
+      Add(rows, probe, "noise_dominated",
+          static_cast<double>(r.ReadIntAttribute(c, "noise_dominated")));
+      for (const char* name : {"null_time_fraction", "null_frequency_hz", "null_mean_duration_s",
+                               "dispersion_index"}) {
+        Add(rows, probe, name, r.ReadDoubleAttribute(c, name));
+      }
     }
-    if (r.Exists("/wavelet/" + probe)) {
-      Add(rows, probe, "wavelet_cluster_hz",
-          r.ReadDoubleAttribute("/wavelet/" + probe, "cluster_frequency_hz"));
+    const std::string sg = "/spectra/" + probe;
+    // Dominant frequencies only where the peak is significant (the attribute is absent else).
+    if (r.Exists(sg) && r.HasAttribute(sg, "dominant_hz")) {
+      Add(rows, probe, "dominant_hz", r.ReadDoubleAttribute(sg, "dominant_hz"));
+    }
+    if (r.Exists(sg) && r.HasAttribute(sg, "periodogram_dominant_hz")) {
+      Add(rows, probe, "periodogram_dominant_hz",
+          r.ReadDoubleAttribute(sg, "periodogram_dominant_hz"));
+    }
+    const std::string wg = "/wavelet/" + probe;
+    if (r.Exists(wg) && r.HasAttribute(wg, "cluster_frequency_hz")) {
+      Add(rows, probe, "wavelet_cluster_hz", r.ReadDoubleAttribute(wg, "cluster_frequency_hz"));
     }
     const std::string signal = "/probes/" + probe + "/eps_s";
     if (r.Exists(signal)) {
       const auto s = analysis::Summarize(r.ReadVector(signal));
       Add(rows, probe, "mean_eps_s", s.mean);
       Add(rows, probe, "std_eps_s", s.stddev);
+    }
+    const std::string pg = "/probes/" + probe;
+    if (r.Exists(pg) && r.HasAttribute(pg, "mean_parcels")) {
+      Add(rows, probe, "mean_parcels", r.ReadDoubleAttribute(pg, "mean_parcels"));
+      Add(rows, probe, "effective_parcels", r.ReadDoubleAttribute(pg, "effective_parcels"));
     }
   }
   return rows;

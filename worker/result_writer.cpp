@@ -3,9 +3,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "analysis/clusters.h"
-#include "analysis/spectrum.h"
-#include "analysis/wavelet.h"
+#include "analysis/signal_analysis.h"
+#include "analysis/statistics.h"
 #include "solver/porosity.h"
 
 namespace riser::worker {
@@ -30,6 +29,172 @@ void WriteGrid(H5Writer& w, const solver::Grid& g) {
   w.WriteVector("/grid/y", y);
 }
 
+namespace {
+
+const char* WindowName(solver::ProbeWindow w) {
+  switch (w) {
+    case solver::ProbeWindow::kCell:
+      return "cell";
+    case solver::ProbeWindow::kRectangle:
+      return "rectangle";
+    case solver::ProbeWindow::kDisc:
+      return "disc";
+  }
+  return "cell";
+}
+
+double Variance(const std::vector<double>& v) {
+  const auto s = analysis::Summarize(v);
+  return s.stddev * s.stddev;
+}
+
+double Mean(const std::vector<double>& v) { return analysis::Summarize(v).mean; }
+
+std::vector<double> Band(const analysis::FrequencyBand& b) { return {b.low_hz, b.high_hz}; }
+
+}  // namespace
+
+void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& pr,
+                double time_origin_s) {
+  const std::string base = "/probes/" + pr.name;
+  w.WriteVector(base + "/eps_s", pr.eps_s);
+  w.WriteVector(base + "/vp_x", pr.vp_x);
+  w.WriteVector(base + "/vp_y", pr.vp_y);
+  w.WriteVector(base + "/parcels", pr.parcels);
+  w.WriteVector(base + "/parcels_poisson_var", pr.parcels_poisson_var);
+  w.SetAttribute(base + "/eps_s", "x", pr.x_m);
+  w.SetAttribute(base + "/eps_s", "y", pr.y_m);
+  // The instrument: its window, its averaging, and the counting noise its parcels imply.
+  const auto& g = pr.geometry;
+  w.SetAttribute(base, "x_m", pr.x_m);
+  w.SetAttribute(base, "y_m", pr.y_m);
+  w.SetAttribute(base, "window", std::string(WindowName(pr.window)));
+  w.SetAttribute(base, "window_x0_m", g.x0_m);
+  w.SetAttribute(base, "window_x1_m", g.x1_m);
+  w.SetAttribute(base, "window_y0_m", g.y0_m);
+  w.SetAttribute(base, "window_y1_m", g.y1_m);
+  w.SetAttribute(base, "radius_m", g.radius_m);
+  w.SetAttribute(base, "window_area_m2", g.area_m2);
+  const bool boxcar = pr.averaging == solver::ProbeAveraging::kSampleInterval;
+  w.SetAttribute(base, "averaging", std::string(boxcar ? "SAMPLE_INTERVAL" : "INSTANTANEOUS"));
+  w.SetAttribute(base, "averaging_s", boxcar ? 1.0 / p.sample_rate_hz : 0.0);
+  const double mean_parcels = Mean(pr.parcels);
+  const double floor_parcels = Mean(pr.parcels_poisson_var);
+  const double var_parcels = Variance(pr.parcels);
+  const double dispersion = floor_parcels > 0 ? var_parcels / floor_parcels : 0.0;
+  w.SetAttribute(base, "mean_parcels", mean_parcels);
+  w.SetAttribute(base, "poisson_variance_parcels", floor_parcels);
+  w.SetAttribute(base, "effective_parcels",
+                 floor_parcels > 0 ? mean_parcels * mean_parcels / floor_parcels : 0.0);
+  w.SetAttribute(
+      base, "poisson_variance_eps_s",
+      solver::CountingVarianceOfEpsS(mean_parcels, floor_parcels, p.real_per_parcel, g.area_m2,
+                                     p.d_p, p.depth_model, p.depth_m, p.eps_s_max));
+  w.SetAttribute(base, "variance_parcels", var_parcels);
+  w.SetAttribute(base, "variance_eps_s", Variance(pr.eps_s));
+  w.SetAttribute(base, "dispersion_index", dispersion);
+  if (pr.eps_s.size() < 2) return;  // nothing to analyse in a record this short
+
+  const double rate = p.sample_rate_hz;
+  analysis::SignalAnalysisOptions o;
+  const auto wavelet = analysis::WaveletByName(o.mra.wavelet);
+  o.mra.levels = std::min(7, analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()));
+  // A window that never saw a parcel has no counting floor; its signal is all zeros, which the
+  // temporal test already calls noise.
+  if (floor_parcels > 0) o.dispersion_index = dispersion;
+  const analysis::SignalAnalysis a = analysis::AnalyzeSignal(pr.eps_s, rate, o);
+
+  const auto& cl = a.clusters;
+  const std::string c = "/clusters/" + pr.name;
+  w.CreateGroup(c);
+  w.SetAttribute(c, "count", static_cast<std::int64_t>(cl.count));
+  w.SetAttribute(c, "time_fraction", cl.time_fraction);
+  w.SetAttribute(c, "frequency_hz", cl.frequency_hz);
+  w.SetAttribute(c, "mean_duration_s", cl.mean_duration_s);
+  w.SetAttribute(c, "mean_eps_s_in_cluster", cl.mean_eps_s_in_cluster);
+  w.SetAttribute(c, "threshold", cl.threshold);
+  w.SetAttribute(c, "sigma_multiplier", cl.sigma_multiplier);
+  w.SetAttribute(c, "observation_s", cl.observation_s);
+  // start_s and end_s count from the probe record's first sample, at this absolute time.
+  w.SetAttribute(c, "time_origin_s", time_origin_s);
+  std::vector<double> starts, ends;
+  for (const auto& k : cl.clusters) {
+    starts.push_back(k.start_s);
+    ends.push_back(k.end_s);
+  }
+  w.WriteVector(c + "/start_s", starts);
+  w.WriteVector(c + "/end_s", ends);
+  // The noise null model beside every statistic (analysis/signal_analysis.h).
+  const auto& nl = a.null;
+  const auto& v = a.verdict;
+  w.SetAttribute(c, "noise_dominated", static_cast<std::int64_t>(v.noise_dominated ? 1 : 0));
+  w.SetAttribute(c, "noise_reason", v.reason);
+  w.SetAttribute(c, "null_time_fraction", nl.time_fraction.mean);
+  w.SetAttribute(c, "null_time_fraction_sd", nl.time_fraction.sd);
+  w.SetAttribute(c, "null_frequency_hz", nl.frequency_hz.mean);
+  w.SetAttribute(c, "null_frequency_sd_hz", nl.frequency_hz.sd);
+  w.SetAttribute(c, "null_mean_duration_s", nl.mean_duration_s.mean);
+  w.SetAttribute(c, "null_mean_duration_sd_s", nl.mean_duration_s.sd);
+  w.SetAttribute(c, "frequency_z", nl.frequency_z);
+  w.SetAttribute(c, "null_permutations", static_cast<std::int64_t>(nl.permutations));
+  w.SetAttribute(c, "null_seed", static_cast<std::int64_t>(nl.seed));
+  w.SetAttribute(c, "dispersion_index", dispersion);
+
+  const std::string sg = "/spectra/" + pr.name;
+  w.WriteVector(sg + "/freq_hz", a.welch.spectrum.freq_hz);
+  w.WriteVector(sg + "/psd", a.welch.spectrum.psd);
+  w.WriteVector(sg + "/periodogram_freq_hz", a.periodogram.spectrum.freq_hz);
+  w.WriteVector(sg + "/periodogram", a.periodogram.spectrum.psd);
+  w.SetAttribute(sg, "white_noise_psd", a.welch.white_noise_psd);
+  w.SetAttribute(sg, "peak_hz", a.welch.peak_hz);
+  w.SetAttribute(sg, "peak_p", a.welch.p_value);
+  w.SetAttribute(sg, "dominant_significant",
+                 static_cast<std::int64_t>(a.welch.significant ? 1 : 0));
+  if (a.welch.significant) w.SetAttribute(sg, "dominant_hz", a.welch.peak_hz);
+  w.SetAttribute(sg, "periodogram_peak_hz", a.periodogram.peak_hz);
+  w.SetAttribute(sg, "periodogram_peak_p", a.periodogram.p_value);
+  w.SetAttribute(sg, "periodogram_dominant_significant",
+                 static_cast<std::int64_t>(a.periodogram.significant ? 1 : 0));
+  if (a.periodogram.significant)
+    w.SetAttribute(sg, "periodogram_dominant_hz", a.periodogram.peak_hz);
+
+  if (!a.mra) return;
+  const auto& mra = *a.mra;
+  const std::string wg = "/wavelet/" + pr.name;
+  w.CreateGroup(wg);
+  w.SetAttribute(wg, "wavelet", mra.wavelet);
+  w.SetAttribute(wg, "levels", static_cast<std::int64_t>(mra.levels));
+  w.SetAttribute(wg, "mode", std::string(analysis::WaveletModeName(mra.mode)));
+  for (int j = 1; j <= mra.levels; ++j) {
+    const std::string d = wg + "/detail_" + std::to_string(j);
+    w.WriteVector(d, mra.detail[j - 1]);
+    w.SetAttributeVector(d, "band_hz", Band(mra.detail_band[j - 1]));
+  }
+  const std::string ap = wg + "/approx_" + std::to_string(mra.levels);
+  w.WriteVector(ap, mra.approx);
+  w.SetAttributeVector(ap, "band_hz", Band(mra.approx_band));
+  std::vector<double> var, white, sd, pv, sig;
+  for (const auto& t : a.wavelet.levels) {
+    var.push_back(t.variance);
+    white.push_back(t.white_noise_variance);
+    sd.push_back(t.null_sd);
+    pv.push_back(t.p_value);
+    sig.push_back(t.significant ? 1.0 : 0.0);
+  }
+  w.WriteVector(wg + "/level_variance", var);
+  w.WriteVector(wg + "/white_noise_variance", white);
+  w.WriteVector(wg + "/null_sd", sd);
+  w.WriteVector(wg + "/level_p", pv);
+  w.WriteVector(wg + "/significant", sig);
+  w.SetAttribute(wg, "cluster_level", static_cast<std::int64_t>(a.wavelet.cluster_level));
+  w.SetAttribute(wg, "has_cluster_band", static_cast<std::int64_t>(a.wavelet.estimate ? 1 : 0));
+  if (a.wavelet.estimate) {
+    w.SetAttribute(wg, "cluster_frequency_hz", a.wavelet.estimate->frequency_hz);
+    w.SetAttributeVector(wg, "cluster_band_hz", Band(a.wavelet.estimate->band));
+    w.SetAttributeVector(wg, "significant_band_hz", Band(a.wavelet.significant_band));
+  }
+}
+
 std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
                                     const solver::RiserSimulation& sim,
                                     const solver::RiserSampler& s) {
@@ -45,69 +210,8 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
 
   w.WriteVector("/probes/time", s.sample_times());
-  const double rate = p.sample_rate_hz;
   for (const auto& pr : s.probes()) {
-    const std::string base = "/probes/" + pr.name;
-    w.WriteVector(base + "/eps_s", pr.eps_s);
-    w.WriteVector(base + "/vp_x", pr.vp_x);
-    w.WriteVector(base + "/vp_y", pr.vp_y);
-    w.WriteVector(base + "/parcels", pr.parcels);
-    w.SetAttribute(base + "/eps_s", "x", pr.x_m);
-    w.SetAttribute(base + "/eps_s", "y", pr.y_m);
-    if (pr.eps_s.size() < 2) continue;  // nothing to analyse in a record this short
-
-    const auto cl = analysis::DetectClusters(pr.eps_s, rate);
-    const std::string c = "/clusters/" + pr.name;
-    w.CreateGroup(c);
-    w.SetAttribute(c, "count", static_cast<std::int64_t>(cl.count));
-    w.SetAttribute(c, "time_fraction", cl.time_fraction);
-    w.SetAttribute(c, "frequency_hz", cl.frequency_hz);
-    w.SetAttribute(c, "mean_duration_s", cl.mean_duration_s);
-    w.SetAttribute(c, "mean_eps_s_in_cluster", cl.mean_eps_s_in_cluster);
-    w.SetAttribute(c, "threshold", cl.threshold);
-    w.SetAttribute(c, "sigma_multiplier", cl.sigma_multiplier);
-    w.SetAttribute(c, "observation_s", cl.observation_s);
-    // start_s and end_s count from the probe record's first sample, at this absolute time.
-    w.SetAttribute(c, "time_origin_s", s.sample_times().front());
-    std::vector<double> starts, ends;
-    for (const auto& k : cl.clusters) {
-      starts.push_back(k.start_s);
-      ends.push_back(k.end_s);
-    }
-    w.WriteVector(c + "/start_s", starts);
-    w.WriteVector(c + "/end_s", ends);
-
-    const auto sp = analysis::WelchPsd(pr.eps_s, rate);
-    const std::string sg = "/spectra/" + pr.name;
-    w.WriteVector(sg + "/freq_hz", sp.freq_hz);
-    w.WriteVector(sg + "/psd", sp.psd);
-    w.SetAttribute(sg, "dominant_hz", sp.dominant_hz);
-
-    const auto wavelet = analysis::WaveletByName("db4");
-    const int max_level = wavelet ? analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()) : 0;
-    analysis::MraOptions mo;
-    mo.levels = std::min(7, max_level);
-    if (mo.levels < 1) continue;
-    const auto mra = analysis::MultiResolution(pr.eps_s, rate, mo);
-    const std::string wg = "/wavelet/" + pr.name;
-    w.CreateGroup(wg);
-    w.SetAttribute(wg, "wavelet", mra.wavelet);
-    w.SetAttribute(wg, "levels", static_cast<std::int64_t>(mra.levels));
-    w.SetAttribute(wg, "mode", std::string(analysis::WaveletModeName(mra.mode)));
-    for (int j = 1; j <= mra.levels; ++j) {
-      const std::string d = wg + "/detail_" + std::to_string(j);
-      w.WriteVector(d, mra.detail[j - 1]);
-      const std::vector<double> band = {mra.detail_band[j - 1].low_hz,
-                                        mra.detail_band[j - 1].high_hz};
-      w.SetAttributeVector(d, "band_hz", band);
-    }
-    const std::string a = wg + "/approx_" + std::to_string(mra.levels);
-    w.WriteVector(a, mra.approx);
-    const std::vector<double> aband = {mra.approx_band.low_hz, mra.approx_band.high_hz};
-    w.SetAttributeVector(a, "band_hz", aband);
-    const auto est = analysis::WaveletClusterFrequency(mra, rate);
-    w.SetAttribute(wg, "cluster_level", static_cast<std::int64_t>(est.level));
-    w.SetAttribute(wg, "cluster_frequency_hz", est.frequency_hz);
+    WriteProbe(w, p, pr, s.sample_times().empty() ? 0.0 : s.sample_times().front());
   }
 
   w.WriteVector("/granular/eps_s_bin", s.granular_temperature().Centres());

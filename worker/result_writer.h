@@ -32,6 +32,12 @@ void WriteGrid(store::H5Writer& w, const solver::Grid& g);
 
 // Riser: /grid, /mean, /probes, /clusters, /spectra, /wavelet, /granular, /collisions, /tracks,
 // /snapshots, /histograms, /mass_balance, /timings. Returns the snapshot groups written.
+// One probe: /probes/NAME (the signal, its window and averaging, and the counting noise its
+// parcels imply), and the analysis of its eps_s with the noise null model: /clusters/NAME,
+// /spectra/NAME, /wavelet/NAME (docs/analysis.md; the layout is docs/report.md's).
+void WriteProbe(store::H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& probe,
+                double time_origin_s);
+
 std::vector<std::string> WriteRiser(store::H5Writer& w, const solver::CaseParams& p,
                                     const solver::RiserSimulation& sim,
                                     const solver::RiserSampler& sampler);

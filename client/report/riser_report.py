@@ -10,8 +10,11 @@ Exit status: 0 done, 2 bad input (missing/unreadable file, not a riser result, b
 3 failure (cannot write DIR, unexpected error).
 
 Reads the public HDF5 contract of issue 6 (docs/report.md); every group is optional, a figure
-whose data is absent or too short is skipped with a reason, never a crash. Needs numpy, h5py and
-matplotlib from Debian (python3-numpy, python3-h5py, python3-matplotlib); Agg backend only.
+whose data is absent or too short is skipped with a reason, never a crash. The noise null model
+(noise_dominated, null_*, dispersion_index, white_noise_psd, has_cluster_band, ...) is optional
+too: probes it flags are marked on the table and the figures, older files get no marking.
+Needs numpy, h5py and matplotlib from Debian (python3-numpy, python3-h5py,
+python3-matplotlib); Agg backend only.
 """
 
 import argparse
@@ -117,12 +120,20 @@ def fmt(v, digits=4):
 # The probes: names like centre_y10 / wall_y10 (height in % of the riser).
 
 class Probe:
-    def __init__(self, name, x, y, family, percent):
+    def __init__(self, name, x, y, family, percent, noise=None, noise_reason=""):
         self.name = name
         self.x = x            # m, from the eps_s attributes (may be None)
         self.y = y            # m
         self.family = family  # "centre", "wall" or the name's prefix
         self.percent = percent  # height in % from the name, or None
+        # /clusters/NAME noise_dominated: True, False, or None when the file has no such
+        # attribute (results written before the noise null model)
+        self.noise = noise
+        self.noise_reason = noise_reason
+
+    def label(self):
+        """The name, with "(noise-dominated)" when the null model flags the probe."""
+        return self.name + (" (noise-dominated)" if self.noise else "")
 
     @property
     def height(self):
@@ -167,7 +178,14 @@ def list_probes(f):
         if ds is not None:
             x = attr_scalar(ds, "x")
             y = attr_scalar(ds, "y")
-        probes.append(Probe(n, x, y, fam, pct))
+        pg = group(f, f"probes/{n}")
+        x = attr_scalar(pg, "x_m") if x is None else x
+        y = attr_scalar(pg, "y_m") if y is None else y
+        c = group(f, f"clusters/{n}")
+        flag = attr_scalar(c, "noise_dominated")
+        noise = None if flag is None or not math.isfinite(flag) else flag != 0
+        probes.append(Probe(n, x, y, fam, pct, noise,
+                            attr_str(c, "noise_reason") if noise else ""))
     order = {"centre": 0, "wall": 1}
     probes.sort(key=lambda p: (order.get(p.family, 2), p.family,
                                p.height if p.height is not None else 1e300, natural_key(p.name)))
@@ -181,12 +199,17 @@ METRIC_COLUMNS = [
     ("probe", "probe"),
     ("x_m", "x [m]"),
     ("y_m", "y [m]"),
+    ("noise", "noise"),
     ("count", "clusters"),
     ("time_fraction", "time fraction"),
+    ("null_time_fraction", "null time fraction"),
     ("frequency_hz", "frequency [Hz]"),
+    ("null_frequency_hz", "null freq [Hz]"),
     ("mean_duration_s", "mean duration [s]"),
     ("mean_eps_s_in_cluster", "mean eps_s in cluster"),
     ("threshold", "threshold eps_s"),
+    ("mean_parcels", "parcels/sample"),
+    ("dispersion_index", "dispersion"),
     ("dominant_hz", "PSD dominant [Hz]"),
     ("wavelet_cluster_hz", "wavelet cluster [Hz]"),
     ("wavelet_band", "wavelet band [Hz]"),
@@ -201,21 +224,36 @@ def metric_rows(f, probes):
         w = group(f, f"wavelet/{p.name}")
         if c is None and s is None and w is None:
             continue
-        row = {"probe": p.name, "x_m": p.x, "y_m": p.y}
+        pg = group(f, f"probes/{p.name}")
+        row = {"probe": p.name, "x_m": p.x, "y_m": p.y, "noise": p.noise,
+               "noise_reason": p.noise_reason}
         for key in ("count", "time_fraction", "frequency_hz", "mean_duration_s",
-                    "mean_eps_s_in_cluster", "threshold"):
+                    "mean_eps_s_in_cluster", "threshold", "null_time_fraction",
+                    "null_frequency_hz", "dispersion_index"):
             row[key] = attr_scalar(c, key)
+        if row["dispersion_index"] is None:
+            row["dispersion_index"] = attr_scalar(pg, "dispersion_index")
+        row["mean_parcels"] = attr_scalar(pg, "mean_parcels")
         if row["count"] is not None:
             row["count"] = int(round(row["count"]))
             if row["count"] == 0:
                 row["mean_eps_s_in_cluster"] = None  # no cluster: no mean inside one
+        # dominant_hz is written only for a significant peak, cluster_frequency_hz only when a
+        # cluster band was found: absent from a group that exists means "none"
         row["dominant_hz"] = attr_scalar(s, "dominant_hz")
-        row["wavelet_cluster_hz"] = attr_scalar(w, "cluster_frequency_hz")
+        if s is not None and row["dominant_hz"] is None:
+            row["dominant_hz"] = NOT_SIGNIFICANT
+        has_band = wavelet_has_band(w)
+        row["wavelet_cluster_hz"] = attr_scalar(w, "cluster_frequency_hz") if has_band else None
+        if w is not None and row["wavelet_cluster_hz"] is None:
+            row["wavelet_cluster_hz"] = NO_BAND
         band = None
         lvl = attr_scalar(w, "cluster_level")
-        if w is not None and lvl is not None:
+        if has_band and lvl is not None:
             ds = w.get(f"detail_{int(round(lvl))}")
             b = attr_array(ds, "band_hz") if ds is not None else None
+            if b is None or b.size < 2:
+                b = attr_array(w, "cluster_band_hz")
             if b is not None and b.size >= 2:
                 band = (float(b[0]), float(b[1]))
         row["wavelet_band"] = band
@@ -223,10 +261,53 @@ def metric_rows(f, probes):
     return rows
 
 
+def wavelet_has_band(w):
+    """Whether /wavelet/NAME names a cluster band: has_cluster_band when the file has it, else
+    (older results) a cluster_level >= 1."""
+    if w is None:
+        return False
+    has = attr_scalar(w, "has_cluster_band")
+    if has is not None:
+        return has == 1
+    lvl = attr_scalar(w, "cluster_level")
+    return lvl is not None and lvl >= 1
+
+
+NOT_SIGNIFICANT = "none (not significant)"
+NO_BAND = "no band"
+
+
+def table_legend(rows):
+    """The line under the table: the noise flag always, the "none" texts when they occur."""
+    text = ("noise = yes marks a noise-dominated probe (null model): its cluster statistics "
+            "are not distinguishable from the same analysis on noise, i.e. on the signal's own "
+            "samples permuted (null time fraction, null freq: means over the permuted copies), "
+            "or its variance is within twice its Poisson counting floor (dispersion: observed "
+            "variance of the window's parcel count / its Poisson variance; parcels/sample: mean "
+            "parcel count in the probe's window). Blank: the file carries no null model.")
+    if any(r.get("dominant_hz") == NOT_SIGNIFICANT for r in rows):
+        text += (f" PSD dominant \"{NOT_SIGNIFICANT}\": the largest Welch peak is not above "
+                 "the permuted signal's (z <= 3).")
+    if any(r.get("wavelet_cluster_hz") == NO_BAND for r in rows):
+        text += (f" Wavelet \"{NO_BAND}\": no detail level stands out from the white-noise "
+                 "variance of the permuted signal.")
+    return text + " See docs/analysis.md."
+
+
+def noise_notes(rows):
+    """(probe, reason) of the flagged probes, for the lines under the legend."""
+    return [(r["probe"], r.get("noise_reason") or "no reason recorded")
+            for r in rows if r.get("noise")]
+
+
 def cell_text(row, key):
     v = row.get(key)
     if key == "probe":
         return str(v)
+    if key == "noise":
+        return "" if v is None else ("yes" if v else "no")
+    if isinstance(v, str):
+        return v
     if key == "wavelet_band":
         return "–" if v is None else f"{fmt(v[0])}–{fmt(v[1])}"
     return fmt(v)
@@ -499,15 +580,22 @@ def _signals_figure(f, out_dir, probes, family, fignum, fname, where):
         for a, b in cluster_intervals(f, p.name, float(t[0])):
             ax.axvspan(a, b, color="C3", alpha=0.2, lw=0)
         lab = p.name if p.y is None else f"{p.name}\ny={p.y:.3g} m"
+        if p.noise:
+            lab += "\n(noise-dominated)"
+            ax.text(0.995, 0.96, "noise-dominated (null model)", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=7, color="0.35",
+                    bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.6", alpha=0.85))
         ax.set_ylabel(lab, fontsize=7)
         ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(f"Fig. {fignum}: eps_s {where} (dashed: Soong threshold, shaded: clusters)",
                  fontsize=10)
     fig.tight_layout()
+    flagged = [p.name for p in ps if p.noise]
     return savefig(fig, out_dir, fname), (
         f"Instantaneous solids fraction eps_s {where} at {len(ps)} heights, with the cluster "
-        f"threshold and the detected clusters.")
+        f"threshold and the detected clusters."
+        + (f" Noise-dominated (null model): {', '.join(flagged)}." if flagged else ""))
 
 
 def fig_wall_signals(f, out_dir, opts, probes):
@@ -737,24 +825,41 @@ def _cluster_height_figure(f, out_dir, probes, key, fignum, fname, label, title)
             continue
         if key == "mean_eps_s_in_cluster" and (cnt is None or cnt <= 0):
             v = float("nan")
-        fams.setdefault(p.family, []).append((p.height, v))
+        fams.setdefault(p.family, []).append((p.height, v, bool(p.noise)))
     if not fams:
         raise Skip(f"no probe in /clusters has {key} and a height")
-    if all(not np.isfinite(v) for pts in fams.values() for _, v in pts):
+    if all(not np.isfinite(v) for pts in fams.values() for _, v, _ in pts):
         raise Skip("no cluster was detected at any probe (run too short?)")
     fig, ax = plt.subplots(figsize=(5, 5.5))
-    styles = {"centre": ("C0", "o-"), "wall": ("C3", "s-")}
+    styles = {"centre": ("C0", "o"), "wall": ("C3", "s")}
+    any_noise = False
     for i, (fam, pts) in enumerate(sorted(fams.items())):
         pts.sort()
-        col, st = styles.get(fam, (f"C{i + 4}", "^-"))
-        ax.plot([v for _, v in pts], [h for h, _ in pts], st, color=col, label=fam)
+        col, mk = styles.get(fam, (f"C{i + 4}", "^"))
+        vs = np.array([v for _, v, _ in pts], dtype=float)
+        hs = np.array([h for h, _, _ in pts], dtype=float)
+        noisy = np.array([n for _, _, n in pts], dtype=bool)
+        ax.plot(vs, hs, "-", color=col, lw=1.2, zorder=1)
+        ax.plot(vs[~noisy], hs[~noisy], mk, color=col, ms=7, ls="none", zorder=2)
+        if noisy.any():  # hollow, grey-edged: the null model cannot tell them from noise
+            any_noise = True
+            ax.plot(vs[noisy], hs[noisy], mk, ms=8, ls="none", mfc="white", mec=col, mew=1.5,
+                    zorder=3)
+        ax.plot([], [], "-" + mk, color=col, label=fam)
+    if any_noise:
+        ax.plot([], [], "o", ms=8, ls="none", mfc="white", mec="0.3", mew=1.5,
+                label="noise-dominated (null model)")
     ax.set_xlabel(label)
     ax.set_ylabel("height y [m]" if any(p.y is not None for p in probes) else "height [%]")
     ax.set_title(f"Fig. {fignum}: {title}", fontsize=10)
     ax.legend(fontsize=8)
     ax.set_xlim(left=0)
     fig.tight_layout()
-    return savefig(fig, out_dir, fname), f"{title} against height, centre and wall probes."
+    flagged = sorted(p.name for p in probes if p.noise and group(f, f"clusters/{p.name}"))
+    return savefig(fig, out_dir, fname), (
+        f"{title} against height, centre and wall probes."
+        + (f" Hollow markers: noise-dominated probes (null model): {', '.join(flagged)}."
+           if flagged else ""))
 
 
 def fig_cluster_fraction(f, out_dir, opts, probes):
@@ -792,22 +897,37 @@ def fig_psd(f, out_dir, opts, probes):
         raise Skip("no /spectra with at least two positive frequencies (run too short?)")
     names = sorted(fams, key=lambda k: {"centre": 0, "wall": 1}.get(k, 2))
     fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 4.2), squeeze=False)
+    any_white = False
     for ax, fam in zip(axes[0], names):
         for i, (p, fr, ps) in enumerate(fams[fam]):
-            dom = attr_scalar(group(f, f"spectra/{p.name}"), "dominant_hz")
-            lab = p.name if dom is None else f"{p.name} (dominant {dom:.3g} Hz)"
+            sg = group(f, f"spectra/{p.name}")
+            # dominant_hz is present only when the peak is significant (older files: always)
+            dom = attr_scalar(sg, "dominant_hz")
+            peak = attr_scalar(sg, "peak_hz")
+            white = attr_scalar(sg, "white_noise_psd")
+            lab = p.label()
+            if dom is not None:
+                lab += f", dominant {dom:.3g} Hz"
+            elif peak is not None or white is not None:
+                lab += ", no significant peak"
             line, = ax.loglog(fr, ps, lw=1, label=lab)
             if dom is not None and dom > 0:
                 ax.axvline(dom, color=line.get_color(), lw=0.6, ls=":")
+            if white is not None and math.isfinite(white) and white > 0:
+                any_white = True
+                ax.axhline(white, color=line.get_color(), lw=0.8, ls="--")
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel("PSD of eps_s [1/Hz]")
         ax.set_title(f"{fam} probes", fontsize=9)
         ax.legend(fontsize=6)
-    fig.suptitle("Fig. 19: power spectral density of eps_s (dotted: dominant frequency)",
+    fig.suptitle("Fig. 19: power spectral density of eps_s (dotted: dominant frequency where "
+                 "significant" + ("; dashed: white-noise level" if any_white else "") + ")",
                  fontsize=10)
     fig.tight_layout()
     return savefig(fig, out_dir, "fig19_psd.png"), (
-        "Welch power spectral density of each probe's eps_s signal, with its dominant frequency.")
+        "Welch power spectral density of each probe's eps_s signal, with its dominant frequency "
+        "where the peak is significant"
+        + (" and the white-noise level 2 var / fs (dashed)" if any_white else "") + ".")
 
 
 def wavelet_probe(f, probes, requested):
@@ -847,7 +967,10 @@ def fig_wavelet(f, out_dir, opts, probes):
         tlabel = "sample"
     else:
         tlabel = "t [s]"
-    clvl = attr_scalar(g, "cluster_level")
+    has_band = wavelet_has_band(g)
+    clvl = attr_scalar(g, "cluster_level") if has_band else None
+    lz = dataset(f, f"wavelet/{name}/level_z")
+    lsig = dataset(f, f"wavelet/{name}/significant")
     rows = ([("eps_s", sig)] if sig is not None and sig.size == n else []) + \
         [(k, dataset(f, f"wavelet/{name}/{k}")) for k in comps]
     bad = [k for k, v in rows if v is None or v.ndim != 1 or v.size != n]
@@ -860,6 +983,11 @@ def fig_wavelet(f, out_dir, opts, probes):
         ax.plot(t[:v.size], v, "C3" if hl else "k", lw=0.8)
         band = attr_array(g[k], "band_hz") if k in g else None
         lab = k if band is None or band.size < 2 else f"{k}\n{band[0]:.3g}–{band[1]:.3g} Hz"
+        m = re.fullmatch(r"detail_(\d+)", k)
+        j = int(m.group(1)) - 1 if m else -1
+        if lz is not None and lz.ndim == 1 and 0 <= j < lz.size and math.isfinite(lz[j]):
+            star = (lsig is not None and lsig.ndim == 1 and j < lsig.size and lsig[j] > 0)
+            lab += f"\nz = {lz[j]:.2g}" + (" *" if star else "")
         if hl:
             lab += "\n(clusters)"
         ax.set_ylabel(lab, fontsize=6, rotation=0, ha="right", va="center")
@@ -867,17 +995,24 @@ def fig_wavelet(f, out_dir, opts, probes):
     axes[-1, 0].set_xlabel(tlabel)
     wname = attr_str(g, "wavelet", "?")
     mode = attr_str(g, "mode", "?")
-    cf = attr_scalar(g, "cluster_frequency_hz")
+    cf = attr_scalar(g, "cluster_frequency_hz") if has_band else None
     sub = f"{wname}, {len(details)} levels, mode {mode}"
     if cf is not None:
         sub += f"; cluster frequency {cf:.3g} Hz"
-    fig.suptitle(f"Fig. 20: wavelet multi-resolution analysis of eps_s at {name}\n({sub})",
+    elif not has_band:
+        sub += "; no cluster band"
+    p = next((q for q in probes if q.name == name), None)
+    shown = p.label() if p is not None else name
+    fig.suptitle(f"Fig. 20: wavelet multi-resolution analysis of eps_s at {shown}\n({sub})",
                  fontsize=9)
     fig.tight_layout()
     fname = f"fig20_wavelet_{re.sub(r'[^A-Za-z0-9_.-]', '_', name)}.png"
+    zs = " z: the level's variance against the permuted signal's, in null sd (* significant)." \
+        if lz is not None else ""
     return savefig(fig, out_dir, fname), (
-        f"Wavelet details and the final approximation of eps_s at probe {name} ({sub}); the "
-        "level carrying the cluster peaks is drawn in red.")
+        f"Wavelet details and the final approximation of eps_s at probe {shown} ({sub}); "
+        + ("the level carrying the cluster peaks is drawn in red." if clvl is not None else
+           "no level is marked as the cluster band.") + zs)
 
 
 FIGURES = [
@@ -917,6 +1052,11 @@ def write_pages(out_dir, summary, rows, done, skipped):
         md.append("|" + "---|" * len(METRIC_COLUMNS))
         for r in rows:
             md.append("| " + " | ".join(cell_text(r, k) for k, _ in METRIC_COLUMNS) + " |")
+        md += ["", table_legend(rows)]
+        notes = noise_notes(rows)
+        if notes:
+            md += ["", "Noise-dominated probes:", ""]
+            md += [f"- {name}: {why}" for name, why in notes]
     else:
         md.append("No cluster, spectrum or wavelet metrics in this file.")
     md += ["", "## Figures", ""]
@@ -938,6 +1078,7 @@ def write_pages(out_dir, summary, rows, done, skipped):
          "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
          "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #aaa;"
          "padding:2px 6px;text-align:right}td:first-child{text-align:left}"
+         "tr.noise td{background:#eee;color:#555}p.legend{font-size:85%}"
          "img{max-width:100%}pre{background:#f4f4f4;padding:.5em;overflow:auto}</style>",
          "</head><body>", "<h1>riser report</h1>", "<ul>"]
     for k, v in items:
@@ -950,9 +1091,16 @@ def write_pages(out_dir, summary, rows, done, skipped):
         h.append("<table><tr>" + "".join(f"<th>{e(t)}</th>" for _, t in METRIC_COLUMNS)
                  + "</tr>")
         for r in rows:
-            h.append("<tr>" + "".join(f"<td>{e(cell_text(r, k))}</td>" for k, _ in
-                                      METRIC_COLUMNS) + "</tr>")
+            cls = " class=\"noise\"" if r.get("noise") else ""
+            h.append(f"<tr{cls}>" + "".join(f"<td>{e(cell_text(r, k))}</td>" for k, _ in
+                                            METRIC_COLUMNS) + "</tr>")
         h.append("</table>")
+        h.append(f"<p class=\"legend\">{e(table_legend(rows))}</p>")
+        notes = noise_notes(rows)
+        if notes:
+            h += ["<p class=\"legend\">Noise-dominated probes:</p>", "<ul class=\"legend\">"]
+            h += [f"<li>{e(name)}: {e(why)}</li>" for name, why in notes]
+            h.append("</ul>")
     else:
         h.append("<p>No cluster, spectrum or wavelet metrics in this file.</p>")
     h.append("<h2>Figures</h2>")
