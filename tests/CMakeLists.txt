@@ -64,6 +64,17 @@ if(RISER_WITH_SERVICE)
   endif()
   riser_add_test(run_bits_test SOURCES run_bits_test.cpp LIBS riser_casespec riser_coupled)
   target_compile_definitions(run_bits_test PRIVATE RISER_GOLDEN_BITS_BUILD=${RISER_GOLDEN_BITS_BUILD})
+  # Probes as instruments: windows, the box-car, the counting floor (solver/riser_sampler.h).
+  riser_add_test(probe_window_test SOURCES probe_window_test.cpp
+                 LIBS riser_casespec riser_coupled riser_analysis)
+  # The counting floor against a riser of independent parcels (about 10 s on one core): Release
+  # pass only.
+  add_executable(probe_counting_test probe_counting_test.cpp)
+  target_link_libraries(probe_counting_test PRIVATE riser_casespec riser_coupled riser_analysis
+                        GTest::gtest GTest::gtest_main riser_warnings)
+  target_compile_definitions(probe_counting_test PRIVATE RISER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(probe_counting_test DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS long TIMEOUT 600)
   include(${CMAKE_CURRENT_LIST_DIR}/stability.cmake)
   riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
   riser_add_test(server_test SOURCES server_test.cpp LIBS riser_server)

@@ -163,9 +163,9 @@ def write_synthetic(path, short=False, legacy=False):
                                                 - m["dominant_hz"]) ** 2)
                 s.attrs["white_noise_psd"] = np.float64(2 * float(np.var(eps)) / rate)
                 s.attrs["peak_hz"] = np.float64(m["dominant_hz"])
-                s.attrs["peak_z"] = np.float64(8.0 if m["significant"] else 1.5)
+                s.attrs["peak_p"] = np.float64(1e-8 if m["significant"] else 0.4)
                 s.attrs["periodogram_peak_hz"] = np.float64(m["dominant_hz"])
-                s.attrs["periodogram_peak_z"] = np.float64(6.0 if m["significant"] else 1.0)
+                s.attrs["periodogram_peak_p"] = np.float64(1e-6 if m["significant"] else 0.5)
                 s.attrs["dominant_significant"] = np.int64(m["significant"])
                 s.attrs["periodogram_dominant_significant"] = np.int64(m["significant"])
                 if m["significant"]:
@@ -191,14 +191,14 @@ def write_synthetic(path, short=False, legacy=False):
                                 for j in range(1, levels + 1)])
                 white = np.full(levels, var.mean())
                 sd = 0.1 * white
-                z = (var - white) / sd
+                p_level = np.ones(levels)
                 if m["band"]:
-                    z[2] = 5.0
-                sig = (z > 3).astype(float)
+                    p_level[2] = 1e-5
+                sig = (p_level < 0.01).astype(float)
                 w["level_variance"] = var
                 w["white_noise_variance"] = white
                 w["null_sd"] = sd
-                w["level_z"] = z
+                w["level_p"] = p_level
                 w["significant"] = sig
                 w.attrs["cluster_level"] = np.int64(3 if m["band"] else 0)
                 w.attrs["has_cluster_band"] = np.int64(1 if m["band"] else 0)
@@ -416,7 +416,7 @@ class ReportTest(unittest.TestCase):
         self.assertIn("dashed: white-noise level", psd)
         self.assertIn("no cluster band", texts["fig20_wavelet_wall_y50.png"])
         self.assertNotIn("(clusters)", texts["fig20_wavelet_wall_y50.png"])
-        self.assertIn("z = 5 *", texts["fig20_wavelet_centre_y50.png"])
+        self.assertIn("p = 1e-05 *", texts["fig20_wavelet_centre_y50.png"])
         self.assertIn("(clusters)", texts["fig20_wavelet_centre_y50.png"])
         self.assertIn("centre_y50 (noise-dominated)", texts["fig20_wavelet_centre_y50.png"])
         md = self.page("report.md")

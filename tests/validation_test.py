@@ -1,8 +1,11 @@
 #!/usr/bin/python3
 """Tests of tools/validation.py (docs/validation.md).
 
-  Arithmetic: the confidence intervals, the core-annulus ratio, the verdicts, Eq. (3) and the
-    probe set, on numbers written here; no server.
+  Arithmetic: the confidence intervals, the core-annulus ratio, the verdicts, Eq. (3), the
+    probe set (with and without the case's probe window), and the table's null-model columns
+    (counting noise or physics from the probe-runs' noise_dominated flags, "not significant"
+    where no peak or band passed its test, absent dominant_hz / cluster_frequency_hz read as not
+    significant) and the prose they give, on numbers written here; no server.
   TinyValidationThroughLocalService: `run --local-service` with the small e2e riser at two gas
     velocities x 2 seeds on a real riser-server and two riser-workers, then `doc` into a scratch
     folder: every table row, figure and convergence row is there, and `riser analyze` on the
@@ -32,6 +35,25 @@ from speed_accuracy_test import ToolThroughServiceCase, kill_listed  # noqa: E40
 # The small riser of tests/e2e_test.cpp, 0.6 s so that the probe signals hold ~66 samples.
 SMALL = ["grid.nx=10", "grid.ny=30", "geometry.height_m=0.3", "time.end_s=0.6",
          "time.averaging_start_s=0.1", "output.snapshot_interval_s=0.1"]
+
+
+def synthetic_point(flags, dominant, wavelet_hz=None):
+    """A sweep point of runs over the probes "p0", "p1", ...: flags[r][k] is run r's
+    noise_dominated for probe k, dominant[r][k] its Welch dominant frequency (None: not
+    significant), wavelet_hz the same for the wavelet band (default: none)."""
+    runs = []
+    for r, fl in enumerate(flags):
+        run = {"clusters": {}, "spectra": {}, "wavelet": {}, "probes": {}}
+        for k, f in enumerate(fl):
+            n = f"p{k}"
+            run["clusters"][n] = {"count": 3.0, "noise_dominated": float(f),
+                                  "frequency_hz": 4.0 + k, "null_frequency_hz": 4.5 + k}
+            run["spectra"][n] = {"dominant_hz": dominant[r][k], "pg_dominant_hz": None}
+            hz = wavelet_hz[r][k] if wavelet_hz else None
+            run["wavelet"][n] = {"hz": hz, "has_band": hz is not None, "level": 2 if hz else 0,
+                                 "band": [16.64, 33.28] if hz else [math.nan] * 2}
+        runs.append(run)
+    return {"ug": 4.9, "runs": runs}
 
 
 class Arithmetic(unittest.TestCase):
@@ -81,18 +103,162 @@ class Arithmetic(unittest.TestCase):
         self.assertEqual(d["wall_y30"], (0.001, 0.3))   # centre of the first of 40 cells
         self.assertEqual(d["width_x79_y50"], (0.079, 0.5))  # centre of the last cell
 
-    def test_a_case_with_its_own_probes_is_refused(self):
+    def test_a_case_with_its_own_probes_gives_their_window_to_the_validation_set(self):
         d = tempfile.mkdtemp(prefix="val_case_")
         try:
             src = os.path.join(d, "c.textproto")
             with open(src, "w") as f:
                 f.write('geometry { width_m: 0.08 height_m: 1 }\ngrid { nx: 40 ny: 150 }\n'
-                        'probes { name: "a" x_m: 0.01 y_m: 0.5 }\n')
+                        'probes { name: "a" x_m: 0.04 y_m: 0.5 width_m: 0.01 height_m: 0.02 }\n'
+                        'probes { name: "b" x_m: 0.005 y_m: 0.5 width_m: 0.01 height_m: 0.02 }\n')
+            dst = os.path.join(d, "out.textproto")
+            win = val.write_case(src, dst, [])
+            self.assertEqual(win, {"width_m": 0.01, "height_m": 0.02, "radius_m": 0.0,
+                                   "averaging": ""})
+            with open(dst) as f:
+                text = f.read()
+            self.assertNotIn('name: "a"', text)  # the case's own probes are replaced
+            self.assertIn('probes { name: "wall_y50" x_m: 0.005 y_m: 0.5 width_m: 0.01 '
+                          'height_m: 0.02 }', text)
+            # Probes of different windows are refused: the set has one window.
+            with open(src, "a") as f:
+                f.write('probes { name: "c" x_m: 0.04 y_m: 0.3 radius_m: 0.004 }\n')
             with self.assertRaises(val.ValidationError) as e:
-                val.write_case(src, os.path.join(d, "out.textproto"), [])
-            self.assertIn("defines probes", str(e.exception))
+                val.write_case(src, dst, [])
+            self.assertIn("different windows", str(e.exception))
         finally:
             shutil.rmtree(d)
+
+    def test_probe_windows_lie_inside_the_riser_without_duplicates(self):
+        # A 10 mm x 20 mm window in the 80 mm x 1 m riser: the wall window is flush with the wall
+        # (x = 5 mm), lateral positions closer to a wall than 5 mm move in, and those that then
+        # coincide with another probe (3 mm -> the wall probe; 77 and 79 mm -> 75 mm) go.
+        win = {"width_m": 0.01, "height_m": 0.02, "radius_m": 0.0, "averaging": ""}
+        ps = val.probe_set(0.08, 1.0, 40, win, 150)
+        names = [n for n, _, _ in ps]
+        self.assertEqual(len(names), len(set(names)))
+        self.assertEqual(len({(x, y) for _, x, y in ps}), len(ps))
+        for n, x, y in ps:
+            self.assertTrue(0.005 - 1e-12 <= x <= 0.075 + 1e-12 and 0.01 <= y <= 0.99, (n, x, y))
+        d = dict((n, (x, y)) for n, x, y in ps)
+        self.assertEqual(d["wall_y50"], (0.005, 0.5))
+        self.assertEqual(d["width_x75_y50"], (0.075, 0.5))
+        self.assertNotIn("width_x03_y50", d)
+        self.assertNotIn("width_x79_y50", d)
+        self.assertEqual(len(ps), 18 + 9)
+
+
+    # The table's null-model columns from synthetic numbers.
+
+    def test_most_probe_runs_noise_dominated_reads_counting_noise(self):
+        self.assertEqual(val.physics_or_noise([1, 1, 0]),
+                         "counting noise (null reproduces it: 2 of 3 probe-runs noise-dominated)")
+        # Half is not most: physics, distinguishable in the other half.
+        self.assertEqual(val.physics_or_noise([1, 0]),
+                         "physics (distinguishable from the null in 1 of 2)")
+        self.assertEqual(val.physics_or_noise([0, 0, 0, 1]),
+                         "physics (distinguishable from the null in 3 of 4)")
+        self.assertTrue(val.physics_or_noise([]).startswith("n/a"))
+
+    def test_groups_agreeing_give_one_verdict_and_disagreeing_each_their_own(self):
+        self.assertEqual(val.physics_or_noise_groups([("centre", [1, 1]), ("wall", [1, 0, 1])]),
+                         "counting noise (null reproduces it: 4 of 5 probe-runs noise-dominated)")
+        self.assertEqual(val.physics_or_noise_groups([("centre", [0, 0]), ("wall", [1, 1])]),
+                         "centre: physics (distinguishable from the null in 2 of 2); wall: "
+                         "counting noise (null reproduces it: 2 of 2 probe-runs noise-dominated)")
+
+    def test_spectral_rows_without_a_significant_peak_read_not_significant(self):
+        self.assertEqual(val.spectral_verdict([("", [])]), "not significant")
+        self.assertEqual(val.spectral_verdict([("Ug 4", []), ("Ug 8", [])]), "not significant")
+        self.assertEqual(val.spectral_verdict([("Ug 4", [0]), ("Ug 8", [])]),
+                         "Ug 4: physics (distinguishable from the null in 1 of 1); Ug 8: not "
+                         "significant")
+
+    def test_absent_dominant_frequencies_are_counted_and_left_out_of_the_mean(self):
+        # Two runs x three probes; the peak is significant at 2 of the 6 probe-runs.
+        p = synthetic_point([[1, 0, 1], [1, 1, 0]], [[None, 0.5, None], [None, None, 1.5]])
+        self.assertEqual(val.significance_count(p, ["p0", "p1", "p2"], "dominant"), (2, 6))
+        self.assertEqual(val.probe_values(p["runs"][0], "", ["p0", "p1", "p2"], "dominant"), [0.5])
+        n, m, _, _ = val.averaged(p, "", ["p0", "p1", "p2"], "dominant")
+        self.assertEqual((n, m), (2, 1.0))  # the per-run means 0.5 and 1.5
+        # The verdict speaks of the significant probe-runs only (p1 of run 0, p2 of run 1: both
+        # physics), not of the four noise-dominated ones without a peak.
+        self.assertEqual(val.noise_flags(p, ["p0", "p1", "p2"], source="dominant"), [0, 0])
+        self.assertEqual(val.noise_flags(p, ["p0", "p1", "p2"]), [1, 0, 1, 1, 1, 0])
+        # Nowhere significant: no values, a NaN mean that fmt_ci shows as n/a, "not significant".
+        q = synthetic_point([[1, 1]], [[None, None]])
+        self.assertEqual(val.probe_values(q["runs"][0], "", ["p0", "p1"], "dominant"), [])
+        self.assertEqual(val.fmt_ci(val.averaged(q, "", ["p0", "p1"], "dominant")), "n/a")
+        self.assertEqual(val.spectral_verdict([("", val.noise_flags(q, ["p0", "p1"],
+                                                                    source="dominant"))]),
+                         "not significant")
+        self.assertEqual(val.band_mode(q)[3:], (0, 0, 2))
+
+    def test_the_wavelet_band_comes_from_the_probe_runs_with_a_band(self):
+        p = synthetic_point([[1, 0, 1]], [[None] * 3], wavelet_hz=[[9.5, None, 12.0]])
+        self.assertEqual(val.band_mode(p), (2, 16.64, 33.28, 2, 2, 3))
+        self.assertEqual(val.significance_count(p, ["p0", "p1", "p2"], "wavelet"), (2, 3))
+        self.assertEqual(val.spectral_verdict([("", val.noise_flags(p, ["p0", "p1", "p2"],
+                                                                    source="wavelet"))]),
+                         "counting noise (null reproduces it: 2 of 2 probe-runs noise-dominated)")
+
+    def test_stored_spectrum_and_wavelet_without_significant_peak_read_as_none(self):
+        import h5py
+        import numpy as np
+        d = tempfile.mkdtemp(prefix="val_h5_")
+        try:
+            path = os.path.join(d, "r.h5")
+            with h5py.File(path, "w") as f:
+                s = f.create_group("spectra/a")
+                s["freq_hz"], s["psd"] = np.arange(4.0), np.ones(4)
+                s["periodogram_freq_hz"], s["periodogram"] = np.arange(8.0), np.ones(8)
+                s.attrs.update(peak_hz=2.0, peak_p=0.4, white_noise_psd=1.0,
+                               dominant_significant=0, periodogram_peak_hz=3.0,
+                               periodogram_peak_p=0.02, periodogram_dominant_significant=0)
+                t = f.create_group("spectra/b")
+                t["freq_hz"], t["psd"] = np.arange(4.0), np.ones(4)
+                t.attrs.update(peak_hz=1.0, peak_p=1e-4, dominant_hz=1.0, dominant_significant=1)
+                w = f.create_group("wavelet/a")
+                w.attrs.update(levels=3, cluster_level=0, has_cluster_band=0)
+                for j in (1, 2, 3):
+                    w[f"detail_{j}"] = np.zeros(4)
+                    w[f"detail_{j}"].attrs["band_hz"] = [2.0 ** -j, 2.0 ** (1 - j)]
+                v = f.create_group("wavelet/b")
+                v.attrs.update(levels=3, cluster_level=2, has_cluster_band=1,
+                               cluster_frequency_hz=7.5)
+                v["detail_2"] = np.zeros(4)
+                v["detail_2"].attrs["band_hz"] = [0.25, 0.5]
+            with h5py.File(path, "r") as f:
+                sa_, sb = val.load_spectrum(f["spectra/a"]), val.load_spectrum(f["spectra/b"])
+                wa, wb = val.load_wavelet(f["wavelet/a"]), val.load_wavelet(f["wavelet/b"])
+            self.assertIsNone(sa_["dominant_hz"])
+            self.assertIsNone(sa_["pg_dominant_hz"])
+            self.assertEqual((sa_["peak_hz"], sa_["pg_peak_hz"]), (2.0, 3.0))
+            self.assertEqual(sb["dominant_hz"], 1.0)
+            self.assertNotIn("pg", sb)  # no periodogram stored: analyze fills it in
+            self.assertEqual((wa["hz"], wa["has_band"], wa["level"]), (None, False, 0))
+            self.assertTrue(all(math.isnan(b) for b in wa["band"]))
+            self.assertEqual((wb["hz"], wb["has_band"], wb["level"], wb["band"]),
+                             (7.5, True, 2, [0.25, 0.5]))
+        finally:
+            shutil.rmtree(d)
+
+    def test_the_prose_says_the_null_reproduces_an_agreement_of_noise(self):
+        noise = "counting noise (null reproduces it: 5 of 6 probe-runs noise-dominated)"
+        rows = [("cluster frequency", "3-7 Hz", "-", "4.3 Hz", "4.7 Hz", "inside", noise),
+                ("time fraction", "7-11%", "-", "3%", "2.9%", "below",
+                 "physics (distinguishable from the null in 6 of 6)"),
+                ("dominant PSD frequency", "0.1-1.0 Hz", "-", "none significant in 6 of 6 "
+                 "probe-runs", "significant peak in 0 of 6 probe-runs", "n/a",
+                 "not significant"),
+                ("core-annulus", "> 1", "-", "2.3", "-", "annulus", "-")]
+        out = val.null_sentences(rows, ["cluster", "cluster", "spectral", None])
+        self.assertEqual(len(out), 3)  # the core-annulus row is no cluster statistic
+        self.assertIn("The null model reproduces it (5 of 6 probe-runs noise-dominated)", out[0])
+        self.assertIn("'inside' is no agreement with the paper", out[0])
+        self.assertIn("Distinguishable from the null model", out[1])
+        self.assertIn("'below' stands", out[1])
+        self.assertIn("No peak passed the significance test", out[2])
 
 
 class TinyValidationThroughLocalService(ToolThroughServiceCase):
@@ -147,19 +313,36 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
             self.assertAlmostEqual(max(float(t) for t in rows), s["observation_s"], delta=0.02)
         with open(doc) as f:
             text = f.read()
-        for needle in ("| cluster time fraction, centre", "| cluster time fraction, wall cell",
+        for needle in ("| cluster time fraction, centre", "| cluster time fraction, wall",
                        "| cluster frequency, centre / wall", "against Ug, all probes, Soong",
                        "across the width", "| mean eps_s inside clusters", "dominant PSD",
                        "wavelet band", "core-annulus", "axial particle velocity, wall / centre",
                        "velocity histograms", "granular temperature", "collision frequency: with g0",
                        "Manyele", "Sharma", "7-11%", "13-18%", "3-7 Hz", "0.52-1.04 Hz",
-                       "## Convergence with observation time", "fig15_time_fraction.png"):
+                       "## Convergence with observation time", "fig15_time_fraction.png",
+                       "| null model | reads | physics or noise? |", "## Physics or counting noise",
+                       "within 3 sd of its permuted copies'", "twice its Poisson counting floor",
+                       "## The probes as instruments", "| mean parcels per sample |"):
             self.assertIn(needle, text)
+        # The case's 10 mm x 20 mm probe window is the validation's, probe by probe.
+        for name in ("centre_y10", "wall_y50", "width_x13_y50"):
+            self.assertRegex(text, r"\| " + name + r" \| rectangle 10 x 20 mm \| box-car ")
         with open(os.path.join(out, "table.json")) as f:
             rows = json.load(f)
         self.assertEqual(len(rows), s["rows"])
         for r in rows:
             self.assertNotIn("nan", r["riser"].lower(), r["quantity"])
+            self.assertNotIn("nan", r["null_model"].lower(), r["quantity"])
+        # Every cluster statistic of the table has the null model's verdict: counting noise,
+        # physics or (PSD, wavelet) not significant, for the whole row or by group.
+        verdict = r"(counting noise \(null reproduces it: \d+ of \d+ probe-runs noise-dominated\)|" \
+                  r"physics \(distinguishable from the null in \d+ of \d+\)|not significant)"
+        self.assertGreaterEqual(len(s["noise_rows"]), 14)
+        for q, v in s["noise_rows"].items():
+            self.assertRegex(v, r"^(" + verdict + r"|([^:;]+: " + verdict + r"(; )?)+)$", q)
+        by_q = {r["quantity"]: r for r in rows}
+        for q in s["noise_rows"]:
+            self.assertNotEqual(by_q[q]["null_model"], "-", q)
         with open(os.path.join(out, "manifest.json")) as f:
             man = json.load(f)
         self.assertTrue(man["complete"])

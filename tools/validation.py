@@ -7,8 +7,9 @@
   validation.py doc OUT [--doc docs/validation.md] [--figures docs/figures/validation]
 
 `run` writes OUT/case.textproto: the case (default cases/riser_table1.textproto) with the probe
-set of the paper's figures appended (nine heights at the centre and in the wall cell, Figs. 15-17;
-eleven lateral positions at mid-height, Fig. 21). It validates the case at every Ug with
+set of the paper's figures in place of the case's own probes (nine heights at the centre and at
+the wall, Figs. 15-17; up to eleven lateral positions at mid-height, Fig. 21), each with the
+window and averaging of the case's probes (one cell when the case has none). It validates the case at every Ug with
 `riser validate`, then submits ONE ensemble through the service: `riser submit --seeds N --sweep
 gas.superficial_velocity_m_s=<ug list>` with the reading's overrides. It waits for it and stores,
 under OUT/: run-N.h5 (every run's result), ensemble-K.h5 (the server's average of sweep point K),
@@ -19,8 +20,9 @@ tools/speed_accuracy.py does (its LocalService), and stops them at the end.
 
 `doc` reads only what `run` stored: the figures (like the paper's Figs. 8, 10-13 and 15-21), the
 convergence of the cluster statistics with the observation time (from the stored probe signals,
-analysed with `riser analyze`, the same library the solver uses), and the table against the
-paper and the experiments it quotes. It writes the markdown document and its figures.
+analysed with `riser analyze`, the same library the solver uses), the table against the paper
+and the experiments it quotes with the noise null model beside every cluster statistic (is it
+physics or counting noise?), and a table of what each probe measured. It writes the markdown document and its figures.
 
 The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
 reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
@@ -73,47 +75,118 @@ def log(msg):
     print(f"[validation] {msg}", file=sys.stderr, flush=True)
 
 
-def probe_set(width, height, nx):
-    """(name, x, y) of the validation probes. The wall probe sits at the centre of the first cell
-    (width / nx / 2), as the solver's default probes do."""
-    out = []
+def probe_set(width, height, nx, window=None, ny=None):
+    """(name, x, y) of the validation probes. Without a window each probe reads the cell that
+    contains it, and the wall probe sits at the centre of the first cell (width / nx / 2), as the
+    solver's default probes do. With a window (case_window) every window lies inside the riser:
+    the wall probe's is flush with the wall, the others are moved in as far as needed, and lateral
+    positions that then coincide with another probe's are left out (their names give the position
+    reached, in mm of the 80 mm riser)."""
+    hx, hy = window_half(width, height, nx, ny, window)
+    out, seen = [], set()
+
+    def put(name, x, y):
+        x = round(min(max(x, hx), width - hx), 9)
+        y = round(min(max(y, hy), height - hy), 9)
+        if (x, y) in seen or any(n == name for n, _, _ in out):
+            return
+        seen.add((x, y))
+        out.append((name, x, y))
+
     for f in HEIGHTS:
         h = int(round(f * 100))
-        out.append((f"centre_y{h:02d}", round(0.5 * width, 9), round(f * height, 9)))
-        out.append((f"wall_y{h:02d}", round(0.5 * width / nx, 9), round(f * height, 9)))
+        put(f"centre_y{h:02d}", 0.5 * width, f * height)
+        put(f"wall_y{h:02d}", hx, f * height)
     for x in WIDTH_X:
-        out.append((f"width_x{int(round(x * 1000)):02d}_y50", round(x / 0.08 * width, 9),
-                    round(0.5 * height, 9)))
+        xm = min(max(x / 0.08 * width, hx), width - hx)
+        put(f"width_x{int(round(xm / width * 80)):02d}_y50", xm, 0.5 * height)
     return out
 
 
-def geometry_of(text, overrides):
-    """width_m, height_m and grid.nx of the case with its --set overrides applied."""
-    vals = {key: case_number(text, field)
-            for key, field in (("width", "width_m"), ("height", "height_m"), ("nx", "nx"))}
+def window_half(width, height, nx, ny, window):
+    """Half the lateral and vertical extent of a probe's window: the cell's without a window (or
+    for an unset side of a rectangle), as the solver takes it."""
+    dx = width / nx
+    dy = height / ny if ny else float("nan")
+    if not window or not any(window.get(k, 0) > 0 for k in ("width_m", "height_m", "radius_m")):
+        return 0.5 * dx, 0.5 * dy if ny else 0.0
+    if window.get("radius_m", 0) > 0:
+        return window["radius_m"], window["radius_m"]
+    return (0.5 * (window["width_m"] if window.get("width_m", 0) > 0 else dx),
+            0.5 * (window["height_m"] if window.get("height_m", 0) > 0 else dy))
+
+
+PROBE_BLOCK = re.compile(r"^[ \t]*probes\s*\{([^{}]*)\}[^\n]*\n?", re.M)
+WINDOW_FIELDS = ("width_m", "height_m", "radius_m")
+
+
+def case_window(text):
+    """The window of the case's own probes ({width_m, height_m, radius_m, averaging}; None when
+    the case has no probes) and the text without them. The validation places its own probe set
+    with that window, so that it measures with the instrument the case chose (docs/analysis.md,
+    "Choosing a window"); probes with different windows are refused."""
+    wins = set()
+    for m in PROBE_BLOCK.finditer(text):
+        body = m.group(1)
+        vals = []
+        for k in WINDOW_FIELDS:
+            mm = re.search(r"\b" + k + r":\s*([0-9.eE+-]+)", body)
+            vals.append(float(mm.group(1)) if mm else 0.0)
+        mm = re.search(r"\baveraging:\s*([A-Z_]+)", body)
+        vals.append(mm.group(1) if mm else "")
+        wins.add(tuple(vals))
+    if not wins:
+        return None, text
+    if len(wins) > 1:
+        raise ValidationError("the case's probes have different windows; the validation places "
+                              "its own probes with one window (give the case probes of one "
+                              "window, or none)")
+    w = wins.pop()
+    return dict(zip(WINDOW_FIELDS + ("averaging",), w)), PROBE_BLOCK.sub("", text)
+
+
+def window_text(window):
+    """The case-format fields of a window (empty for the cell)."""
+    if not window:
+        return ""
+    s = "".join(f" {k}: {window[k]:.9g}" for k in WINDOW_FIELDS if window[k] > 0)
+    return s + (f" averaging: {window['averaging']}" if window["averaging"] else "")
+
+
+def geometry_of(text, overrides, with_ny=False):
+    """width_m, height_m and grid.nx (and grid.ny) of the case with its --set overrides applied."""
+    keys = (("width", "width_m", "geometry.width_m"), ("height", "height_m", "geometry.height_m"),
+            ("nx", "nx", "grid.nx"), ("ny", "ny", "grid.ny"))
+    text = PROBE_BLOCK.sub("", text)  # probes have width_m and height_m fields too
+    vals = {key: case_number(text, field) for key, field, _ in keys}
     for o in overrides:
         path, _, v = o.partition("=")
-        for key, full in (("width", "geometry.width_m"), ("height", "geometry.height_m"),
-                          ("nx", "grid.nx")):
+        for key, _, full in keys:
             if path.strip() == full:
                 vals[key] = float(v)
     for key, v in vals.items():
-        if not math.isfinite(v) or v <= 0:
+        if (key != "ny" or with_ny) and (not math.isfinite(v) or v <= 0):
             raise ValidationError(f"the case has no positive {key} (geometry.width_m, "
-                                  f"geometry.height_m, grid.nx)")
-    return vals["width"], vals["height"], int(vals["nx"])
+                                  f"geometry.height_m, grid.nx, grid.ny)")
+    g = (vals["width"], vals["height"], int(vals["nx"]))
+    return g + (int(vals["ny"]),) if with_ny else g
 
 
 def write_case(src, dst, overrides):
-    text = open(src).read()
-    if re.search(r"^\s*probes\s*\{", text, re.M):
-        raise ValidationError(f"{src}: the case defines probes; the validation adds its own set")
-    width, height, nx = geometry_of(text, overrides)
-    lines = [f'probes {{ name: "{n}" x_m: {x:.9g} y_m: {y:.9g} }}'
-             for n, x, y in probe_set(width, height, nx)]
+    """The case with the validation's probe set; the case's own probes, if any, give their window
+    to the set and are replaced by it."""
+    with open(src) as f:
+        window, text = case_window(f.read())
+    width, height, nx, ny = geometry_of(text, overrides, with_ny=True)
+    wt = window_text(window)
+    lines = [f'probes {{ name: "{n}" x_m: {x:.9g} y_m: {y:.9g}{wt} }}'
+             for n, x, y in probe_set(width, height, nx, window, ny)]
+    head = "\n# Probes of the validation (tools/validation.py): Figs. 15-17 and 21"
+    head += (f"; the case's own probes replaced, their window ({wt.strip()}) kept.\n" if window
+             else ", each reading one cell.\n")
     with open(dst, "w") as f:
-        f.write(text.rstrip("\n") + "\n# Probes of the validation (tools/validation.py): Figs. 15-17"
-                " and 21.\n" + "\n".join(lines) + "\n")
+        f.write(text.rstrip("\n") + head + "\n".join(lines) + "\n")
+    return window
 
 
 def parse_list(text, what):
@@ -139,7 +212,7 @@ def cmd_run(a):
         raise ValidationError(f"--case {src}: no such file")
     case = os.path.join(out, "case.textproto")
     overrides = READINGS[a.reading] + list(a.set or [])
-    write_case(src, case, overrides)
+    window = write_case(src, case, overrides)
     for ug in ugs:
         args = [bins["riser"], "validate", case] + sa.set_args(overrides + [f"{UG_FIELD}={ug:g}"])
         text = sa.run_cmd(args, f"Ug = {ug:g} m/s: the case with its overrides is not valid")
@@ -151,6 +224,7 @@ def cmd_run(a):
     manifest = {"tool": "tools/validation.py", "started_utc": now(),
                 "case": os.path.relpath(src, ROOT) if src.startswith(ROOT + os.sep) else src,
                 "case_text": open(case).read(), "reading": a.reading, "overrides": overrides,
+                "probe_window": window,
                 "ug": ugs, "seeds": a.seeds, "nproc": os.cpu_count(),
                 "service": "local" if a.local_service else "RISER_SERVER",
                 "workers": a.workers if a.local_service else None,
@@ -265,7 +339,6 @@ def case_number(text, field):
 
 def load_run(path):
     import h5py
-    import numpy as np
     r = {"path": path}
     with h5py.File(path, "r") as f:
         r["case"] = attr_str(f.attrs["case_textproto"])
@@ -274,21 +347,23 @@ def load_run(path):
         r["rate"] = case_number(r["case"], "sample_rate_hz")
         r["t"] = f["probes/time"][:]
         r["probes"], r["clusters"], r["spectra"], r["wavelet"] = {}, {}, {}, {}
+        r["instrument"], r["noise_reason"] = {}, {}
         for name in f["probes"]:
             if name == "time":
                 continue
-            d = f["probes"][name]["eps_s"]
+            g = f["probes"][name]
+            d = g["eps_s"]
             r["probes"][name] = (float(d.attrs["x"]), float(d.attrs["y"]), d[:])
-            r["clusters"][name] = {k: float(v) for k, v in f["clusters"][name].attrs.items()
-                                   if not isinstance(v, bytes)}
-            s = f["spectra"][name]
-            r["spectra"][name] = (s["freq_hz"][:], s["psd"][:], float(s.attrs["dominant_hz"]))
-            w = f["wavelet"][name]
-            lvl = int(w.attrs["cluster_level"])
-            band = w[f"detail_{lvl}"].attrs["band_hz"] if f"detail_{lvl}" in w else [np.nan] * 2
-            r["wavelet"][name] = {"levels": int(w.attrs["levels"]), "level": lvl,
-                                  "band": [float(band[0]), float(band[1])],
-                                  "hz": float(w.attrs["cluster_frequency_hz"])}
+            # The probe as an instrument: its window, averaging and parcels (issue 21; absent in
+            # results written before it).
+            r["instrument"][name] = {k: attr_str(v) if isinstance(v, (bytes, str)) else float(v)
+                                     for k, v in g.attrs.items()}
+            c = f["clusters"][name]
+            r["clusters"][name] = {k: float(v) for k, v in c.attrs.items()
+                                   if not isinstance(v, (bytes, str))}
+            r["noise_reason"][name] = attr_str(c.attrs.get("noise_reason", ""))
+            r["spectra"][name] = load_spectrum(f["spectra"][name])
+            r["wavelet"][name] = load_wavelet(f["wavelet"][name])
         r["hist"] = {k: (f["histograms"][k]["edges"][:], f["histograms"][k]["counts"][:],
                          float(f["histograms"][k].attrs["mean"]),
                          float(f["histograms"][k].attrs["sigma"])) for k in ("vp_x", "vp_y")}
@@ -299,6 +374,43 @@ def load_run(path):
         r["x"], r["y"] = f["grid/x"][:], f["grid/y"][:]
         r["mass"] = {k: float(v) for k, v in f["mass_balance"].attrs.items()}
     return r
+
+
+def optional(attrs, key):
+    """A float attribute, None when absent (dominant_hz and cluster_frequency_hz are stored only
+    when significant)."""
+    return float(attrs[key]) if key in attrs else None
+
+
+def load_spectrum(s):
+    """/spectra/NAME: the Welch PSD and the whole-record periodogram with their peaks; a dominant
+    frequency is None unless its peak is significant against white noise (p < 0.01). Results
+    written before the significance test have a dominant_hz always and no periodogram."""
+    a = s.attrs
+    old = "dominant_significant" not in a
+    out = {"freq": s["freq_hz"][:], "psd": s["psd"][:], "dominant_hz": optional(a, "dominant_hz"),
+           "peak_hz": optional(a, "peak_hz"), "peak_p": optional(a, "peak_p"),
+           "white_noise_psd": optional(a, "white_noise_psd"), "tested": not old}
+    if "periodogram" in s:
+        out.update(pg_freq=s["periodogram_freq_hz"][:], pg=s["periodogram"][:],
+                   pg_dominant_hz=optional(a, "periodogram_dominant_hz"),
+                   pg_peak_hz=optional(a, "periodogram_peak_hz"),
+                   pg_peak_p=optional(a, "periodogram_peak_p"))
+    return out
+
+
+def load_wavelet(w):
+    """/wavelet/NAME: the cluster band (level 0 = none) and its frequency, None without a
+    significant band."""
+    import numpy as np
+    a = w.attrs
+    lvl = int(a["cluster_level"])
+    has = bool(int(a["has_cluster_band"])) if "has_cluster_band" in a else lvl > 0
+    band = w[f"detail_{lvl}"].attrs["band_hz"] if has and f"detail_{lvl}" in w else [np.nan] * 2
+    return {"levels": int(a["levels"]), "level": lvl if has else 0, "has_band": has,
+            "band": [float(band[0]), float(band[1])],
+            "hz": optional(a, "cluster_frequency_hz") if has else None,
+            "tested": "has_cluster_band" in a}
 
 
 def load_results(out):
@@ -334,14 +446,87 @@ def groups(run):
 
 def probe_values(run, metric, names, source="clusters", skip_empty=False):
     """A run's values at the probes `names`: a /clusters metric, the stored dominant PSD
-    frequency (source "dominant") or the wavelet cluster frequency ("wavelet"). With skip_empty,
-    probes without a cluster are left out (the mean eps_s inside clusters is undefined there)."""
-    if source == "dominant":
-        return [run["spectra"][n][2] for n in names]
-    if source == "wavelet":
-        return [run["wavelet"][n]["hz"] for n in names]
-    return [run["clusters"][n][metric] for n in names
+    frequency (source "dominant": Welch; "periodogram": the whole record) or the wavelet cluster
+    frequency ("wavelet"). The last three exist only where the peak or band is significant; the
+    probes without one are left out. With skip_empty, probes without a cluster are left out (the
+    mean eps_s inside clusters is undefined there). A /clusters metric a run does not have (the
+    null model's, in results written before it) is NaN."""
+    if source in ("dominant", "periodogram", "wavelet"):
+        vals = [spectral_value(run, n, source) for n in names]
+        return [v for v in vals if v is not None]
+    return [run["clusters"][n].get(metric, float("nan")) for n in names
             if not (skip_empty and run["clusters"][n]["count"] == 0)]
+
+
+def spectral_value(run, name, source):
+    """The dominant frequency ("dominant", "periodogram") or the wavelet cluster frequency
+    ("wavelet") of a probe; None when not significant."""
+    if source == "wavelet":
+        return run["wavelet"][name]["hz"]
+    s = run["spectra"][name]
+    return s["dominant_hz"] if source == "dominant" else s.get("pg_dominant_hz")
+
+
+def noise_flags(point, names, skip_empty=False, source=None):
+    """noise_dominated (0/1) of the contributing probe-runs: the probes `names` in every run of the
+    point; with skip_empty only those with a cluster, with a spectral source only those whose
+    peak or band is significant. Probe-runs without a null model are left out."""
+    out = []
+    for r in point["runs"]:
+        for n in names:
+            c = r["clusters"][n]
+            if "noise_dominated" not in c or (skip_empty and c["count"] == 0):
+                continue
+            if source and spectral_value(r, n, source) is None:
+                continue
+            out.append(int(c["noise_dominated"]))
+    return out
+
+
+def physics_or_noise(flags):
+    """The verdict of the null model on a statistic from the noise_dominated flags (0/1) of the
+    probe-runs it comes from: counting noise when most (more than half) are noise-dominated."""
+    n, k = len(flags), int(sum(flags))
+    if n == 0:
+        return "n/a (no null model in these results)"
+    if 2 * k > n:
+        return f"counting noise (null reproduces it: {k} of {n} probe-runs noise-dominated)"
+    return f"physics (distinguishable from the null in {n - k} of {n})"
+
+
+def physics_or_noise_groups(groups_flags):
+    """One verdict over [(label, flags), ...] when the groups agree (counting noise or physics),
+    else the verdict of each group, labelled."""
+    kinds = {physics_or_noise(f).split(" ")[0] for _, f in groups_flags}
+    if len(kinds) == 1:
+        return physics_or_noise([x for _, f in groups_flags for x in f])
+    return "; ".join(f"{lab}: {physics_or_noise(f)}" for lab, f in groups_flags)
+
+
+def spectral_verdict(groups_flags):
+    """As physics_or_noise_groups over the probe-runs whose peak or band is significant; "not
+    significant" where there are none (in every group: the whole row)."""
+    if all(not f for _, f in groups_flags):
+        return "not significant"
+    if len(groups_flags) > 1 and any(not f for _, f in groups_flags):
+        return "; ".join(f"{lab}: " + (physics_or_noise(f) if f else "not significant")
+                         for lab, f in groups_flags)
+    return physics_or_noise_groups(groups_flags)
+
+
+def significance_count(point, names, source):
+    """(k, n): probe-runs of `names` with a significant peak or band, of all."""
+    vals = [spectral_value(r, nm, source) for r in point["runs"] for nm in names]
+    return sum(v is not None for v in vals), len(vals)
+
+
+def null_eps_in_clusters(run, name):
+    """The null model's mean eps_s inside clusters: the mean of the samples above the threshold.
+    A permutation keeps the samples and so the threshold and the samples above it; only the
+    clusters cut by the ends of the record (left out of the statistic) differ."""
+    sig = run["probes"][name][2]
+    above = sig[sig > run["clusters"][name]["threshold"]]
+    return float(above.mean()) if len(above) else float("nan")
 
 
 def per_probe(point, metric, names, source="clusters", skip_empty=False):
@@ -362,8 +547,8 @@ def slope(point, metric, names):
     vals = []
     for r in point["runs"]:
         y = np.array([r["probes"][n][1] for n in names])
-        v = np.array([r["clusters"][n][metric] for n in names])
-        vals.append(float(np.polyfit(y, v, 1)[0]))
+        v = np.array([r["clusters"][n].get(metric, np.nan) for n in names])
+        vals.append(float(np.polyfit(y, v, 1)[0]) if np.isfinite(v).all() else np.nan)
     return ci(vals)
 
 
@@ -386,25 +571,32 @@ def analyze_windows(riser, run, names, tmpdir):
                 f.write(",".join(repr(float(v)) for v in row) + "\n")
         levels = max(1, min(7, int(math.floor(math.log2(n / 7.0)))))
         args = [riser, "analyze", path, "--rate", repr(run["rate"]), "--levels", str(levels)]
-        if frac == 1.0:
-            # The whole signal as one periodogram (the paper's FFT, resolution 1 / T) beside the
-            # stored Welch estimate (8 segments); the cluster statistics do not depend on it.
-            args += ["--segment", str(n)]
         p = subprocess.run(args + ["--json"], capture_output=True, text=True)
         if p.returncode != 0:
             raise ValidationError(f"{sa.fmt_cmd(args)}: exit {p.returncode}: {p.stderr.strip()}")
         d = json.loads(p.stdout)
         res[d["observation_s"]] = {c["name"]: c["clusters"] for c in d["columns"]}
         if frac == 1.0:
-            run["periodogram_dominant"] = {c["name"]: c["spectrum"]["dominant_hz"]
-                                           for c in d["columns"]}
-            run["periodogram_resolution_hz"] = d["psd_resolution_hz"]
+            # The whole signal as one periodogram (the paper's FFT, resolution 1 / T) beside the
+            # stored Welch estimate (8 segments): the run stores it (/spectra/NAME periodogram);
+            # results written before it get it from `riser analyze` of the same signal, whose
+            # periodogram_dominant_hz is null unless the peak is significant.
+            for c in d["columns"]:
+                sp = run["spectra"][c["name"]]
+                if "pg" not in sp:
+                    sp["pg_dominant_hz"] = c["spectrum"].get("periodogram_dominant_hz")
+                    sp["pg_peak_hz"] = c["spectrum"].get("periodogram_peak_hz")
+            run["periodogram_resolution_hz"] = run["rate"] / n
         os.remove(path)
     full = res[max(res)]
     worst = 0.0
     for nme in names:
-        for k in ("time_fraction", "frequency_hz"):
-            a, b = full[nme][k], run["clusters"][nme][k]
+        # The null model too: the same permutations (the stored null_seed is analyze's default).
+        for k in ("time_fraction", "frequency_hz", "null_time_fraction", "null_frequency_hz",
+                  "noise_dominated"):
+            if k not in run["clusters"][nme]:
+                continue
+            a, b = float(full[nme][k]), run["clusters"][nme][k]
             worst = max(worst, abs(a - b) / max(abs(b), 1e-12) if b else abs(a))
     return res, worst
 
@@ -461,12 +653,13 @@ def errbar(ax, xs, cis, label, scale=1.0, **kw):
     import numpy as np
     m = np.array([c[1] for c in cis]) * scale
     h = np.array([c[2] if math.isfinite(c[2]) else 0 for c in cis]) * scale
-    ax.errorbar(xs, m, yerr=h, capsize=3, marker="o", ms=4, label=label, **kw)
+    return ax.errorbar(xs, m, yerr=h, capsize=3, marker="o", ms=4, label=label, **kw)
 
 
 def fig_height(points, figdir):
     """Figs. 15-17: cluster time fraction, frequency and mean eps_s in clusters against height,
-    centre and wall, every Ug (mean over seeds, 95% CI bars)."""
+    centre and wall, every Ug (mean over seeds, 95% CI bars), with the null model's time fraction
+    and frequency (dotted; its mean eps_s in clusters is riser's, the same samples)."""
     plt = pyplot()
     spec = (("time_fraction", "cluster time fraction [%]", 100, "fig15_time_fraction.png",
              (7, 11, 13, 18)),
@@ -479,11 +672,18 @@ def fig_height(points, figdir):
                                  sharey=True)
         for ax, p in zip(axes[0], points):
             c, w, _ = groups(p["runs"][0])
-            for names, lab in ((c, "centre"), (w, "wall cell")):
+            for names, lab in ((c, "centre"), (w, "wall")):
                 hs = [p["runs"][0]["probes"][n][1] for n in names]
                 pp = per_probe(p, metric, names,
                                skip_empty=metric == "mean_eps_s_in_cluster")
-                errbar(ax, hs, [pp[n] for n in names], lab, scale)
+                eb = errbar(ax, hs, [pp[n] for n in names], lab, scale)
+                if metric != "mean_eps_s_in_cluster":
+                    # The null model: the probe's signal permuted (the same samples, no order).
+                    nl = per_probe(p, "null_" + metric, names)
+                    m = [nl[n][1] * scale for n in names]
+                    if all(math.isfinite(v) for v in m):
+                        ax.plot(hs, m, ls=":", marker="x", ms=4, color=eb[0].get_color(),
+                                label=f"{lab}, null model")
             ax.axhspan(band[0], band[1], color="0.85", zorder=0, label="seed paper (centre)"
                        if band[2] else "seed paper")
             if band[2]:
@@ -530,15 +730,24 @@ def fig_width(points, figdir):
 
 
 def fig_spectra_wavelet(point, figdir):
-    """Fig. 19: PSD at three heights (mean over seeds); Fig. 20: wavelet MRA of run 1 at mid-height."""
+    """Fig. 19: PSD at four probes (mean over seeds) with the white-noise level of the same
+    variance; Fig. 20: wavelet MRA of run 1 at mid-height."""
     import h5py
     import numpy as np
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    white = True
     for n in ("centre_y20", "centre_y50", "wall_y50", "centre_y80"):
-        f = point["runs"][0]["spectra"][n][0]
-        psd = np.mean([r["spectra"][n][1] for r in point["runs"]], axis=0)
-        ax.loglog(f[1:], psd[1:], label=n)
+        f = point["runs"][0]["spectra"][n]["freq"]
+        psd = np.mean([r["spectra"][n]["psd"] for r in point["runs"]], axis=0)
+        k, tot = significance_count(point, [n], "dominant")
+        line, = ax.loglog(f[1:], psd[1:], label=f"{n} (significant peak in {k} of {tot} runs)")
+        wn = [r["spectra"][n]["white_noise_psd"] for r in point["runs"]]
+        if all(v is not None for v in wn):
+            # White noise of the signal's variance, the level the significance test starts from.
+            ax.axhline(np.mean(wn), color=line.get_color(), ls=":", lw=0.8,
+                       label="white noise of the same variance" if white else None)
+            white = False
     ax.axvspan(0.1, 1.0, color="0.85", zorder=0, label="paper: dominant 0.1-1 Hz")
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(r"PSD of $\varepsilon_s$ [1/Hz]")
@@ -716,14 +925,141 @@ def convergence(points, riser, tmpdir):
 
 
 def band_mode(point):
-    """The wavelet band carrying the cluster peaks, most often over probes and seeds."""
+    """The significant wavelet band carrying the cluster peaks, most often over probes and seeds:
+    (level, lo, hi, probe-runs in it, probe-runs with a band, all probe-runs); level 0 and NaN
+    limits when no probe-run has a band."""
     from collections import Counter
-    cnt = Counter()
+    cnt, tot = Counter(), 0
     for r in point["runs"]:
         for n, w in r["wavelet"].items():
-            cnt[(w["level"], round(w["band"][0], 3), round(w["band"][1], 3))] += 1
+            tot += 1
+            if w["has_band"]:
+                cnt[(w["level"], round(w["band"][0], 3), round(w["band"][1], 3))] += 1
+    if not cnt:
+        return 0, float("nan"), float("nan"), 0, 0, tot
     (lvl, lo, hi), k = cnt.most_common(1)[0]
-    return lvl, lo, hi, k, sum(cnt.values())
+    return lvl, lo, hi, k, sum(cnt.values()), tot
+
+
+def edge_and_middle(run, names, width):
+    """The probes of `names` whose window reaches within 5% of the width of a wall, and those
+    centred in the central quarter (Fig. 21). Without window attributes (results written before
+    them) the window is the cell containing the probe."""
+    nx = case_number(run["case"], "nx")
+    edge, mid = [], []
+    for n in names:
+        x = run["probes"][n][0]
+        inst = run["instrument"].get(n, {})
+        x0 = inst.get("window_x0_m", math.floor(x / width * nx) * width / nx)
+        x1 = inst.get("window_x1_m", x0 + width / nx)
+        if x0 < 0.05 * width or x1 > 0.95 * width:
+            edge.append(n)
+        elif 0.375 < x / width < 0.625:
+            mid.append(n)
+    return edge, mid
+
+
+NULL_MODEL_TEXT = (
+    "**The null model.** Every probe's cluster statistics come with those of its own signal "
+    "permuted 200 times: the same samples in a random order, so the same amplitude distribution "
+    "and no temporal structure. A probe's statistics are noise-dominated when its cluster "
+    "frequency is within 3 sd of its permuted copies' or its variance is below twice its Poisson "
+    "counting floor (docs/analysis.md). The column 'null model' gives the permuted copies' value, "
+    "averaged as riser's (for the PSD and wavelet rows: in how many probe-runs a peak or band is "
+    "significant, p < 0.01 against the permuted copies, corrected for the number of frequency "
+    "bins or wavelet levels tested); 'physics or noise?' reads 'counting noise' when "
+    "more than half of the probe-runs a row comes from are noise-dominated, 'physics' otherwise, "
+    "and 'not significant' for a PSD or wavelet row in which no peak or band passed its test. "
+    "Dominant and wavelet frequencies are averaged over the probe-runs where they are "
+    "significant.")
+
+AGREEMENT_WORDS = ("inside", "overlaps", "same band", "wall higher", "wall >", "falls at")
+
+
+def null_sentences(rows, kinds):
+    """One bullet per row the null model speaks to: what riser and the null model give and what
+    that makes of the row's reading against the paper."""
+    out = []
+    for (q, _, _, v, null, vd, pn), kind in zip(rows, kinds):
+        if not kind:
+            continue
+        agree = any(w in vd for w in AGREEMENT_WORDS)
+        head = f"- **{q}**: riser {v}; null model {null}."
+        if pn == "not significant":
+            what = "peak" if "PSD" in q or "periodogram" in q else "band"
+            out.append(f"{head} No {what} passed the significance test in any probe-run: there is "
+                       f"no {'dominant frequency' if what == 'peak' else 'cluster band'} to "
+                       f"compare with the paper's.")
+        elif pn.startswith("counting noise"):
+            out.append(f"{head} The null model reproduces it "
+                       f"({pn[len('counting noise (null reproduces it: '):-1]}): "
+                       f"it measures counting noise, not clusters"
+                       + (f", so the table's '{vd}' is no agreement with the paper." if agree
+                          else "."))
+        elif pn.startswith("physics"):
+            out.append(f"{head} Distinguishable from the null model "
+                       f"({pn[len('physics ('):-1]}): a statistic of the flow's structure"
+                       + (f", and the table's '{vd}' stands." if vd else "."))
+        elif pn.startswith("n/a"):
+            out.append(f"{head} These results were written without the null model.")
+        else:
+            tail = "."
+            if agree:
+                tail = (f"; the table's '{vd}' holds only where it is physics." if "physics" in pn
+                        else f"; so the table's '{vd}' is no agreement with the paper.")
+            out.append(f"{head} By group: {pn}{tail}")
+    return out
+
+
+def window_desc(run, name):
+    """A probe's window: shape and size [mm] from its /probes attributes (the cell containing it
+    for results written before them)."""
+    inst = run["instrument"].get(name, {})
+    if "window_x0_m" not in inst:
+        w, h, nx = geometry_of(run["case"], [])
+        ny = case_number(PROBE_BLOCK.sub("", run["case"]), "ny")
+        return f"cell {1000 * w / nx:.3g} x {1000 * h / ny:.3g} mm"
+    if inst.get("window") == "disc":
+        return f"disc r = {1000 * inst['radius_m']:.3g} mm"
+    dx = 1000 * (inst["window_x1_m"] - inst["window_x0_m"])
+    dy = 1000 * (inst["window_y1_m"] - inst["window_y0_m"])
+    return f"{inst.get('window', 'cell')} {dx:.3g} x {dy:.3g} mm"
+
+
+def averaging_desc(inst):
+    a = inst.get("averaging")
+    if a == "SAMPLE_INTERVAL":
+        return f"box-car over the sample interval ({1000 * inst.get('averaging_s', 0):.3g} ms)"
+    if a == "INSTANTANEOUS":
+        return "instantaneous"
+    return "instantaneous (results without an averaging attribute)"
+
+
+def probe_table(points):
+    """The per-probe rows: probe, window, averaging, then per Ug (seed means, ' / ' between the
+    Ugs) the mean parcels per sample, the effective parcels, the dispersion index and the share of
+    the runs in which the probe is noise-dominated."""
+    import numpy as np
+    r0 = points[0]["runs"][0]
+    c, w, wn = groups(r0)
+    names = c + w + [n for n in wn if n not in c + w]
+
+    def per_ug(name, key):
+        vals = []
+        for p in points:
+            v = [r["instrument"].get(name, {}).get(key) for r in p["runs"]]
+            v = [x for x in v if isinstance(x, float)]
+            vals.append(f"{np.mean(v):.3g}" if v else "n/a")
+        return " / ".join(vals)
+
+    rows = []
+    for n in names:
+        nd = " / ".join(f"{100 * np.mean(f):.0f}%" if f else "n/a"
+                        for f in (noise_flags(p, [n]) for p in points))
+        rows.append((n, window_desc(r0, n), averaging_desc(r0["instrument"].get(n, {})),
+                     per_ug(n, "mean_parcels"), per_ug(n, "effective_parcels"),
+                     per_ug(n, "dispersion_index"), nd))
+    return rows
 
 
 def cmd_doc(a):
@@ -754,94 +1090,170 @@ def cmd_doc(a):
     avg_s = case_number(r0["case"], "averaging_start_s")
     obs_s = float(r0["t"][-1] - r0["t"][0]) if len(r0["t"]) > 1 else 0.0
     seeds = min(len(p["runs"]) for p in points)
-    rows = []  # (quantity, paper, experiments, riser, verdict)
+    rows = []  # (quantity, paper, experiments, riser, null model, verdict, physics or noise?)
+    kinds = []  # "cluster" | "spectral" | None per row: the rows the null model speaks to
 
-    def add(q, paper, exp, value, v=""):
-        rows.append((q, paper, exp, value, v))
+    def add(q, paper, exp, value, v="", null="-", pon="-", kind=None):
+        rows.append((q, paper, exp, value, null, v, pon))
+        kinds.append(kind)
+
+    def pct(c):
+        return fmt_ci(c, 100, ".2f", "%")
 
     c8, w8, _ = groups(p8["runs"][0])
+    cell = all(r["instrument"].get(n, {}).get("window", "cell") == "cell"
+               for p in points for r in p["runs"] for n in r["probes"])
+    wall_label = "wall cell" if cell else "wall window"
     tf_c, tf_w = averaged(p8, "time_fraction", c8), averaged(p8, "time_fraction", w8)
     add(f"cluster time fraction, centre, heights 0.1-0.9 m (Ug {p8['ug']:g}, Fig. 15)", "7-11%",
-        "Manyele: 0-10% (Ug 5.5-10); Sharma: 15-20% (Ug 4.0-6.6)", fmt_ci(tf_c, 100, ".2f", "%"),
-        verdict(tf_c, 7, 11, 100))
-    add(f"cluster time fraction, wall cell (Ug {p8['ug']:g}, Fig. 15)", "13-18%",
-        "Manyele: 15-20%", fmt_ci(tf_w, 100, ".2f", "%"), verdict(tf_w, 13, 18, 100))
+        "Manyele: 0-10% (Ug 5.5-10); Sharma: 15-20% (Ug 4.0-6.6)", pct(tf_c),
+        verdict(tf_c, 7, 11, 100), pct(averaged(p8, "null_time_fraction", c8)),
+        physics_or_noise(noise_flags(p8, c8)), "cluster")
+    add(f"cluster time fraction, {wall_label} (Ug {p8['ug']:g}, Fig. 15)", "13-18%",
+        "Manyele: 15-20%", pct(tf_w), verdict(tf_w, 13, 18, 100),
+        pct(averaged(p8, "null_time_fraction", w8)), physics_or_noise(noise_flags(p8, w8)),
+        "cluster")
     for p in points:
         if p is p8:
             continue
         c, w, _ = groups(p["runs"][0])
         a1, a2 = averaged(p, "time_fraction", c), averaged(p, "time_fraction", w)
         add(f"cluster time fraction, centre / wall (Ug {p['ug']:g})", "7-11% / 13-18% (at 8.0)",
-            "as above", f"{fmt_ci(a1, 100, '.2f', '%')} / {fmt_ci(a2, 100, '.2f', '%')}",
-            f"{verdict(a1, 7, 11, 100)} / {verdict(a2, 13, 18, 100)}")
+            "as above", f"{pct(a1)} / {pct(a2)}",
+            f"{verdict(a1, 7, 11, 100)} / {verdict(a2, 13, 18, 100)}",
+            f"{pct(averaged(p, 'null_time_fraction', c))} / "
+            f"{pct(averaged(p, 'null_time_fraction', w))}",
+            physics_or_noise_groups([("centre", noise_flags(p, c)), ("wall", noise_flags(p, w))]),
+            "cluster")
     sc, sw = slope(p8, "time_fraction", c8), slope(p8, "time_fraction", w8)
     add(f"time fraction against height: slope, centre / wall (Ug {p8['ug']:g}, Fig. 15)",
         "falls with height at the centre; about constant at the wall", "-",
         f"{fmt_ci(sc, 100, '.2f')} / {fmt_ci(sw, 100, '.2f')} %/m",
         ("falls" if sc[1] + (sc[2] if math.isfinite(sc[2]) else 0) < 0 else
-         "does not fall") + " at the centre")
+         "does not fall") + " at the centre",
+        f"{fmt_ci(slope(p8, 'null_time_fraction', c8), 100, '.2f')} / "
+        f"{fmt_ci(slope(p8, 'null_time_fraction', w8), 100, '.2f')} %/m",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
+        "cluster")
     fc, fw = averaged(p8, "frequency_hz", c8), averaged(p8, "frequency_hz", w8)
+    nfc, nfw = averaged(p8, "null_frequency_hz", c8), averaged(p8, "null_frequency_hz", w8)
     add(f"cluster frequency, centre / wall (Ug {p8['ug']:g}, Fig. 16)", "3-7 Hz, wall > centre",
         "Manyele: 0-10 Hz centre, 5-20 Hz wall; 6-12 Hz in the riser",
         f"{fmt_ci(fc, 1, '.2f')} / {fmt_ci(fw, 1, '.2f')} Hz",
-        f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre")
+        f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre",
+        f"{fmt_ci(nfc, 1, '.2f')} / {fmt_ci(nfw, 1, '.2f')} Hz",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
+        "cluster")
     dc = averaged(p8, "mean_duration_s", c8, skip_empty=True)
     dw = averaged(p8, "mean_duration_s", w8, skip_empty=True)
+    ndc = averaged(p8, "null_mean_duration_s", c8, skip_empty=True)
+    ndw = averaged(p8, "null_mean_duration_s", w8, skip_empty=True)
     add(f"mean cluster duration (Eq. 34), centre / wall (Ug {p8['ug']:g}); the probe sample "
         f"interval is {1000 / p8['runs'][0]['rate']:.2g} ms",
         "not stated; time fraction / frequency implies 10-60 ms (7-18% at 3-7 Hz)", "-",
         f"{fmt_ci(dc, 1000, '.3g')} / {fmt_ci(dw, 1000, '.3g')} ms",
-        verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060))
+        verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060),
+        f"{fmt_ci(ndc, 1000, '.3g')} / {fmt_ci(ndw, 1000, '.3g')} ms",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
+                                 ("wall", noise_flags(p8, w8, True))]), "cluster")
     add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
         f"Fig. 16)", "rises at the bottom", "-",
-        f"{fmt_ci(per_probe(p8, 'frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against {fmt_ci(fc, 1, '.2f')} Hz", "")
+        f"{fmt_ci(per_probe(p8, 'frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against "
+        f"{fmt_ci(fc, 1, '.2f')} Hz", "",
+        f"{fmt_ci(per_probe(p8, 'null_frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against "
+        f"{fmt_ci(nfc, 1, '.2f')} Hz",
+        physics_or_noise_groups([(c8[0], noise_flags(p8, c8[:1])),
+                                 ("all heights", noise_flags(p8, c8))]), "cluster")
     allp = lambda p: list(p["runs"][0]["probes"])  # noqa
     vals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p)), 1, '.2f')}"
                      for p in points)
-    wv = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p), 'wavelet'), 1, '.2f')}"
-                   for p in points)
+    nvals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'null_frequency_hz', allp(p)), 1, '.2f')}"
+                      for p in points)
     add("cluster frequency against Ug, all probes, Soong (Fig. 18) [Hz]",
-        "below the experiments, same trend", "Sharma: 6-9 Hz; (Helland, 2D DPM: 7-12 Hz)", vals, "")
+        "below the experiments, same trend", "Sharma: 6-9 Hz; (Helland, 2D DPM: 7-12 Hz)", vals, "",
+        nvals, physics_or_noise_groups([(f"Ug {p['ug']:g}", noise_flags(p, allp(p)))
+                                        for p in points]), "cluster")
+
+    def significant_values(p, names, source, scale=1.0, spec=".3g"):
+        """The CI over runs of the per-run mean over the probes with a significant peak or band,
+        the median over those probe-runs and how many they are; "none significant in n of n" when
+        there are none."""
+        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
+        k, n = significance_count(p, names, source)
+        if not v:
+            return f"none significant in {n} of {n} probe-runs"
+        return (f"{fmt_ci(averaged(p, '', names, source), scale, spec)}; median "
+                f"{np.median(v) * scale:{spec}}; significant in {k} of {n} probe-runs")
+
+    def sig_null(p, names, source, what):
+        k, n = significance_count(p, names, source)
+        return f"significant {what} in {k} of {n} probe-runs"
+
+    wv = "; ".join(f"{p['ug']:g}: {significant_values(p, allp(p), 'wavelet', spec='.2f')}"
+                   for p in points)
     add("cluster frequency against Ug, all probes, wavelet (Fig. 18) [Hz]",
-        "agrees with the experiments", "Sharma: 6-9 Hz", wv, "")
+        "agrees with the experiments", "Sharma: 6-9 Hz", wv,
+        "; ".join(f"{p['ug']:g}: {verdict(averaged(p, '', allp(p), 'wavelet'), 6, 9)}"
+                  for p in points),
+        "; ".join(f"{p['ug']:g}: {sig_null(p, allp(p), 'wavelet', 'band')}" for p in points),
+        spectral_verdict([(f"Ug {p['ug']:g}", noise_flags(p, allp(p), source="wavelet"))
+                          for p in points]), "spectral")
     _, _, wn = groups(p49["runs"][0])
     W = geometry_of(p49["runs"][0]["case"], [])[0]
-    px = lambda n: p49["runs"][0]["probes"][n][0] / W  # noqa: E731
-    edge = [n for n in wn if px(n) < 0.05 or px(n) > 0.95]
-    mid = [n for n in wn if 0.375 < px(n) < 0.625]
+    edge, mid = edge_and_middle(p49["runs"][0], wn, W)
     fe, fm = averaged(p49, "frequency_hz", edge), averaged(p49, "frequency_hz", mid)
-    add(f"cluster frequency across the width at mid-height, within 5% of the width from a wall / "
-        f"central quarter "
+    nfe, nfm = averaged(p49, "null_frequency_hz", edge), averaged(p49, "null_frequency_hz", mid)
+    add(f"cluster frequency across the width at mid-height, windows within 5% of the width from "
+        f"a wall / central quarter "
         f"(Ug {p49['ug']:g}, Fig. 21)", "higher near the walls", "-",
         f"{fmt_ci(fe, 1, '.2f')} / {fmt_ci(fm, 1, '.2f')} Hz",
-        "wall higher" if fe[1] > fm[1] else "wall not higher")
+        "wall higher" if fe[1] > fm[1] else "wall not higher",
+        f"{fmt_ci(nfe, 1, '.2f')} / {fmt_ci(nfm, 1, '.2f')} Hz",
+        physics_or_noise_groups([("walls", noise_flags(p49, edge)),
+                                 ("centre", noise_flags(p49, mid))]), "cluster")
     ec = averaged(p8, "mean_eps_s_in_cluster", c8, skip_empty=True)
     ew = averaged(p8, "mean_eps_s_in_cluster", w8, skip_empty=True)
+    nec = averaged_values([[null_eps_in_clusters(r, n) for n in c8 if r["clusters"][n]["count"]]
+                           for r in p8["runs"]])
+    new = averaged_values([[null_eps_in_clusters(r, n) for n in w8 if r["clusters"][n]["count"]]
+                           for r in p8["runs"]])
     add(f"mean eps_s inside clusters, centre / wall (Ug {p8['ug']:g}, Fig. 17)",
         "0.05-0.1, wall > centre", "consistent with Manyele",
         f"{fmt_ci(ec, 1, '.3f')} / {fmt_ci(ew, 1, '.3f')}",
-        f"{verdict(ec, 0.05, 0.1)} / {verdict(ew, 0.05, 0.1)}")
+        f"{verdict(ec, 0.05, 0.1)} / {verdict(ew, 0.05, 0.1)}",
+        f"{fmt_ci(nec, 1, '.3f')} / {fmt_ci(new, 1, '.3f')} (the samples above the threshold, "
+        f"which a permutation keeps)",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
+                                 ("wall", noise_flags(p8, w8, True))]), "cluster")
     c49, w49, _ = groups(p49["runs"][0])
-    dom = averaged(p49, "frequency_hz", allp(p49), "dominant")
-    doms = [r["spectra"][n][2] for r in p49["runs"] for n in allp(p49)]
-    share = np.mean([0.1 <= v <= 1.0 for v in doms])
-    add(f"dominant PSD frequency, Welch (8 segments, as stored), all probes (Ug {p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
-        f"{fmt_ci(dom, 1, '.3g')} Hz; median {np.median(doms):.3g} Hz; {100 * share:.0f}% of "
-        f"probes in 0.1-1.0 Hz",
-        verdict(dom, 0.1, 1.0))
-    pg = [r["periodogram_dominant"][n] for r in p49["runs"] for n in c49 + w49]
-    pgc = averaged_values([[r["periodogram_dominant"][n] for n in c49 + w49] for r in p49["runs"]])
-    share_pg = np.mean([0.1 <= v <= 1.0 for v in pg])
+
+    def in_band_share(p, names, source):
+        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
+        return f"; {100 * np.mean([0.1 <= x <= 1.0 for x in v]):.0f}% of them in 0.1-1.0 Hz" if v \
+            else ""
+
+    dom = averaged(p49, "", allp(p49), "dominant")
+    add(f"dominant PSD frequency, Welch (8 segments, as stored), all probes (Ug {p49['ug']:g}, "
+        f"Fig. 19)", "0.1-1.0 Hz", "-",
+        significant_values(p49, allp(p49), "dominant") + in_band_share(p49, allp(p49), "dominant"),
+        verdict(dom, 0.1, 1.0), sig_null(p49, allp(p49), "dominant", "peak"),
+        spectral_verdict([("", noise_flags(p49, allp(p49), source="dominant"))]), "spectral")
+    pgc = averaged(p49, "", c49 + w49, "periodogram")
     add(f"dominant frequency of the whole-signal periodogram (the paper's FFT; resolution "
         f"{p49['runs'][0]['periodogram_resolution_hz']:.2g} Hz), centre and wall probes (Ug "
         f"{p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
-        f"{fmt_ci(pgc, 1, '.3g')} Hz; median {np.median(pg):.3g} Hz; {100 * share_pg:.0f}% of "
-        f"probes in 0.1-1.0 Hz", verdict(pgc, 0.1, 1.0))
-    lvl, lo, hi, k, tot = band_mode(p49)
+        significant_values(p49, c49 + w49, "periodogram")
+        + in_band_share(p49, c49 + w49, "periodogram"),
+        verdict(pgc, 0.1, 1.0), sig_null(p49, c49 + w49, "periodogram", "peak"),
+        spectral_verdict([("", noise_flags(p49, c49 + w49, source="periodogram"))]), "spectral")
+    lvl, lo, hi, k, kb, tot = band_mode(p49)
     add(f"wavelet band carrying the cluster peaks (Ug {p49['ug']:g}, Fig. 20)",
         "0.52-1.04 Hz (level 7 of 7)", "-",
-        f"level {lvl}: {lo:.3g}-{hi:.3g} Hz at {k} of {tot} probe signals",
-        "same band" if abs(lo - 0.52) < 0.01 and abs(hi - 1.04) < 0.01 else "other band")
+        f"level {lvl}: {lo:.3g}-{hi:.3g} Hz at {k} of the {kb} probe signals with a band"
+        if kb else f"none significant in {tot} of {tot} probe-runs",
+        ("same band" if abs(lo - 0.52) < 0.01 and abs(hi - 1.04) < 0.01 else "other band")
+        if kb else "n/a", f"significant band in {kb} of {tot} probe-runs",
+        spectral_verdict([("", noise_flags(p49, allp(p49), source="wavelet"))]), "spectral")
     for p in points:
         ca = ci([region_ratio(r, "eps_s") for r in p["runs"]])
         va = ci([region_ratio(r, "vp_y") for r in p["runs"]])
@@ -922,23 +1334,49 @@ def cmd_doc(a):
     L.append(f"- Simulated time {end_s:g} s per run; statistics from {avg_s:g} s on "
              f"({obs_s:.2f} s of probe signal at {r0['rate']:g} Hz, "
              f"{len(r0['t'])} samples per probe).")
-    L.append(f"- {len(r0['probes'])} probes: the centre and the wall cell at nine heights "
-             f"(0.1-0.9 m), and {len(groups(r0)[2])} lateral positions at y = 0.5 m.")
+    c0, w0, wn0 = groups(r0)
+    hs = [r0["probes"][n][1] for n in c0]
+    L.append(f"- {len(r0['probes'])} probes: the centre and the wall at {len(c0)} heights "
+             f"({min(hs):g}-{max(hs):g} m), and {len(wn0)} lateral positions at y = "
+             f"{r0['probes'][wn0[0]][1]:g} m, each a {window_desc(r0, c0[0])} window, "
+             f"{averaging_desc(r0['instrument'].get(c0[0], {}))} (the probes table below).")
     L.append(f"- Cost: {np.mean(walls):.0f} s of wall time per run on one thread (range "
              f"{min(walls):.0f}-{max(walls):.0f} s), {np.mean(steps):.0f} steps per run; the "
              f"largest relative solids mass-balance error is {mass:.2e}.")
-    L.append(f"- Each run's stored /clusters equals `riser analyze` on its stored probe signal "
-             f"(largest relative difference {worst:.1e}), so the convergence study below uses the "
-             f"same analysis as the solver.\n")
+    L.append(f"- Each run's stored /clusters, its null model included, equals `riser analyze` on "
+             f"its stored probe signal (largest relative difference {worst:.1e}), so the "
+             f"convergence study below uses the same analysis as the solver.\n")
     L.append("Values are the mean over seeds with the half-width of the Student-t 95% confidence "
              "interval of the mean (n = number of seeds). Averages over probes are taken per run "
              "first. 'inside' means the mean lies in the paper's range; 'overlaps' that the CI "
              "reaches into it; 'below'/'above' that the whole CI lies outside.\n")
+    L.append(NULL_MODEL_TEXT + "\n")
     L.append("## Table\n")
-    L.append("| quantity | seed paper (simulation) | experiments quoted | riser | reads |")
-    L.append("|---|---|---|---|---|")
-    for q, pp, e, v, vd in rows:
-        L.append(f"| {q} | {pp} | {e} | {v} | {vd} |")
+    L.append("| quantity | seed paper (simulation) | experiments quoted | riser | null model | reads "
+             "| physics or noise? |")
+    L.append("|---|---|---|---|---|---|---|")
+    for q, pp, e, v, nm, vd, pn in rows:
+        L.append(f"| {q} | {pp} | {e} | {v} | {nm} | {vd} | {pn} |")
+    L.append("")
+    L.append("## Physics or counting noise\n")
+    L.append("What the null model says of each cluster statistic of the table, from these runs. "
+             "Where the discussion at the end was written for other runs and differs, this "
+             "section holds.\n")
+    L.extend(null_sentences(rows, kinds))
+    L.append("")
+    L.append("## The probes as instruments\n")
+    ugs_s = " / ".join(f"{p['ug']:g}" for p in points)
+    L.append(f"What each probe measured: its window and averaging, the mean parcel count of a "
+             f"sample, the effective number of independent parcels a sample rests on (mean^2 / "
+             f"counting variance), the dispersion index (the parcel count's variance against its "
+             f"Poisson counting floor; about 1 for independent parcels) and the share of the runs "
+             f"in which the probe's statistics are noise-dominated. Per Ug ({ugs_s} m/s), the "
+             f"mean over the seeds.\n")
+    L.append("| probe | window | averaging | mean parcels per sample | effective parcels | "
+             "dispersion index | noise-dominated runs |")
+    L.append("|---|---|---|---|---|---|---|")
+    for row in probe_table(points):
+        L.append("| " + " | ".join(row) + " |")
     L.append("")
     L.append("## Convergence with observation time\n")
     L.append("The cluster statistics of the stored probe signals over the first T seconds after "
@@ -976,7 +1414,8 @@ def cmd_doc(a):
     os.replace(tmpdoc, doc)
     # The table as data, in OUT and, with what was run, beside the figures (small, so it can be
     # kept with the document as its provenance).
-    table = [dict(zip(("quantity", "paper", "experiments", "riser", "reads"), r)) for r in rows]
+    table = [dict(zip(("quantity", "paper", "experiments", "riser", "null_model", "reads",
+                       "physics_or_noise"), r)) for r in rows]
     for folder in (out, figdir):
         sa.write_json(os.path.join(folder, "table.json"), table)
     sa.write_json(os.path.join(figdir, "manifest.json"), man)
@@ -984,6 +1423,7 @@ def cmd_doc(a):
         "doc": doc, "figures": [os.path.join(figdir, f) for f in figs], "seeds": seeds,
         "ug": [p["ug"] for p in points], "analyze_mismatch": worst, "end_s": end_s,
         "observation_s": obs_s, "rows": len(rows),
+        "noise_rows": {r[0]: r[6] for r, k in zip(rows, kinds) if k},
         "convergence": {f"{ug:g}": {f"{t:.6g}": {g: {m: c[1] for m, c in v.items()}
                                                   for g, v in row.items()}
                                      for t, row in rowsT.items()}

@@ -286,8 +286,9 @@ def table_legend(rows):
             "variance of the window's parcel count / its Poisson variance; parcels/sample: mean "
             "parcel count in the probe's window). Blank: the file carries no null model.")
     if any(r.get("dominant_hz") == NOT_SIGNIFICANT for r in rows):
-        text += (f" PSD dominant \"{NOT_SIGNIFICANT}\": the largest Welch peak is not above "
-                 "the permuted signal's (z <= 3).")
+        text += (f" PSD dominant \"{NOT_SIGNIFICANT}\": the largest Welch peak is not "
+                 "significantly above white noise of the same variance (p >= 0.01 over the "
+                 "bins).")
     if any(r.get("wavelet_cluster_hz") == NO_BAND for r in rows):
         text += (f" Wavelet \"{NO_BAND}\": no detail level stands out from the white-noise "
                  "variance of the permuted signal.")
@@ -969,7 +970,7 @@ def fig_wavelet(f, out_dir, opts, probes):
         tlabel = "t [s]"
     has_band = wavelet_has_band(g)
     clvl = attr_scalar(g, "cluster_level") if has_band else None
-    lz = dataset(f, f"wavelet/{name}/level_z")
+    lp = dataset(f, f"wavelet/{name}/level_p")
     lsig = dataset(f, f"wavelet/{name}/significant")
     rows = ([("eps_s", sig)] if sig is not None and sig.size == n else []) + \
         [(k, dataset(f, f"wavelet/{name}/{k}")) for k in comps]
@@ -985,9 +986,9 @@ def fig_wavelet(f, out_dir, opts, probes):
         lab = k if band is None or band.size < 2 else f"{k}\n{band[0]:.3g}–{band[1]:.3g} Hz"
         m = re.fullmatch(r"detail_(\d+)", k)
         j = int(m.group(1)) - 1 if m else -1
-        if lz is not None and lz.ndim == 1 and 0 <= j < lz.size and math.isfinite(lz[j]):
+        if lp is not None and lp.ndim == 1 and 0 <= j < lp.size and math.isfinite(lp[j]):
             star = (lsig is not None and lsig.ndim == 1 and j < lsig.size and lsig[j] > 0)
-            lab += f"\nz = {lz[j]:.2g}" + (" *" if star else "")
+            lab += f"\np = {lp[j]:.2g}" + (" *" if star else "")
         if hl:
             lab += "\n(clusters)"
         ax.set_ylabel(lab, fontsize=6, rotation=0, ha="right", va="center")
@@ -1008,7 +1009,7 @@ def fig_wavelet(f, out_dir, opts, probes):
     fig.tight_layout()
     fname = f"fig20_wavelet_{re.sub(r'[^A-Za-z0-9_.-]', '_', name)}.png"
     zs = " z: the level's variance against the permuted signal's, in null sd (* significant)." \
-        if lz is not None else ""
+        if lp is not None else ""
     return savefig(fig, out_dir, fname), (
         f"Wavelet details and the final approximation of eps_s at probe {shown} ({sub}); "
         + ("the level carrying the cluster peaks is drawn in red." if clvl is not None else
