@@ -367,13 +367,15 @@ std::vector<BadCase> BadCases() {
        "probes[0].y_m = 0.998: the window [0.9946666667, 1.001333333] m must lie inside",
        [](Case& c) { AddWindow(c, "p", 0.04, 0.998, 0.02, 0, 0); }},
       // 1 / 10 kHz = 1e-4 s: above dt_min = 1e-7 s but below dt_max = 2e-4 s; the default probes
-      // and an explicit probe average over the sample interval.
+      // (the example's are cleared: the edit is empty) and an explicit probe average over the
+      // sample interval.
       {R,
        {"time.sample_rate_hz=10000"},
        "probes.averaging.step",
        "probes = unset (default probes, SAMPLE_INTERVAL): needs the sample interval "
        "1/time.sample_rate_hz = 0.0001 s >= the step 0.0002 s (time.adaptive.dt_max_s) (an "
-       "averaging time shorter than the step"},
+       "averaging time shorter than the step",
+       [](Case&) {}},  // no probes: the default ones
       {R,
        {"time.sample_rate_hz=10000"},
        "probes.averaging.step",
@@ -389,6 +391,12 @@ std::vector<BadCase> BadCases() {
   };
 }
 
+// A bad case that adds its own probes starts from none: the examples carry ten, and the messages
+// name the added probes' indices from 0.
+void ClearProbesForEdit(const BadCase& bc, Case& c) {
+  if (bc.edit && bc.rule_id.rfind("probes.", 0) == 0) c.clear_probes();
+}
+
 TEST(CaseValidation, EachRuleRejectsItsBadCaseWithItsMessage) {
   for (const auto& bc : BadCases()) {
     Case c = LoadExample(bc.base);
@@ -396,6 +404,7 @@ TEST(CaseValidation, EachRuleRejectsItsBadCaseWithItsMessage) {
       const auto errs = ApplyOverride(c, o);
       ASSERT_TRUE(errs.empty()) << o << ": " << errs[0].ToString();
     }
+    ClearProbesForEdit(bc, c);
     if (bc.edit) bc.edit(c);
     const auto v = Validate(c);
     bool found = false;
@@ -422,6 +431,7 @@ TEST(CaseValidation, EveryRuleTheValidatorChecksHasABadCase) {
   for (const auto& bc : BadCases()) {
     Case c = LoadExample(bc.base);
     for (const auto& o : bc.overrides) ApplyOverride(c, o);
+    ClearProbesForEdit(bc, c);
     if (bc.edit) bc.edit(c);
     Validate(c, &evaluated);
     covered.insert(bc.rule_id);

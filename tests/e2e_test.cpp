@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "analysis/statistics.h"
+#include "case_probes.h"
 #include "riser/v1/service.pb.h"
 #include "worker/result_metrics.h"
 
@@ -42,12 +43,17 @@ const std::string kCase = std::string(RISER_SOURCE_DIR) + "/cases/riser_demo.tex
 std::vector<std::string> SmallCase(double end_s = 0.3) {
   char end[32];
   std::snprintf(end, sizeof end, "%g", end_s);
-  return {"--set", "grid.nx=10",
-          "--set", "grid.ny=30",
-          "--set", "geometry.height_m=0.3",
-          "--set", std::string("time.end_s=") + end,
-          "--set", "time.averaging_start_s=0.1",
-          "--set", "output.snapshot_interval_s=0.1"};
+  std::vector<std::string> args = {"--set", "grid.nx=10",
+                                   "--set", "grid.ny=30",
+                                   "--set", "geometry.height_m=0.3",
+                                   "--set", std::string("time.end_s=") + end,
+                                   "--set", "time.averaging_start_s=0.1",
+                                   "--set", "output.snapshot_interval_s=0.1"};
+  for (const auto& o : riser::testing::CaseProbesWithin(0.08, 0.3)) {
+    args.push_back("--set");
+    args.push_back(o);
+  }
+  return args;
 }
 
 std::string ReadAll(const fs::path& p) {

@@ -34,6 +34,9 @@ import speed_accuracy as sa  # noqa: E402
 # The small case of tests/e2e_test.cpp (SmallCase), 0.4 s.
 SMALL = ["grid.nx=10", "grid.ny=30", "geometry.height_m=0.3", "time.end_s=0.4",
          "time.averaging_start_s=0.1", "output.snapshot_interval_s=0.1"]
+# The case's ten probe windows moved into the 0.3 m riser (tests/case_probes.h).
+SMALL += [f"probes[{2 * k + w}].y_m={0.3 * pct / 100:g}"
+          for k, pct in enumerate((10, 30, 50, 70, 90)) for w in (0, 1)]
 
 
 def dominated(i, pts):

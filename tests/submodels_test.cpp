@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "case_probes.h"
 #include "casespec/case_file.h"
 #include "casespec/derived.h"
 #include "casespec/submodels.h"
@@ -170,21 +171,23 @@ TEST(SubModels, BadToleranceIsRefusedNamingFieldValueAndRule) {
 // The case fixes LES on and the coupling off so that the gas is the same in both runs of a pair
 // and they differ by the collision sub-models alone.
 std::vector<std::string> SmallRiser(int real_per_parcel) {
-  return {"geometry.width_m=0.02",
-          "geometry.height_m=0.3",
-          "grid.nx=4",
-          "grid.ny=30",
-          "grid.subcells_x=1",
-          "grid.subcells_y=2",
-          "parcels.real_per_parcel=" + std::to_string(real_per_parcel),
-          "parcels.inflow_rate=8500",
-          "time.end_s=0.45",
-          "time.averaging_start_s=0.15",
-          "output.tracked_parcels=0",
-          "output.snapshot_interval_s=0",
-          "models.auto_tolerance=0.05",
-          "models.les=true",
-          "models.two_way_coupling=false"};
+  std::vector<std::string> args = {"geometry.width_m=0.02",
+                                   "geometry.height_m=0.3",
+                                   "grid.nx=4",
+                                   "grid.ny=30",
+                                   "grid.subcells_x=1",
+                                   "grid.subcells_y=2",
+                                   "parcels.real_per_parcel=" + std::to_string(real_per_parcel),
+                                   "parcels.inflow_rate=8500",
+                                   "time.end_s=0.45",
+                                   "time.averaging_start_s=0.15",
+                                   "output.tracked_parcels=0",
+                                   "output.snapshot_interval_s=0",
+                                   "models.auto_tolerance=0.05",
+                                   "models.les=true",
+                                   "models.two_way_coupling=false"};
+  for (const auto& o : riser::testing::CaseProbesWithin(0.02, 0.3)) args.push_back(o);
+  return args;
 }
 
 struct ProfileRun {

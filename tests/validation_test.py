@@ -335,8 +335,9 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
             self.assertNotIn("nan", r["null_model"].lower(), r["quantity"])
         # Every cluster statistic of the table has the null model's verdict: counting noise,
         # physics or (PSD, wavelet) not significant, for the whole row or by group.
-        verdict = r"(counting noise \(null reproduces it: \d+ of \d+ probe-runs noise-dominated\)|" \
-                  r"physics \(distinguishable from the null in \d+ of \d+\)|not significant)"
+        verdict = (r"(counting noise \(null reproduces it: \d+ of \d+ probe-runs "
+                   r"noise-dominated\)|physics \(distinguishable from the null in \d+ of \d+\)|"
+                   r"not significant)")
         self.assertGreaterEqual(len(s["noise_rows"]), 14)
         for q, v in s["noise_rows"].items():
             self.assertRegex(v, r"^(" + verdict + r"|([^:;]+: " + verdict + r"(; )?)+)$", q)

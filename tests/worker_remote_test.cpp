@@ -9,6 +9,7 @@
 #include <string>
 
 #include "analysis/statistics.h"
+#include "case_probes.h"
 #include "store/h5_file.h"
 #include "worker/local_run.h"
 #include "worker/result_metrics.h"
@@ -33,6 +34,7 @@ LocalRunOptions Small(const std::string& out) {
                  "time.end_s=0.3",
                  "time.averaging_start_s=0.1",
                  "output.snapshot_interval_s=0.1"};
+  for (const auto& p : riser::testing::CaseProbesWithin(0.08, 0.3)) o.overrides.push_back(p);
   o.seed = 11;
   o.out_path = out;
   o.progress = false;

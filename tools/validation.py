@@ -6,23 +6,24 @@
                     [--bin-dir BUILD] [--max-wait S] --out OUT
   validation.py doc OUT [--doc docs/validation.md] [--figures docs/figures/validation]
 
-`run` writes OUT/case.textproto: the case (default cases/riser_table1.textproto) with the probe
-set of the paper's figures in place of the case's own probes (nine heights at the centre and at
-the wall, Figs. 15-17; up to eleven lateral positions at mid-height, Fig. 21), each with the
-window and averaging of the case's probes (one cell when the case has none). It validates the case at every Ug with
-`riser validate`, then submits ONE ensemble through the service: `riser submit --seeds N --sweep
-gas.superficial_velocity_m_s=<ug list>` with the reading's overrides. It waits for it and stores,
-under OUT/: run-N.h5 (every run's result), ensemble-K.h5 (the server's average of sweep point K),
-metrics.json (`riser metrics`), ensemble.json (`riser ensemble`), runs.json and manifest.json (the
-case, the overrides, the commands and the ids). A running server is used through RISER_SERVER and
-RISER_TOKEN_FILE, or --local-service DIR starts riser-server and N workers on 127.0.0.1 the way
-tools/speed_accuracy.py does (its LocalService), and stops them at the end.
+`run` writes OUT/case.textproto: the case (default cases/riser_table1.textproto) with the probe set
+of the paper's figures in place of the case's own probes (nine heights at the centre and at the
+wall, Figs. 15-17; up to eleven lateral positions at mid-height, Fig. 21), each with the window and
+averaging of the case's probes (one cell when the case has none). It validates the case at every Ug
+with `riser validate`, then submits ONE ensemble through the service: `riser submit --seeds N
+--sweep gas.superficial_velocity_m_s=<ug list>` with the reading's overrides. It waits for it and
+stores, under OUT/: run-N.h5 (every run's result), ensemble-K.h5 (the server's average of sweep
+point K), metrics.json (`riser metrics`), ensemble.json (`riser ensemble`), runs.json and
+manifest.json (the case, the overrides, the commands and the ids). A running server is used through
+RISER_SERVER and RISER_TOKEN_FILE, or --local-service DIR starts riser-server and N workers on
+127.0.0.1 the way tools/speed_accuracy.py does (its LocalService), and stops them at the end.
 
 `doc` reads only what `run` stored: the figures (like the paper's Figs. 8, 10-13 and 15-21), the
 convergence of the cluster statistics with the observation time (from the stored probe signals,
 analysed with `riser analyze`, the same library the solver uses), the table against the paper
 and the experiments it quotes with the noise null model beside every cluster statistic (is it
-physics or counting noise?), and a table of what each probe measured. It writes the markdown document and its figures.
+physics or counting noise?), and a table of what each probe measured. It writes the markdown
+document and its figures.
 
 The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
 reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
@@ -1352,8 +1353,8 @@ def cmd_doc(a):
              "reaches into it; 'below'/'above' that the whole CI lies outside.\n")
     L.append(NULL_MODEL_TEXT + "\n")
     L.append("## Table\n")
-    L.append("| quantity | seed paper (simulation) | experiments quoted | riser | null model | reads "
-             "| physics or noise? |")
+    L.append("| quantity | seed paper (simulation) | experiments quoted | riser | null model "
+             "| reads | physics or noise? |")
     L.append("|---|---|---|---|---|---|---|")
     for q, pp, e, v, nm, vd, pn in rows:
         L.append(f"| {q} | {pp} | {e} | {v} | {nm} | {vd} | {pn} |")
