@@ -36,7 +36,9 @@ SpectrumPeak TestPeak(Spectrum s, double variance, double rate_hz, const std::ve
   SpectrumPeak out;
   out.white_noise_psd = 2.0 * variance / rate_hz;
   const std::size_t k = PeakBin(s);
-  if (k > 0) {
+  // Without copies (null_permutations < 2) there is no white-noise spread to test against: no
+  // peak is significant.
+  if (k > 0 && pool.size() >= 2) {
     out.peak_hz = s.freq_hz[k];
     out.peak_psd = s.psd[k];
     const NullSpread bins = SpreadOf(pool);

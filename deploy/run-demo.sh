@@ -63,22 +63,26 @@ echo "== ensemble $ens: cluster metrics over $seeds seeds (Soong's mean + 2 sigm
 /usr/bin/python3 - "$out/ensemble_stats.json" <<'PY'
 import json, sys
 stats = json.load(open(sys.argv[1]))["stats"]
-cols = ["time_fraction", "frequency_hz", "mean_duration_s", "mean_eps_s_in_cluster", "dominant_hz"]
+cols = ["time_fraction", "frequency_hz", "null_frequency_hz", "mean_duration_s",
+        "mean_eps_s_in_cluster", "dominant_hz"]
 table = {}
 for s in stats:
-    if s["probe"] and s["metric"] in cols:
+    if s["probe"] and (s["metric"] in cols or s["metric"] == "noise_dominated"):
         table.setdefault(s["probe"], {})[s["metric"]] = s
-print("| probe | " + " | ".join(cols) + " |")
-print("|---" * (len(cols) + 1) + "|")
+print("| probe | noise | " + " | ".join(cols) + " |")
+print("|---" * (len(cols) + 2) + "|")
 for probe in sorted(table):
-    cells = []
+    noise = table[probe].get("noise_dominated")
+    cells = ["-" if noise is None else f"{round(noise['mean'] * noise['n'])}/{noise['n']}"]
     for c in cols:
         s = table[probe].get(c)
         cells.append("-" if s is None else
                      f"{s['mean']:.4g} [{s['ci95Low'] if 'ci95Low' in s else s['ci95_low']:.3g}, "
                      f"{s['ci95High'] if 'ci95High' in s else s['ci95_high']:.3g}] n={s['n']}")
     print(f"| {probe} | " + " | ".join(cells) + " |")
-print("(mean [95% CI] over the seeds; n = runs)")
+print("(mean [95% CI] over the seeds; n = runs; dominant_hz only from runs whose PSD peak is")
+print(" significant. noise k/n: in k of the n runs the probe's cluster statistics are not")
+print(" distinguishable from its noise null model, the signal's samples permuted: docs/analysis.md)")
 PY
 echo "full table: riser ensemble $ens (or $out/ensemble_stats.json)"
 

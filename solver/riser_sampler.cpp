@@ -327,8 +327,7 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
       solids += real;
       su += real * parcels.u[p];
       sv += real * parcels.v[p];
-      a.id.push_back(parcels.id[p]);
-      a.share.push_back(w_step * real);
+      a.Add(parcels.id[p], w_step * real);
     };
     if (sorted) {
       const bool identity = sort->order_is_identity();
@@ -356,8 +355,39 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
   }
 }
 
+void RiserSampler::ProbeAccumulator::Add(std::uint64_t parcel, double value) {
+  if (2 * (id.size() + 1) > table.size()) {
+    // Grow (and rehash) to keep the table at most half full.
+    table.assign(std::max<std::size_t>(64, 2 * table.size()), 0);
+    for (std::size_t k = 0; k < id.size(); ++k) {
+      std::size_t h = static_cast<std::size_t>(id[k] * 0x9e3779b97f4a7c15ULL) & (table.size() - 1);
+      while (table[h] != 0) h = (h + 1) & (table.size() - 1);
+      table[h] = static_cast<std::uint32_t>(k + 1);
+    }
+  }
+  const std::size_t mask = table.size() - 1;
+  std::size_t h = static_cast<std::size_t>(parcel * 0x9e3779b97f4a7c15ULL) & mask;
+  while (table[h] != 0) {
+    const std::size_t k = table[h] - 1;
+    if (id[k] == parcel) {
+      share[k] += value;
+      return;
+    }
+    h = (h + 1) & mask;
+  }
+  table[h] = static_cast<std::uint32_t>(id.size() + 1);
+  id.push_back(parcel);
+  share.push_back(value);
+}
+
+void RiserSampler::ProbeAccumulator::Clear() {
+  weight = solids = su = sv = 0;
+  id.clear();
+  share.clear();
+  std::fill(table.begin(), table.end(), 0u);
+}
+
 void RiserSampler::SampleProbes() {
-  std::vector<std::size_t> order;
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     ProbeSignal& pr = probes_[k];
     ProbeAccumulator& a = acc_[k];
@@ -371,24 +401,16 @@ void RiserSampler::SampleProbes() {
     pr.vp_x.push_back(a.solids > 0 ? a.su / a.solids : 0.0);
     pr.vp_y.push_back(a.solids > 0 ? a.sv / a.solids : 0.0);
     pr.parcels.push_back(solids / params_.real_per_parcel);
-    // Each parcel's time-averaged window weight g = sum of its shares / (weight x real per
-    // parcel), summed over its steps in step order (a stable sort by id keeps it), and the
-    // squares added in id order: the same bits on any thread count.
-    order.resize(a.id.size());
-    std::iota(order.begin(), order.end(), std::size_t{0});
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t l, std::size_t r) { return a.id[l] < a.id[r]; });
+    // Each parcel's time-averaged window weight g = its share / (weight x real per parcel); the
+    // squares added in the order the parcels were first seen.
     const double scale = a.weight > 0 ? 1.0 / (a.weight * params_.real_per_parcel) : 0.0;
     double var = 0;
-    for (std::size_t q = 0; q < order.size();) {
-      const std::uint64_t id = a.id[order[q]];
-      double g = 0;
-      for (; q < order.size() && a.id[order[q]] == id; ++q) g += a.share[order[q]];
-      g *= scale;
+    for (const double share : a.share) {
+      const double g = share * scale;
       var += g * g;
     }
     pr.parcels_poisson_var.push_back(var);
-    a = ProbeAccumulator{};
+    a.Clear();
   }
 }
 
@@ -625,8 +647,12 @@ void RiserSampler::Load(const StateReader& r) {
     a.solids = acc.at(1);
     a.su = acc.at(2);
     a.sv = acc.at(3);
-    a.id = r.GetU64s(p + "acc_id");
-    a.share = r.GetDoubles(p + "acc_share");
+    const auto ids = r.GetU64s(p + "acc_id");
+    const auto shares = r.GetDoubles(p + "acc_share");
+    a.id.clear();
+    a.share.clear();
+    std::fill(a.table.begin(), a.table.end(), 0u);
+    for (std::size_t q = 0; q < ids.size(); ++q) a.Add(ids[q], shares.at(q));
   }
   accumulating_ = r.GetInt(s + "probes_accumulating") != 0;
   tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;

@@ -140,14 +140,19 @@ class RiserSampler {
   // Closes every probe's accumulator into one sample.
   void SampleProbes();
 
-  // A probe's running box-car: sums of weight x (window solids, solids-weighted velocities) and
-  // each parcel's weight x window weight, in step and parcel order.
+  // A probe's running box-car: sums of weight x (window solids, solids-weighted velocities), and
+  // per parcel seen since the last sample its sum of weight x window real particles. The parcels
+  // are kept in the order they were first seen (step order, then slot order: the same on any
+  // thread count), found again by an open-addressing table on their ids.
   struct ProbeAccumulator {
     double weight = 0;      // sum of dt (or 1 for an instantaneous sample)
     double solids = 0;      // sum of weight x window real particles
     double su = 0, sv = 0;  // sum of weight x window real particles x u (v)
     std::vector<std::uint64_t> id;
-    std::vector<double> share;  // weight x window real particles of parcel id[k]
+    std::vector<double> share;         // parcel id[k]'s sum of weight x window real particles
+    std::vector<std::uint32_t> table;  // k + 1 of the id hashed there; 0 empty; size 2^n
+    void Add(std::uint64_t parcel, double value);
+    void Clear();
   };
 
   CaseParams params_;

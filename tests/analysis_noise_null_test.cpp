@@ -264,5 +264,21 @@ TEST(NoiseNull, AnalysisIsReproducibleAndRecordsItsSeed) {
   EXPECT_NE(AnalyzeSignal(x, kFs, o).null.frequency_hz.mean, a.null.frequency_hz.mean);
 }
 
+TEST(NoiseNull, WithoutCopiesNothingIsSignificantAndEverythingIsNoise) {
+  // --permutations 0 turns the null model off: no spread to test against, so no dominant
+  // frequency, no band, and no claim of temporal structure.
+  std::vector<double> x(2662);
+  for (std::size_t i = 0; i < x.size(); ++i)
+    x[i] = std::sin(2 * std::numbers::pi * 3.0 * static_cast<double>(i) / kFs);
+  SignalAnalysisOptions o;
+  o.null_permutations = 0;
+  const SignalAnalysis a = AnalyzeSignal(x, kFs, o);
+  EXPECT_FALSE(a.welch.significant);
+  EXPECT_FALSE(a.periodogram.significant);
+  EXPECT_EQ(a.wavelet.cluster_level, 0);
+  EXPECT_TRUE(a.verdict.noise_dominated);
+  EXPECT_EQ(a.null.permutations, 0u);
+}
+
 }  // namespace
 }  // namespace riser::analysis
