@@ -189,6 +189,18 @@ ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
     g.cj0 = 0;
     g.cj1 = grid.ny - 1;
   }
+  const int bw = g.ci1 - g.ci0 + 1;
+  g.box_overlap.assign(static_cast<std::size_t>(bw) * (g.cj1 - g.cj0 + 1), 0.0);
+  for (std::size_t q = 0; q < g.nodes.size(); ++q) {
+    const int i = static_cast<int>(g.nodes[q] % static_cast<std::size_t>(grid.nx));
+    const int j = static_cast<int>(g.nodes[q] / static_cast<std::size_t>(grid.nx));
+    g.box_overlap[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)] = g.overlap[q];
+  }
+  g.padded_overlap.assign(static_cast<std::size_t>(bw + 2) * (g.cj1 - g.cj0 + 3), 0.0);
+  for (int j = g.cj0; j <= g.cj1; ++j)
+    for (int i = g.ci0; i <= g.ci1; ++i)
+      g.padded_overlap[static_cast<std::size_t>(j - g.cj0 + 1) * (bw + 2) + (i - g.ci0 + 1)] =
+          g.box_overlap[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
   return g;
 }
 
@@ -298,43 +310,79 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
   const CellSort* sort = dsmc != nullptr ? &dsmc->sort() : nullptr;
   const bool sorted =
       sort != nullptr && sort->cells() == grid_.cells() && sort->order().size() == parcels.size();
-  std::vector<double> local;  // one probe's overlap per node of its search box
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     ProbeSignal& pr = probes_[k];
     if (pr.averaging == ProbeAveraging::kInstantaneous && !sampling) continue;
     const double w_step = pr.averaging == ProbeAveraging::kInstantaneous ? 1.0 : dt_s;
     const ProbeWindowGeometry& g = pr.geometry;
     const int bw = g.ci1 - g.ci0 + 1;
-    local.assign(static_cast<std::size_t>(bw) * (g.cj1 - g.cj0 + 1), 0.0);
-    for (std::size_t q = 0; q < g.nodes.size(); ++q) {
-      const int i = static_cast<int>(g.nodes[q] % grid_.nx),
-                j = static_cast<int>(g.nodes[q] / grid_.nx);
-      local[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)] = g.overlap[q];
-    }
+    const double* box = g.box_overlap.data();
+    // The overlap of node (i, j), 0 outside the search box.
+    const auto overlap = [&](int i, int j) {
+      if (i < g.ci0 || i > g.ci1 || j < g.cj0 || j > g.cj1) return 0.0;
+      return box[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
+    };
     ProbeAccumulator& a = acc_[k];
     double solids = 0, su = 0, sv = 0;
-    const auto visit = [&](std::size_t p) {
-      const Stencil st = StencilAt(parcels.x[p], parcels.y[p], deposit_);
-      double w = 0;
-      for (int n = 0; n < 4; ++n) {
-        const int i = static_cast<int>(st.idx[n] % deposit_.stride);
-        const int j = static_cast<int>(st.idx[n] / deposit_.stride);
-        if (i < g.ci0 || i > g.ci1 || j < g.cj0 || j > g.cj1) continue;
-        w += st.w[n] * local[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
-      }
-      if (!(w > 0)) return;
+    const auto add = [&](std::size_t p, double w) {
       const double real = w * weight_per_parcel;
       solids += real;
       su += real * parcels.u[p];
       sv += real * parcels.v[p];
       a.Add(parcels.id[p], w_step * real);
     };
-    if (sorted) {
-      const bool identity = sort->order_is_identity();
+    const auto visit = [&](std::size_t p) {
+      // The deposit's Eq. (27) weights (StencilAt's, node by node) times the nodes' overlaps.
+      const AxisWeights ax = WeightsOnAxis(parcels.x[p], deposit_.x);
+      const AxisWeights ay = WeightsOnAxis(parcels.y[p], deposit_.y);
+      const double w =
+          ax.w0 * ay.w0 * overlap(ax.k0, ay.k0) + ax.w1 * ay.w0 * overlap(ax.k1, ay.k0) +
+          ax.w0 * ay.w1 * overlap(ax.k0, ay.k1) + ax.w1 * ay.w1 * overlap(ax.k1, ay.k1);
+      if (w > 0) add(p, w);
+    };
+    if (sorted && sort->order_is_identity()) {
+      // Each row's slots in two passes: the weights of the parcels between interior nodes, in a
+      // loop without branches (the padded box holds every node their stencils reach), then the
+      // accumulation, with the scalar rule for the rest (the wall and end half-strips).
+      const double ix = deposit_.x.inv_h, ox = deposit_.x.offset, lx = deposit_.x.n - 1;
+      const double iy = deposit_.y.inv_h, oy = deposit_.y.offset, ly = deposit_.y.n - 1;
+      const int pw = bw + 2;
+      const double* pad = g.padded_overlap.data();
+      const double* px = parcels.x.data();
+      const double* py = parcels.y.data();
       for (int j = g.cj0; j <= g.cj1; ++j) {
         const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
         const std::size_t e = sort->cell_end(grid_.cell(g.ci1, j));
-        for (std::size_t slot = b; slot < e; ++slot) visit(identity ? slot : sort->order()[slot]);
+        scratch_w_.resize(e - b);
+        double* wv = scratch_w_.data();
+#pragma omp simd
+        for (std::size_t slot = b; slot < e; ++slot) {
+          double tx = px[slot] * ix - ox, ty = py[slot] * iy - oy;
+          const bool in = (tx >= 0.0) & (tx < lx) & (ty >= 0.0) & (ty < ly);
+          tx = in ? tx : 0.0;
+          ty = in ? ty : 0.0;
+          const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
+          const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
+          const int q = (ky - g.cj0 + 1) * pw + (kx - g.ci0 + 1);
+          const int q0 = in ? q : 0;
+          const double w = gx * gy * pad[q0] + fx * gy * pad[q0 + 1] + gx * fy * pad[q0 + pw] +
+                           fx * fy * pad[q0 + pw + 1];
+          wv[slot - b] = in ? w : -1.0;  // -1: the scalar rule decides
+        }
+        for (std::size_t slot = b; slot < e; ++slot) {
+          const double w = wv[slot - b];
+          if (w < 0.0) {
+            visit(slot);
+          } else if (w > 0.0) {
+            add(slot, w);
+          }
+        }
+      }
+    } else if (sorted) {
+      for (int j = g.cj0; j <= g.cj1; ++j) {
+        const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
+        const std::size_t e = sort->cell_end(grid_.cell(g.ci1, j));
+        for (std::size_t slot = b; slot < e; ++slot) visit(sort->order()[slot]);
       }
     } else {
       const double x0 = g.ci0 * grid_.dx(), x1 = (g.ci1 + 1) * grid_.dx();

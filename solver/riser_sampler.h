@@ -31,6 +31,11 @@ struct ProbeWindowGeometry {
   // Cells whose parcels can deposit into those nodes (the nodes' cells and one ring around
   // them), inclusive.
   int ci0 = 0, ci1 = 0, cj0 = 0, cj1 = 0;
+  // The overlap of every node of that search box, row-major from (ci0, cj0) (0 off the window).
+  std::vector<double> box_overlap;
+  // The same with a ring of zeros around it: every node that the stencil of a parcel in the
+  // search box reaches, row-major from (ci0 - 1, cj0 - 1).
+  std::vector<double> padded_overlap;
 };
 
 // The window of probe p on the grid (cell, rectangle or disc; docs/analysis.md). Parts of the
@@ -161,8 +166,9 @@ class RiserSampler {
   std::vector<double> times_;
   std::vector<ProbeSignal> probes_;
   std::vector<ProbeAccumulator> acc_;
-  bool accumulating_ = false;  // the first sample's interval has begun
-  Lattice deposit_;            // the solids deposit's lattice (ParcelPush's cell lattice)
+  bool accumulating_ = false;      // the first sample's interval has begun
+  Lattice deposit_;                // the solids deposit's lattice (ParcelPush's cell lattice)
+  std::vector<double> scratch_w_;  // AccumulateProbes: one row's window weights
   std::vector<Track> tracks_;
   bool tracks_chosen_ = false;
   std::vector<Snapshot> snapshots_;

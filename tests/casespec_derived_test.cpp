@@ -96,6 +96,7 @@ TEST(ProbeEstimates, DemoCellProbeRestsOnTwoParcelsPerSample) {
   // sees the parcels crossing the cell: v T = 0.0336680 m, (dy + v T) / dy = 6.05020, so
   // 0.371868 x 6.05020 = 2.24987 parcels per sample. INSTANTANEOUS: 0.371868.
   auto c = LoadExample("riser_demo");
+  c.clear_probes();  // the default probes
   auto p = ToSolverParams(c);
   const Derived d = Derive(p);
   const auto e = EstimateProbes(p, d);
@@ -118,6 +119,7 @@ TEST(ProbeEstimates, RectangleAndDiscSweepTheirArea) {
   // Disc r = 5 mm: pi r^2 = 7.85398e-5 m2 holds 2.19048; swept area pi r^2 + 2 r v T, i.e.
   // x (1 + 0.01 x 0.033668 / 7.85398e-5) = x 5.28674: 11.5805 per sample.
   auto c = LoadExample("riser_demo");
+  c.clear_probes();
   for (const auto& [name, w, h, r] :
        {std::tuple{"rect", 0.02, 0.05, 0.0}, std::tuple{"disc", 0.0, 0.0, 0.005}}) {
     auto* pr = c.add_probes();
@@ -161,7 +163,9 @@ TEST(SceneDefaults, EachSceneSwitchesOnOnlyWhatItNeeds) {
 }
 
 TEST(CaseTranslation, RiserGetsDefaultProbesAtCentreAndWall) {
-  const auto p = ToSolverParams(LoadExample("riser_table1"));
+  auto c = LoadExample("riser_table1");
+  c.clear_probes();  // a riser case without probes
+  const auto p = ToSolverParams(c);
   ASSERT_EQ(p.probes.size(), 10u);
   EXPECT_EQ(p.probes[0].name, "centre_y10");
   EXPECT_DOUBLE_EQ(p.probes[0].x_m, 0.04);
@@ -176,6 +180,7 @@ TEST(CaseTranslation, RiserGetsDefaultProbesAtCentreAndWall) {
 TEST(CaseTranslation, ProbeWindowFollowsTheFieldsSet) {
   // riser_table1: dx = 0.08 m / 40 = 2 mm, dy = 1 m / 150 = 6.6667 mm.
   auto c = LoadExample("riser_table1");
+  c.clear_probes();
   const auto add = [&](const char* name, double w, double h, double r) {
     auto* pr = c.add_probes();
     pr->set_name(name);

@@ -68,6 +68,7 @@ TEST(CaseOverride, OneofMemberReplacesItsSibling) {
 
 TEST(CaseOverride, IndexesRepeatedMessages) {
   auto c = LoadExample("riser_table1");
+  c.clear_probes();
   c.add_probes()->set_name("a");
   c.add_probes()->set_name("b");
   EXPECT_TRUE(ApplyOverride(c, "probes[1].y_m=0.5").empty());

@@ -70,10 +70,14 @@ TEST(RiserValidate, BadOverrideAndMissingFileExit2WithPosition) {
 }
 
 // The demo case plus extra text (e.g. probes), written to a file of the test's temp directory.
+// The demo case without its own probes (one per line, "probes { ... }"), plus `extra`: no
+// extra probe gives the default ones.
 std::string DemoWith(const std::string& name, const std::string& extra) {
   std::ifstream in(CasePath("riser_demo"));
   std::stringstream text;
-  text << in.rdbuf() << extra;
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("probes {", 0) != 0) text << line << "\n";
+  text << extra;
   const std::string path = ::testing::TempDir() + name + ".textproto";
   std::ofstream(path) << text.str();
   return path;
@@ -86,10 +90,16 @@ std::size_t Count(const std::string& s, const std::string& what) {
 }
 
 TEST(RiserValidate, DemoProbesWarnOfCountingNoise) {
-  // Each default probe of the demo is a cell holding 0.37 parcels; the box-car over 1/133.12 s
-  // adds those crossing it: about 2.2 per sample (tests/casespec_derived_test.cpp), below 10.
+  // Each default probe (the demo without its windows) is a cell holding 0.37 parcels; the box-car
+  // over 1/133.12 s adds those crossing it: about 2.2 per sample
+  // (tests/casespec_derived_test.cpp), below 10. The demo's own 10 x 20 mm windows rest on about
+  // 15 and do not warn.
+  const std::string defaults = DemoWith("demo_default_probes", "");
+  std::ostringstream demo, demo_err;
+  EXPECT_EQ(RunValidate(CasePath("riser_demo"), {}, false, demo, demo_err), kExitOk);
+  EXPECT_EQ(demo.str().find("counting noise"), std::string::npos) << demo.str();
   std::ostringstream out, err;
-  EXPECT_EQ(RunValidate(CasePath("riser_demo"), {}, false, out, err), kExitOk);
+  EXPECT_EQ(RunValidate(defaults, {}, false, out, err), kExitOk);
   const std::string s = out.str();
   EXPECT_NE(s.find("warning: probe centre_y10 will measure counting noise: about 2.2 parcels per "
                    "sample; widen the window, lower parcels.real_per_parcel or average longer (a "
@@ -101,7 +111,7 @@ TEST(RiserValidate, DemoProbesWarnOfCountingNoise) {
   EXPECT_TRUE(err.str().empty()) << err.str();
 
   std::ostringstream json, err2;
-  EXPECT_EQ(RunValidate(CasePath("riser_demo"), {}, true, json, err2), kExitOk);
+  EXPECT_EQ(RunValidate(defaults, {}, true, json, err2), kExitOk);
   EXPECT_NE(json.str().find("\"valid\": true"), std::string::npos) << json.str();
   EXPECT_NE(json.str().find("{\"rule\": \"probes.counting_noise\", \"path\": \"probes\", "
                             "\"value\": \"2.2\", \"message\": \"probe centre_y10 will measure "
