@@ -267,8 +267,8 @@ RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
   }
   acc_.resize(probes_.size());
   const std::size_t n = grid.cells();
-  for (auto* v : {&n_, &su_, &sv_, &suu_, &svv_, &sum_eps_, &sum_ug_x_, &sum_ug_y_, &sum_pu_,
-                  &sum_pv_, &sum_n_}) {
+  for (auto* v : {&n_, &su_, &sv_, &suu_, &svv_, &sum_eps_, &sum_ug_x_, &sum_ug_y_, &sum_p_,
+                  &sum_pu_, &sum_pv_, &sum_n_}) {
     v->assign(n, 0.0);
   }
 }
@@ -512,6 +512,7 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
     sum_eps_[c] += eps_s;
     sum_ug_x_[c] += ugx[c];
     sum_ug_y_[c] += ugy[c];
+    sum_p_[c] += fields.p[c] - params_.outlet_pressure_pa;
     sum_pu_[c] += su_[c];
     sum_pv_[c] += sv_[c];
     sum_n_[c] += n_[c];
@@ -591,6 +592,9 @@ std::vector<double> RiserSampler::MeanGasVelocityX() const {
 std::vector<double> RiserSampler::MeanGasVelocityY() const {
   return Divide(sum_ug_y_, static_cast<double>(times_.size()));
 }
+std::vector<double> RiserSampler::MeanGasPressure() const {
+  return Divide(sum_p_, static_cast<double>(times_.size()));
+}
 std::vector<double> RiserSampler::MeanParcelVelocityX() const { return Ratio(sum_pu_, sum_n_); }
 std::vector<double> RiserSampler::MeanParcelVelocityY() const { return Ratio(sum_pv_, sum_n_); }
 std::vector<double> RiserSampler::MeanParcels() const {
@@ -665,6 +669,7 @@ void RiserSampler::Save(StateWriter& w) const {
   w.PutDoubles(s + "sum_eps", sum_eps_);
   w.PutDoubles(s + "sum_ug_x", sum_ug_x_);
   w.PutDoubles(s + "sum_ug_y", sum_ug_y_);
+  w.PutDoubles(s + "sum_p", sum_p_);
   w.PutDoubles(s + "sum_pu", sum_pu_);
   w.PutDoubles(s + "sum_pv", sum_pv_);
   w.PutDoubles(s + "sum_n", sum_n_);
@@ -728,6 +733,7 @@ void RiserSampler::Load(const StateReader& r) {
   sum_eps_ = r.GetDoubles(s + "sum_eps");
   sum_ug_x_ = r.GetDoubles(s + "sum_ug_x");
   sum_ug_y_ = r.GetDoubles(s + "sum_ug_y");
+  sum_p_ = r.GetDoubles(s + "sum_p");
   sum_pu_ = r.GetDoubles(s + "sum_pu");
   sum_pv_ = r.GetDoubles(s + "sum_pv");
   sum_n_ = r.GetDoubles(s + "sum_n");

@@ -120,6 +120,8 @@ class RiserSampler {
   std::vector<double> MeanParcelVelocityY() const;
   std::vector<double> MeanGasVelocityX() const;
   std::vector<double> MeanGasVelocityY() const;
+  // Time-mean gas pressure relative to the outlet pressure, p - outlet_pressure_pa [Pa].
+  std::vector<double> MeanGasPressure() const;
   std::vector<double> MeanParcels() const;
 
   const Histogram& lateral_velocity() const { return hist_u_; }
@@ -175,7 +177,7 @@ class RiserSampler {
   // Per-cell scratch of the current sample: parcel count and velocity moments.
   std::vector<double> n_, su_, sv_, suu_, svv_;
   // Per-cell sums over samples.
-  std::vector<double> sum_eps_, sum_ug_x_, sum_ug_y_, sum_pu_, sum_pv_, sum_n_;
+  std::vector<double> sum_eps_, sum_ug_x_, sum_ug_y_, sum_pu_, sum_pv_, sum_n_, sum_p_;
   Histogram hist_u_, hist_v_;
   EpsBinned theta_, fc_, fc_g0_one_, fc_ktgf_;
 };

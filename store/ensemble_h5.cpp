@@ -9,7 +9,7 @@
 namespace riser::store {
 
 const std::vector<std::string>& AveragedFields() {
-  static const std::vector<std::string> kFields = {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y"};
+  static const std::vector<std::string> kFields = {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y", "p"};
   return kFields;
 }
 

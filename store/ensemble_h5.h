@@ -1,7 +1,7 @@
 // The ensemble HDF5 file: the mean profiles of one sweep point of an ensemble, averaged over its
 // succeeded runs, with their spread and 95% confidence band per cell.
 //
-// Layout (every field f of /mean/{eps_s, vp_x, vp_y, ug_x, ug_y} present in all the run files,
+// Layout (every field f of /mean/{eps_s, vp_x, vp_y, ug_x, ug_y, p} present in all the run files,
 // each an ny x nx matrix as in the run files):
 //   /grid/x, /grid/y      cell centres, copied from the first run
 //   /mean/f               mean over the runs

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -95,6 +96,7 @@ TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
   store::H5Reader r(out);
   for (const char* name :
        {"/grid/x", "/grid/y", "/mean/eps_s", "/mean/vp_x", "/mean/vp_y", "/mean/ug_x", "/mean/ug_y",
+        "/mean/p", "/mean/p_axial",
         "/probes/time", "/probes/wall_y10/eps_s", "/spectra/wall_y10/psd",
         "/spectra/wall_y10/freq_hz", "/granular/eps_s_bin", "/granular/theta",
         "/collisions/eps_s_bin", "/collisions/frequency", "/collisions/frequency_g0_1",
@@ -109,6 +111,32 @@ TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
                            "mean_eps_s_in_cluster", "threshold"}) {
     EXPECT_NO_THROW(r.ReadDoubleAttribute("/clusters/wall_y10", attr)) << attr;
   }
+  // The probes as instruments and their noise null model (docs/analysis.md).
+  EXPECT_EQ(r.ReadStringAttribute("/probes/wall_y10", "window"), "rectangle");
+  EXPECT_EQ(r.ReadStringAttribute("/probes/wall_y10", "averaging"), "SAMPLE_INTERVAL");
+  EXPECT_NEAR(r.ReadDoubleAttribute("/probes/wall_y10", "window_area_m2"), 0.01 * 0.02, 1e-15);
+  EXPECT_GT(r.ReadDoubleAttribute("/probes/wall_y10", "mean_parcels"), 0.0);
+  EXPECT_EQ(r.Shape("/probes/wall_y10/parcels_poisson_var"), r.Shape("/probes/wall_y10/eps_s"));
+  for (const char* attr : {"null_time_fraction", "null_frequency_hz", "null_mean_duration_s",
+                           "frequency_z", "dispersion_index"}) {
+    EXPECT_NO_THROW(r.ReadDoubleAttribute("/clusters/wall_y10", attr)) << attr;
+  }
+  const auto noise = r.ReadIntAttribute("/clusters/wall_y10", "noise_dominated");
+  EXPECT_TRUE(noise == 0 || noise == 1);
+  // The mean gas pressure relative to the outlet and its axial profile (the row means). The gas
+  // carries at least its own weight: between the first and the last row centres the drop is at
+  // least rho_g g (y_0 - y_last) = 1.2 x 9.81 x (59 / 60) m = 11.58 Pa (solids and wall shear
+  // add to it); the last row centre lies half a row below the outlet.
+  EXPECT_EQ(r.Shape("/mean/p"), (std::vector<hsize_t>{60, 16}));
+  const auto p = r.ReadVector("/mean/p");
+  const auto p_axial = r.ReadVector("/mean/p_axial");
+  ASSERT_EQ(p_axial.size(), 60u);
+  for (std::size_t j = 0; j < 60; ++j) {
+    double sum = 0;
+    for (std::size_t i = 0; i < 16; ++i) sum += p[j * 16 + i];
+    EXPECT_NEAR(p_axial[j], sum / 16, 1e-12 * (1 + std::abs(p_axial[j]))) << j;
+  }
+  EXPECT_GT(p_axial.front() - p_axial.back(), 1.2 * 9.81 * 59.0 / 60.0);
   // Solids mass: what entered = what left + what is inside, to round-off (every parcel carries
   // the same mass, so the balance is a count).
   const double in = r.ReadDoubleAttribute("/mass_balance", "mass_in_kg");

@@ -207,6 +207,21 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.WriteMatrix("/mean/ug_x", rows, cols, s.MeanGasVelocityX());
   w.WriteMatrix("/mean/ug_y", rows, cols, s.MeanGasVelocityY());
   w.WriteMatrix("/mean/parcels", rows, cols, s.MeanParcels());
+  // The gas pressure relative to the outlet, and its lateral average per row: the axial profile
+  // that a riser's pressure taps measure.
+  const std::vector<double> p_mean = s.MeanGasPressure();
+  w.WriteMatrix("/mean/p", rows, cols, p_mean);
+  std::vector<double> p_axial(rows, 0.0);
+  for (std::size_t j = 0; j < rows; ++j) {
+    double sum = 0;
+    for (std::size_t i = 0; i < cols; ++i) sum += p_mean[j * cols + i];
+    p_axial[j] = sum / static_cast<double>(cols);
+  }
+  w.WriteVector("/mean/p_axial", p_axial);
+  w.SetAttribute("/mean/p", "units", std::string("Pa, relative to gas.outlet_pressure_pa"));
+  w.SetAttribute("/mean/p_axial", "units",
+                 std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
+                             "/grid/y"));
   w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
 
   w.WriteVector("/probes/time", s.sample_times());
