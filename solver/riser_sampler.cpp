@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <utility>
 
 #include "solver/parcel_push.h"
@@ -189,18 +188,13 @@ ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
     g.cj0 = 0;
     g.cj1 = grid.ny - 1;
   }
-  const int bw = g.ci1 - g.ci0 + 1;
-  g.box_overlap.assign(static_cast<std::size_t>(bw) * (g.cj1 - g.cj0 + 1), 0.0);
+  const int pw = g.ci1 - g.ci0 + 3;
+  g.padded_overlap.assign(static_cast<std::size_t>(pw) * (g.cj1 - g.cj0 + 3), 0.0);
   for (std::size_t q = 0; q < g.nodes.size(); ++q) {
     const int i = static_cast<int>(g.nodes[q] % static_cast<std::size_t>(grid.nx));
     const int j = static_cast<int>(g.nodes[q] / static_cast<std::size_t>(grid.nx));
-    g.box_overlap[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)] = g.overlap[q];
+    g.padded_overlap[static_cast<std::size_t>(j - g.cj0 + 1) * pw + (i - g.ci0 + 1)] = g.overlap[q];
   }
-  g.padded_overlap.assign(static_cast<std::size_t>(bw + 2) * (g.cj1 - g.cj0 + 3), 0.0);
-  for (int j = g.cj0; j <= g.cj1; ++j)
-    for (int i = g.ci0; i <= g.ci1; ++i)
-      g.padded_overlap[static_cast<std::size_t>(j - g.cj0 + 1) * (bw + 2) + (i - g.ci0 + 1)] =
-          g.box_overlap[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
   return g;
 }
 
@@ -315,12 +309,12 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
     if (pr.averaging == ProbeAveraging::kInstantaneous && !sampling) continue;
     const double w_step = pr.averaging == ProbeAveraging::kInstantaneous ? 1.0 : dt_s;
     const ProbeWindowGeometry& g = pr.geometry;
-    const int bw = g.ci1 - g.ci0 + 1;
-    const double* box = g.box_overlap.data();
-    // The overlap of node (i, j), 0 outside the search box.
+    const int pw = g.ci1 - g.ci0 + 3;
+    const double* pad = g.padded_overlap.data();
+    // The overlap of node (i, j), 0 outside the padded search box.
     const auto overlap = [&](int i, int j) {
-      if (i < g.ci0 || i > g.ci1 || j < g.cj0 || j > g.cj1) return 0.0;
-      return box[static_cast<std::size_t>(j - g.cj0) * bw + (i - g.ci0)];
+      if (i < g.ci0 - 1 || i > g.ci1 + 1 || j < g.cj0 - 1 || j > g.cj1 + 1) return 0.0;
+      return pad[static_cast<std::size_t>(j - g.cj0 + 1) * pw + (i - g.ci0 + 1)];
     };
     ProbeAccumulator& a = acc_[k];
     double solids = 0, su = 0, sv = 0;
@@ -346,8 +340,6 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
       // accumulation, with the scalar rule for the rest (the wall and end half-strips).
       const double ix = deposit_.x.inv_h, ox = deposit_.x.offset, lx = deposit_.x.n - 1;
       const double iy = deposit_.y.inv_h, oy = deposit_.y.offset, ly = deposit_.y.n - 1;
-      const int pw = bw + 2;
-      const double* pad = g.padded_overlap.data();
       const double* px = parcels.x.data();
       const double* py = parcels.y.data();
       for (int j = g.cj0; j <= g.cj1; ++j) {

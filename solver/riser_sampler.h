@@ -31,10 +31,8 @@ struct ProbeWindowGeometry {
   // Cells whose parcels can deposit into those nodes (the nodes' cells and one ring around
   // them), inclusive.
   int ci0 = 0, ci1 = 0, cj0 = 0, cj1 = 0;
-  // The overlap of every node of that search box, row-major from (ci0, cj0) (0 off the window).
-  std::vector<double> box_overlap;
-  // The same with a ring of zeros around it: every node that the stencil of a parcel in the
-  // search box reaches, row-major from (ci0 - 1, cj0 - 1).
+  // The overlap of every node that the stencil of a parcel in that search box reaches (the box and
+  // a ring of zeros around it), row-major from (ci0 - 1, cj0 - 1).
   std::vector<double> padded_overlap;
 };
 

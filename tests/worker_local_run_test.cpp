@@ -94,13 +94,27 @@ TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
   const std::string out = (dir / "run.h5").string();
   ASSERT_EQ(RunLocal(SmallRiser(out, 1, 1)), 0);
   store::H5Reader r(out);
-  for (const char* name :
-       {"/grid/x", "/grid/y", "/mean/eps_s", "/mean/vp_x", "/mean/vp_y", "/mean/ug_x", "/mean/ug_y",
-        "/mean/p", "/mean/p_axial",
-        "/probes/time", "/probes/wall_y10/eps_s", "/spectra/wall_y10/psd",
-        "/spectra/wall_y10/freq_hz", "/granular/eps_s_bin", "/granular/theta",
-        "/collisions/eps_s_bin", "/collisions/frequency", "/collisions/frequency_g0_1",
-        "/collisions/ktgf", "/snapshots/0/eps_s", "/snapshots/0/vp_y"}) {
+  for (const char* name : {"/grid/x",
+                           "/grid/y",
+                           "/mean/eps_s",
+                           "/mean/vp_x",
+                           "/mean/vp_y",
+                           "/mean/ug_x",
+                           "/mean/ug_y",
+                           "/mean/p",
+                           "/mean/p_axial",
+                           "/probes/time",
+                           "/probes/wall_y10/eps_s",
+                           "/spectra/wall_y10/psd",
+                           "/spectra/wall_y10/freq_hz",
+                           "/granular/eps_s_bin",
+                           "/granular/theta",
+                           "/collisions/eps_s_bin",
+                           "/collisions/frequency",
+                           "/collisions/frequency_g0_1",
+                           "/collisions/ktgf",
+                           "/snapshots/0/eps_s",
+                           "/snapshots/0/vp_y"}) {
     EXPECT_TRUE(r.Exists(name)) << name;
   }
   EXPECT_EQ(r.Shape("/mean/eps_s"), (std::vector<hsize_t>{60, 16}));

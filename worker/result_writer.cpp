@@ -78,9 +78,10 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   const bool boxcar = pr.averaging == solver::ProbeAveraging::kSampleInterval;
   w.SetAttribute(base, "averaging", std::string(boxcar ? "SAMPLE_INTERVAL" : "INSTANTANEOUS"));
   w.SetAttribute(base, "averaging_s", boxcar ? 1.0 / p.sample_rate_hz : 0.0);
-  const double mean_parcels = Mean(pr.parcels);
+  const analysis::SampleStats parcels = analysis::Summarize(pr.parcels);
+  const double mean_parcels = parcels.mean;
   const double floor_parcels = Mean(pr.parcels_poisson_var);
-  const double var_parcels = Variance(pr.parcels);
+  const double var_parcels = parcels.stddev * parcels.stddev;
   const double dispersion = floor_parcels > 0 ? var_parcels / floor_parcels : 0.0;
   w.SetAttribute(base, "mean_parcels", mean_parcels);
   w.SetAttribute(base, "poisson_variance_parcels", floor_parcels);
