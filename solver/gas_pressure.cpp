@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "solver/fixed_order_dot.h"
 
@@ -34,24 +36,64 @@ GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool per
 GasPressureSystem::~GasPressureSystem() = default;
 
 bool GasPressureSystem::SetVoidFraction(const std::vector<double>& eps_g) {
-  if (eps_g == eps_assembled_) return false;
-  Assemble(eps_g);
-  eps_assembled_ = eps_g;
+  const int nx = grid_.nx;
+  const int ny = grid_.ny;
+  const std::size_t n = grid_.cells();
+  std::vector<double>& k = coeff_scratch_;
+  k.assign(2 * n, 0.0);
+  auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      const std::size_t c = grid_.cell(i, j);
+      if (i + 1 < nx) {
+        k[c] = 0.5 * (eps(i, j) + eps(i + 1, j));
+      } else if (periodic_x_ && nx > 1) {
+        k[c] = 0.5 * (eps(i, j) + eps(0, j));
+      }
+      if (j + 1 < ny) {
+        k[n + c] = 0.5 * (eps(i, j) + eps(i, j + 1));
+      } else if (periodic_y_ && ny > 1) {
+        k[n + c] = 0.5 * (eps(i, j) + eps(i, 0));
+      } else if (!periodic_y_) {
+        k[n + c] = eps(i, j);  // the outlet face: the cell's own eps_g
+      }
+    }
+  }
+  if (k == coeff_assembled_) return false;
+  Assemble(k);
+  coeff_assembled_ = k;
   return true;
 }
 
-void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
+bool GasPressureSystem::SetFaceCoefficients(const std::vector<double>& coeff_x,
+                                            const std::vector<double>& coeff_y) {
+  const std::size_t n = grid_.cells();
+  if (coeff_x.size() != n || coeff_y.size() != n) {
+    throw std::invalid_argument("GasPressureSystem: face coefficients need one value per cell");
+  }
+  std::vector<double>& k = coeff_scratch_;
+  k.resize(2 * n);
+  std::copy(coeff_x.begin(), coeff_x.end(), k.begin());
+  std::copy(coeff_y.begin(), coeff_y.end(), k.begin() + static_cast<std::ptrdiff_t>(n));
+  if (k == coeff_assembled_) return false;
+  Assemble(k);
+  coeff_assembled_ = k;
+  return true;
+}
+
+void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
   const int nx = grid_.nx;
   const int ny = grid_.ny;
   const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
   const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
   const auto n = static_cast<Eigen::Index>(grid_.cells());
+  const double* kx = coeff.data();
+  const double* ky = coeff.data() + n;
   std::vector<Eigen::Triplet<double>>& t = triplets_;
   t.clear();
   t.reserve(static_cast<std::size_t>(n) * 5);
   std::vector<double>& diag = diag_;
   diag.assign(static_cast<std::size_t>(n), 0.0);
-  auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
   face_x_.assign(static_cast<std::size_t>(n), 0.0);
   face_y_.assign(static_cast<std::size_t>(n), 0.0);
   stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
@@ -71,27 +113,28 @@ void GasPressureSystem::Assemble(const std::vector<double>& eps_g) {
       // x-face at the right of cell (i, j).
       const std::size_t c = grid_.cell(i, j);
       if (i + 1 < nx) {
-        face_x_[c] = 0.5 * (eps(i, j) + eps(i + 1, j)) * idx2;
+        face_x_[c] = kx[c] * idx2;
         couple(c, grid_.cell(i + 1, j), face_x_[c]);
       } else if (periodic_x_ && nx > 1) {
-        face_x_[c] = 0.5 * (eps(i, j) + eps(0, j)) * idx2;
+        face_x_[c] = kx[c] * idx2;
         couple(c, grid_.cell(0, j), face_x_[c]);
       }
       // y-face above cell (i, j).
       if (j + 1 < ny) {
-        face_y_[c] = 0.5 * (eps(i, j) + eps(i, j + 1)) * idy2;
+        face_y_[c] = ky[c] * idy2;
         couple(c, grid_.cell(i, j + 1), face_y_[c]);
       } else if (periodic_y_ && ny > 1) {
-        face_y_[c] = 0.5 * (eps(i, j) + eps(i, 0)) * idy2;
+        face_y_[c] = ky[c] * idy2;
         couple(c, grid_.cell(i, 0), face_y_[c]);
       } else if (!periodic_y_) {
-        diag[grid_.cell(i, j)] += 2.0 * eps(i, j) * idy2;
+        diag[grid_.cell(i, j)] += 2.0 * ky[c] * idy2;
       }
     }
   }
-  if (periodic_y_) diag[0] += eps_g[0] * (idx2 + idy2);  // pins p_00 = 0 (see header)
+  // Pins p_00 = 0 (see header), at the scale of cell 0's own coefficients.
+  if (periodic_y_) diag[0] += 0.5 * (kx[0] + ky[0]) * (idx2 + idy2);
   if (!sparse) {
-    BuildSeparable(eps_g);
+    BuildSeparable(coeff);
     return;
   }
   for (Eigen::Index k = 0; k < n; ++k) t.emplace_back(k, k, diag[static_cast<std::size_t>(k)]);
@@ -139,23 +182,30 @@ void GasPressureSystem::Factorize() {
   }
   ldlt_.factorize(a_);
   just_factorized_ = true;
-  eps_factorized_ = eps_assembled_;
+  coeff_factorized_ = coeff_assembled_;
 }
 
 PressureSystemState GasPressureSystem::State() const {
-  return {eps_assembled_, eps_factorized_, refactor_next_, just_factorized_, stale_iterations_};
+  return {coeff_assembled_, coeff_factorized_, refactor_next_, just_factorized_, stale_iterations_};
 }
 
 void GasPressureSystem::Restore(const PressureSystemState& s) {
-  if (method_ == PressureMethod::kCgLaggedLdlt && !s.eps_factorized.empty()) {
+  const std::size_t size = 2 * grid_.cells();
+  for (const std::vector<double>* k : {&s.coeff_assembled, &s.coeff_factorized}) {
+    if (!k->empty() && k->size() != size) {
+      throw std::invalid_argument("GasPressureSystem::Restore: " + std::to_string(k->size()) +
+                                  " face coefficients, the grid needs " + std::to_string(size));
+    }
+  }
+  if (method_ == PressureMethod::kCgLaggedLdlt && !s.coeff_factorized.empty()) {
     // The lagged preconditioner is the factorisation of an older operator: rebuild that one first.
-    eps_assembled_ = s.eps_factorized;
-    Assemble(s.eps_factorized);
+    coeff_assembled_ = s.coeff_factorized;
+    Assemble(s.coeff_factorized);
     Factorize();
   }
-  if (!s.eps_assembled.empty()) {
-    eps_assembled_ = s.eps_assembled;
-    Assemble(s.eps_assembled);
+  if (!s.coeff_assembled.empty()) {
+    coeff_assembled_ = s.coeff_assembled;
+    Assemble(s.coeff_assembled);
   }
   refactor_next_ = s.refactor_next;
   just_factorized_ = s.just_factorized;
@@ -278,33 +328,30 @@ void GasPressureSystem::BuildSeparableBasis() {
   }
 }
 
-// M from eps_g: per mode k the tridiagonal system in y
+// M from the coefficients k_f: per mode k the tridiagonal system in y
 //   (a_j lambda_k / dx^2 + (b_{j-1/2} + b_{j+1/2}) / dy^2 [+ 2 b_top / dy^2 at j = ny - 1]) z_j
 //     - b_{j-1/2} / dy^2 z_{j-1} - b_{j+1/2} / dy^2 z_{j+1} = r^_j,
-// with b_{-1/2} = 0 (the inlet face carries no flux), factored by Thomas' elimination
-// (w_0 = d_0; m_j = off_{j-1} / w_{j-1}, w_j = d_j - m_j off_{j-1}). Every pivot is positive: M is
-// positive definite (sums of positive face terms and the positive outlet term).
-void GasPressureSystem::BuildSeparable(const std::vector<double>& eps_g) {
+// a_j the mean k_f of the x-faces of row j, b_{j+1/2} that of the y-faces above it (the outlet
+// faces for the top row), b_{-1/2} = 0 (the inlet face carries no flux), factored by Thomas'
+// elimination (w_0 = d_0; m_j = off_{j-1} / w_{j-1}, w_j = d_j - m_j off_{j-1}). Every pivot is
+// positive: M is positive definite (sums of positive face terms and the positive outlet term).
+void GasPressureSystem::BuildSeparable(const std::vector<double>& coeff) {
   const int nx = grid_.nx;
   const int ny = grid_.ny;
   const std::size_t np = SeparableWidth(static_cast<std::size_t>(nx));
   const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
   const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
   const int x_faces = periodic_x_ ? (nx > 1 ? nx : 0) : nx - 1;
+  const double* kx = coeff.data();
+  const double* ky = coeff.data() + grid_.cells();
   std::vector<double> a(static_cast<std::size_t>(ny), 0.0), b_up(static_cast<std::size_t>(ny), 0.0);
   for (int j = 0; j < ny; ++j) {
-    const double* e = &eps_g[grid_.cell(0, j)];
+    const std::size_t row = grid_.cell(0, j);
     double sx = 0;
-    for (int i = 0; i + 1 < nx; ++i) sx += 0.5 * (e[i] + e[i + 1]);
-    if (periodic_x_ && nx > 1) sx += 0.5 * (e[nx - 1] + e[0]);
+    for (int i = 0; i < x_faces; ++i) sx += kx[row + static_cast<std::size_t>(i)];
     a[static_cast<std::size_t>(j)] = x_faces > 0 ? sx / x_faces : 0.0;
     double sy = 0;
-    if (j + 1 < ny) {
-      const double* eu = &eps_g[grid_.cell(0, j + 1)];
-      for (int i = 0; i < nx; ++i) sy += 0.5 * (e[i] + eu[i]);
-    } else {
-      for (int i = 0; i < nx; ++i) sy += e[i];  // the outlet: the cell's own eps_g
-    }
+    for (int i = 0; i < nx; ++i) sy += ky[row + static_cast<std::size_t>(i)];
     b_up[static_cast<std::size_t>(j)] = sy / nx;
   }
   sep_off_.assign(static_cast<std::size_t>(ny), 0.0);

@@ -1,17 +1,20 @@
-// Pressure equation of the gas projection with the variable coefficient eps_g (Sec. 3.1, Eq. 6-7).
+// Pressure equation of the gas projection with variable face coefficients (Sec. 3.1, Eq. 6-7).
 //
-// On the MAC grid the projection u^{n+1} = u* - (dt / rho_g) grad p onto
+// On the MAC grid the projection u^{n+1} = u* - d_f (dt / rho_g) grad p onto
 //   D(eps_f u^{n+1}) = -(eps^{n+1} - eps^n) / dt
 // gives, per cell c, the symmetric positive (semi-)definite system A p = b with
-//   (A p)_c = sum_faces eps_f (p_c - p_nb) / h^2            (h = dx or dy),
+//   (A p)_c = sum_faces k_f (p_c - p_nb) / h^2            (h = dx or dy, k_f = eps_f d_f),
 //   b_c = -(rho / dt) [D(eps_f u*)_c + (eps^{n+1} - eps^n)_c / dt],
 // no-flux (wall, inlet) faces contributing nothing and the pressure-outlet face a Dirichlet term
-// 2 eps_f p_c / dy^2 (p is the gauge pressure p - p_out, zero half a cell above the last centre).
+// 2 k_f p_c / dy^2 (p is the gauge pressure p - p_out, zero half a cell above the last centre).
 // eps_f is the arithmetic mean of the two cells beside an interior face and the cell's own value at
-// the outlet. Without any Dirichlet face (periodic in y) A is singular with the constants as null
-// space; we add delta to A_00. For a compatible right-hand side (zero sum, enforced by the caller)
-// the solution of the modified system is exactly the solution of the singular one with p_00 = 0:
-// summing all rows of (A + delta e0 e0^T) p = b gives delta p_00 = sum b = 0.
+// the outlet. d_f in (0, 1] is the face's point-implicit drag factor 1 / (1 + dt beta_f / (eps_f
+// rho_g)) (gas_solver.h): the caller passes the products k_f (SetFaceCoefficients), or eps_g alone
+// for d_f = 1 (SetVoidFraction). Without any Dirichlet face (periodic in y) A is singular with the
+// constants as null space; we add delta to A_00. For a compatible right-hand side (zero sum,
+// enforced by the caller) the solution of the modified system is exactly the solution of the
+// singular one with p_00 = 0: summing all rows of (A + delta e0 e0^T) p = b gives delta p_00 =
+// sum b = 0.
 #pragma once
 
 #include <Eigen/IterativeLinearSolvers>
@@ -25,27 +28,29 @@
 namespace riser::solver {
 
 // How the pressure system is solved.
-//  kLdlt:            Eigen SimplicialLDLT; factorised only when eps_g changes, else reused.
+//  kLdlt:            Eigen SimplicialLDLT; factorised only when the coefficients change, else
+//                    reused.
 //  kCgIncompleteCholesky: conjugate gradients, IncompleteCholesky preconditioner (rebuilt with A).
 //  kCgDiagonal:      conjugate gradients, Jacobi preconditioner.
 //  kCgLaggedLdlt:    conjugate gradients preconditioned by the LDLT factorisation of an earlier
-//                    operator (eps_g drifts little per step); refactorised by the amortised rule
-//                    of GasPressureSystem (kFactorizationCostIterations). Exact in one iteration
-//                    while eps_g holds.
+//                    operator (the coefficients drift little per step); refactorised by the
+//                    amortised rule of GasPressureSystem (kFactorizationCostIterations). Exact in
+//                    one iteration while the coefficients hold.
 //  kCgSeparable:     conjugate gradients preconditioned by the exact inverse of the separable
-//                    operator M nearest to A: eps_f replaced on every x-face of row j by the row's
+//                    operator M nearest to A: k_f replaced on every x-face of row j by the row's
 //                    mean a_j, on every y-face between rows j and j+1 by that interface's mean
 //                    b_{j+1/2}, and at the outlet by the mean of the top row. M keeps the axial
-//                    variation of eps_g (dense bottom, dilute top) and drops only the lateral one
-//                    (core-annulus, clusters). M is diagonalised in x by the eigenvectors Q of the
-//                    unit 1D Laplacian of the x boundary kind (walls: a DCT-II basis; periodic: a
-//                    Fourier one), M = (Q x I) [tridiagonal in y per mode k] (Q^T x I): one
-//                    application is two dense nx x nx products on the ny rows and nx tridiagonal
-//                    solves of ny unknowns (Schumann and Sweet's fast Poisson solver, used here as
-//                    the preconditioner of the variable-coefficient system). Rebuilt from eps_g in
-//                    O(cells) when it changes; nothing lags, so no refactorisation schedule.
-//                    Needs a Dirichlet face (a pressure outlet): periodic in y the system is built
-//                    with kCgLaggedLdlt instead (GasPressureSystem::method() tells which).
+//                    variation of the coefficients (dense bottom, dilute top) and drops only the
+//                    lateral one (core-annulus, clusters). M is diagonalised in x by the
+//                    eigenvectors Q of the unit 1D Laplacian of the x boundary kind (walls: a
+//                    DCT-II basis; periodic: a Fourier one), M = (Q x I) [tridiagonal in y per mode
+//                    k] (Q^T x I): one application is two dense nx x nx products on the ny rows and
+//                    nx tridiagonal solves of ny unknowns (Schumann and Sweet's fast Poisson
+//                    solver, used here as the preconditioner of the variable-coefficient system).
+//                    Rebuilt from the coefficients in O(cells) when they change; nothing lags, so
+//                    no refactorisation schedule. Needs a Dirichlet face (a pressure outlet):
+//                    periodic in y the system is built with kCgLaggedLdlt instead
+//                    (GasPressureSystem::method() tells which).
 enum class PressureMethod {
   kLdlt,
   kCgIncompleteCholesky,
@@ -62,11 +67,12 @@ struct PressureSolveStats {
   bool refactorized = false;     // an LDLT factorisation was computed for this solve
 };
 
-// What a restart needs to continue with the same bits: the void fraction the operator was built
-// from, the one the lagged factorisation was made from, and the refactorisation flags.
+// What a restart needs to continue with the same bits: the face coefficients the operator was
+// built from, those the lagged factorisation was made from (each the x-face array followed by the
+// y-face array, 2 x cells values), and the refactorisation flags.
 struct PressureSystemState {
-  std::vector<double> eps_assembled;
-  std::vector<double> eps_factorized;  // empty before the first factorisation
+  std::vector<double> coeff_assembled;
+  std::vector<double> coeff_factorized;  // empty before the first factorisation
   bool refactor_next = true;
   bool just_factorized = false;
   int stale_iterations = 0;  // kCgLaggedLdlt: iterations charged to the lagged factor so far
@@ -98,8 +104,13 @@ class GasPressureSystem {
                     int max_iterations);
   ~GasPressureSystem();
 
-  // Rebuilds A from eps_g at cell centres when it differs (bit for bit) from the last one.
-  // Returns true when A was rebuilt.
+  // Rebuilds A from the face coefficients k_f = eps_f d_f when they differ (bit for bit) from the
+  // last ones; returns true when A was rebuilt. coeff_x[c] belongs to the x-face right of cell c
+  // (the periodic face to column 0 in the last column; ignored there with walls), coeff_y[c] to
+  // the y-face above cell c (in the top row the outlet face, or the periodic face to row 0). Both
+  // have one value per cell.
+  bool SetFaceCoefficients(const std::vector<double>& coeff_x, const std::vector<double>& coeff_y);
+  // The same with d_f = 1: k_f = eps_f from eps_g at the cell centres.
   bool SetVoidFraction(const std::vector<double>& eps_g);
 
   // Solves A p = b; p holds the initial guess (used by CG) on entry and the solution on exit.
@@ -117,7 +128,8 @@ class GasPressureSystem {
   PressureMethod method() const { return method_; }
 
  private:
-  void Assemble(const std::vector<double>& eps_g);
+  // coeff: coeff_x followed by coeff_y (2 x cells values).
+  void Assemble(const std::vector<double>& coeff);
   void Factorize();
   // Own preconditioned CG with y = product(x) = A x and z = precondition(r); returns the
   // iterations.
@@ -128,9 +140,9 @@ class GasPressureSystem {
   // with a_, and its bits).
   void StencilProduct(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
   // kCgSeparable: the eigenvectors of the unit x Laplacian (once), M's mode-wise tridiagonal
-  // factors from eps_g (per assembly), and z = M^-1 r.
+  // factors from the coefficients (per assembly), and z = M^-1 r.
   void BuildSeparableBasis();
-  void BuildSeparable(const std::vector<double>& eps_g);
+  void BuildSeparable(const std::vector<double>& coeff);
   void ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
 
   Grid grid_;
@@ -138,14 +150,15 @@ class GasPressureSystem {
   bool periodic_y_;
   PressureMethod method_;
   int max_iterations_;
-  std::vector<double> eps_assembled_;   // eps_g that A was built from (empty before the first)
-  std::vector<double> eps_factorized_;  // eps_g of the A that ldlt_ factorised (empty: none yet)
-  Eigen::SparseMatrix<double> a_;       // the operator A, both triangles stored
+  std::vector<double> coeff_assembled_;   // coefficients A was built from (empty before the first)
+  std::vector<double> coeff_factorized_;  // those of the A that ldlt_ factorised (empty: none yet)
+  std::vector<double> coeff_scratch_;     // SetFaceCoefficients' concatenation
+  Eigen::SparseMatrix<double> a_;         // the operator A, both triangles stored
   // Assembly scratch, and the slot in a_'s value array of each triplet (set by the first assembly;
   // the pattern never changes).
   std::vector<Eigen::Triplet<double>> triplets_;
   std::vector<double> diag_;
-  // Coefficient eps_f / h^2 of the x-face right of each cell and of the y-face above it (0 where
+  // Coefficient k_f / h^2 of the x-face right of each cell and of the y-face above it (0 where
   // there is none; the last column's and row's are the periodic faces when periodic).
   std::vector<double> face_x_, face_y_;
   std::vector<double> stencil_zero_;  // nx zeros: the neighbour row beyond a non-periodic end

@@ -86,6 +86,10 @@ GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptio
       tau_xx_(fields.grid.cells(), 0.0),
       tau_yy_(fields.grid.cells(), 0.0),
       tau_xy_(static_cast<std::size_t>(nx_ + 1) * (ny_ + 1), 0.0),
+      damp_u_(fields.u.size(), 1.0),
+      damp_v_(fields.v.size(), 1.0),
+      coeff_x_(fields.grid.cells(), 0.0),
+      coeff_y_(fields.grid.cells(), 0.0),
       rhs_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))),
       phi_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))) {
   const Grid& g = fields.grid;
@@ -368,6 +372,69 @@ void GasSolver::ComputeStresses() {
   }
 }
 
+// The point-implicit drag factor d_f = 1 / (1 + dt beta_f / (eps_f rho_g)) of every velocity face
+// (beta_f, eps_f the means of the two cells beside it; 1 without implicit drag), and the pressure
+// operator's face coefficients k_f = eps_f d_f (gas_pressure.h). The predictor and the projection
+// both scale their increments by d_f, so the whole step solves
+//   (1 + dt beta_f / (eps_f rho)) (u^{n+1} - u^n) / dt = R^n - S^n / (eps_f rho) - grad p^{n+1} /
+//   rho,
+// and a steady state (u^{n+1} = u^n) is R - S / (eps_f rho) = grad p / rho for any dt: the gas
+// feels the full deposited drag S (docs/gas.md, "Interphase drag").
+void GasSolver::UpdateDragDamping(double dt) {
+  const bool implicit = p_.models.two_way_coupling && opt_.implicit_drag;
+  const double rho = p_.rho_g;
+  const std::vector<double>& eps = f_.eps_g;
+  const std::vector<double>& beta = f_.drag_coeff;
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  if (implicit) {
+    for (int j = 0; j < ny_; ++j) {
+      for (int i = 0; i <= nx_; ++i) {
+        const double eps_f = 0.5 * (C(eps, i - 1, j) + C(eps, i, j));
+        damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)] =
+            1.0 / (1.0 + dt * 0.5 * (C(beta, i - 1, j) + C(beta, i, j)) / (eps_f * rho));
+      }
+    }
+    for (int j = 0; j <= ny_; ++j) {
+      for (int i = 0; i < nx_; ++i) {
+        const double eps_f = 0.5 * (C(eps, i, j - 1) + C(eps, i, j));
+        damp_v_[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)] =
+            1.0 / (1.0 + dt * 0.5 * (C(beta, i, j - 1) + C(beta, i, j)) / (eps_f * rho));
+      }
+    }
+  }
+  // k_f of the x-face right of cell (i, j) (u-face i + 1; periodic: the last is u-face nx = 0) and
+  // of the y-face above it (v-face j + 1; the outlet face at the top, or v-face ny = 0 when
+  // periodic), in the operator's arithmetic of eps_f (gas_pressure.cpp, SetVoidFraction).
+  for (int j = 0; j < ny_; ++j) {
+    for (int i = 0; i < nx_; ++i) {
+      const std::size_t c = f_.grid.cell(i, j);
+      double kx = 0;
+      if (i + 1 < nx_) {
+        kx = 0.5 * (eps[c] + eps[c + 1]);
+      } else if (periodic_x_ && nx_ > 1) {
+        kx = 0.5 * (eps[c] + eps[f_.grid.cell(0, j)]);
+      }
+      double ky = 0;
+      if (j + 1 < ny_) {
+        ky = 0.5 * (eps[c] + eps[c + nxc]);
+      } else if (periodic_y_ && ny_ > 1) {
+        ky = 0.5 * (eps[c] + eps[f_.grid.cell(i, 0)]);
+      } else if (!periodic_y_) {
+        ky = eps[c];
+      }
+      if (implicit) {
+        const int iu = i + 1 == nx_ && periodic_x_ ? 0 : i + 1;
+        const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
+        kx *= damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(iu)];
+        ky *= damp_v_[static_cast<std::size_t>(jv) * nxc + static_cast<std::size_t>(i)];
+      }
+      coeff_x_[c] = kx;
+      coeff_y_[c] = ky;
+    }
+  }
+}
+
 // Explicit (forward Euler) predictor of Eq. (7) divided by eps_g rho_g at each face:
 //   du/dt = -[div(eps u u) - u div(eps u)] / eps - grad p / rho_g + (div tau - S_p-g) / (eps rho_g)
 //   + g
@@ -382,10 +449,11 @@ void GasSolver::ComputeStresses() {
 void GasSolver::Predict(double dt, double gamma) {
   const double rho = p_.rho_g;
   const bool drag = p_.models.two_way_coupling;
-  const bool implicit = drag && opt_.implicit_drag;
   const std::vector<double>& eps = f_.eps_g;
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
   const auto nxc = static_cast<std::size_t>(nx_);
+  const double* damp_u = damp_u_.data();
+  const double* damp_v = damp_v_.data();
   auto tau_xy = [&](int i, int j)
                     RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
   // Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
@@ -440,10 +508,7 @@ void GasSolver::Predict(double dt, double gamma) {
     const double visc =
         (Ca(tau_xx_, i, j) - Ca(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
     const double s = drag ? 0.5 * (Ca(f_.drag_x, i - 1, j) + Ca(f_.drag_x, i, j)) : 0.0;
-    const double damp =
-        implicit ? 1.0 / (1.0 + dt * 0.5 * (Ca(f_.drag_coeff, i - 1, j) + Ca(f_.drag_coeff, i, j)) /
-                                    (eps_f * rho))
-                 : 1.0;
+    const double damp = damp_u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
     return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho));
   };
   const int i0 = periodic_x_ ? 0 : 1;
@@ -492,10 +557,7 @@ void GasSolver::Predict(double dt, double gamma) {
     const double visc =
         (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (Ca(tau_yy_, i, j) - Ca(tau_yy_, i, j - 1)) / dy_;
     const double s = drag ? 0.5 * (Ca(f_.drag_y, i, j - 1) + Ca(f_.drag_y, i, j)) : 0.0;
-    const double damp =
-        implicit ? 1.0 / (1.0 + dt * 0.5 * (Ca(f_.drag_coeff, i, j - 1) + Ca(f_.drag_coeff, i, j)) /
-                                    (eps_f * rho))
-                 : 1.0;
+    const double damp = damp_v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
     return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
   };
   // Faces with every stencil point in range: rows 1 .. ny - 1, columns 1 .. nx - 2.
@@ -520,13 +582,14 @@ void GasSolver::Predict(double dt, double gamma) {
   }
 }
 
-// Projection (Chorin, full pressure): A p = -(rho/dt) [D(eps u*) + (eps^{n+1} - eps^n)/dt]
-// (gas_pressure.h), then u^{n+1} = u* - (dt/rho) grad p, the outlet face with the half-cell
+// Projection (Chorin, full pressure): A p = -(rho/dt) [D(eps u*) + (eps^{n+1} - eps^n)/dt] with
+// the face coefficients eps_f d_f (gas_pressure.h), then u^{n+1} = u* - d_f (dt/rho) grad p
+// (d_f = 1 without implicit drag), the outlet face with the half-cell
 // gradient to p_out. The face eps are those of the operator, so the corrected velocity satisfies
 // the discrete continuity to the solver's residual.
 void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const auto t0 = std::chrono::steady_clock::now();
-  const bool reassembled = pressure_.SetVoidFraction(f_.eps_g);
+  const bool reassembled = pressure_.SetFaceCoefficients(coeff_x_, coeff_y_);
   const double rho = p_.rho_g;
   const std::vector<double>& eps = f_.eps_g;
   double div_before = 0;
@@ -568,6 +631,8 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const auto t1 = std::chrono::steady_clock::now();
 
   auto pc = [&](int i, int j) { return phi_[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
+  // u^{n+1} = u* - d_f (dt / rho) grad p: the predictor's drag factor applies to the pressure
+  // increment too (UpdateDragDamping).
   const double k = dt / rho;
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i <= nx_; ++i) {
@@ -576,7 +641,8 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
         f_.u[fi] = 0.0;
       } else {
         const int ir = i == nx_ ? 0 : i;
-        f_.u[fi] = u_star_[fi] - k * (pc(ir, j) - pc(Wrap(i - 1, nx_), j)) / dx_;
+        const double kd = k * damp_u_[f_.u_index(ir, j)];
+        f_.u[fi] = u_star_[fi] - kd * (pc(ir, j) - pc(Wrap(i - 1, nx_), j)) / dx_;
       }
     }
   }
@@ -585,13 +651,14 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
       const std::size_t fi = f_.v_index(i, j);
       if (periodic_y_) {
         const int jt = j == ny_ ? 0 : j;
-        f_.v[fi] = v_star_[fi] - k * (pc(i, jt) - pc(i, Wrap(j - 1, ny_))) / dy_;
+        const double kd = k * damp_v_[f_.v_index(i, jt)];
+        f_.v[fi] = v_star_[fi] - kd * (pc(i, jt) - pc(i, Wrap(j - 1, ny_))) / dy_;
       } else if (j == 0) {
         f_.v[fi] = v_star_[fi];
       } else if (j == ny_) {
-        f_.v[fi] = v_star_[fi] + k * 2.0 * pc(i, j - 1) / dy_;
+        f_.v[fi] = v_star_[fi] + k * damp_v_[fi] * 2.0 * pc(i, j - 1) / dy_;
       } else {
-        f_.v[fi] = v_star_[fi] - k * (pc(i, j) - pc(i, j - 1)) / dy_;
+        f_.v[fi] = v_star_[fi] - k * damp_v_[fi] * (pc(i, j) - pc(i, j - 1)) / dy_;
       }
     }
   }
@@ -737,6 +804,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
   stats_.donor_cell_gamma = std::min(1.0, std::max(cx, cy));
 
   ComputeStresses();
+  UpdateDragDamping(dt);
   Predict(dt, stats_.donor_cell_gamma);
   Project(dt, step, time_s);
   dt_last_ = dt;

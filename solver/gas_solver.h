@@ -38,12 +38,15 @@ struct GasSolverOptions {
   // no longer holds, so a velocity there is a blow-up, not physics.
   double velocity_limit_factor = 100.0;
   double les_c_eps = 0.0;  // C_eps of the Yoshizawa closure; <= 0: kYoshizawaCeps (1.0)
-  // Point-implicit interphase drag: the predictor's increment is divided by
-  // 1 + dt beta / (rho_g eps_g), beta = fields.drag_coeff, i.e. the drag on the gas is taken at
-  // the new gas velocity, beta (v_p - u^{n+1}) = -S - beta (u^{n+1} - u^n). Explicit coupling is
-  // unstable once dt exceeds ~2 rho_g eps_g / beta, which dense cells reach at any practical step
-  // (eps_s = 0.1: 2.5e-4 s). The price: the gas impulse differs from the deposited one by
-  // beta (u^{n+1} - u^n) dt, which vanishes in steady flow; off, the exchange is exact.
+  // Point-implicit interphase drag: the drag on the gas is taken at the new gas velocity,
+  // beta (v_p - u^{n+1}) = -S - beta (u^{n+1} - u^n), beta = fields.drag_coeff. Both the
+  // predictor's increment and the pressure correction are scaled by d_f = 1 / (1 + dt beta_f /
+  // (rho_g eps_f)) and the pressure operator carries eps_f d_f on its faces (partial elimination),
+  // so a steady state satisfies the momentum balance with the full drag S for any dt (docs/gas.md).
+  // Explicit coupling is unstable once dt exceeds ~2 rho_g eps_g / beta, which dense cells reach at
+  // any practical step (eps_s = 0.1: 2.5e-4 s). Off, the exchange is exact step by step; on, the
+  // gas impulse differs from the deposited one by beta (u^{n+1} - u^n) dt, which vanishes in steady
+  // flow (the test GasDragCoupling.* in tests/gas_drag_coupling_test.cpp).
   bool implicit_drag = true;
   // Stop a step whose convective CFL number exceeds kCflLimit or whose viscous number exceeds
   // kViscousLimit before computing it. false only for the stability map (bench/stability_map.cpp),
@@ -105,7 +108,8 @@ class GasSolver {
   double CaseDt() const;
 
   // Advances the gas by dt (Eq. 6-9): LES viscosity from u^n (Eq. 11), explicit predictor with
-  // the -S_p-g source of fields.drag_x/y (Eq. 10) and gravity, projection onto
+  // the -S_p-g source of fields.drag_x/y (Eq. 10, point-implicit in beta = fields.drag_coeff) and
+  // gravity, projection onto
   // D(eps u) = -(eps_now - eps_last_step) / dt. Throws DivergenceError (with step and time) for a
   // step above the CFL or viscous limit, a pressure solve that does not converge, a non-finite or
   // unbounded velocity or pressure, or eps_g outside (0, 1].
@@ -150,7 +154,8 @@ class GasSolver {
   double MaxConvectiveRate() const;  // max |u|/dx + max |v|/dy incl. inlet [1/s]
   double MaxViscousRate() const;     // max nu_eff (1/dx^2 + 1/dy^2) [1/s]
   void ApplyInlet();
-  void ComputeStresses();  // cell divergence, tau_xx, tau_yy, corner tau_xy of Eq. (8)
+  void ComputeStresses();             // cell divergence, tau_xx, tau_yy, corner tau_xy of Eq. (8)
+  void UpdateDragDamping(double dt);  // damp_u_, damp_v_, coeff_x_, coeff_y_ for this step
   void Predict(double dt, double gamma);
   void Project(double dt, std::uint64_t step, double time_s);
   void Check(std::uint64_t step, double time_s) const;
@@ -177,7 +182,11 @@ class GasSolver {
   std::vector<double> div_u_;            // div u at cells [1/s]
   std::vector<double> tau_xx_, tau_yy_;  // Eq. (8) normal stresses at cells [Pa]
   std::vector<double> tau_xy_;  // Eq. (8) shear stress at cell corners, (nx+1) x (ny+1) [Pa]
-  Eigen::VectorXd rhs_, phi_;   // pressure system right-hand side and solution
+  // Point-implicit drag factor d_f of every u and v face (layouts of u and v; 1 when off) and the
+  // pressure operator's face coefficients eps_f d_f (x-face right of / y-face above each cell).
+  std::vector<double> damp_u_, damp_v_;
+  std::vector<double> coeff_x_, coeff_y_;
+  Eigen::VectorXd rhs_, phi_;  // pressure system right-hand side and solution
   GasStepStats stats_;
 };
 

@@ -139,8 +139,8 @@ void RiserSimulation::Save(StateWriter& w) const {
   w.PutDoubles(s + "gas/eps_before", g.eps_before);
   w.PutDouble(s + "gas/dt_last", g.dt_last);
   w.PutDoubles(s + "gas/phi", g.phi);
-  w.PutDoubles(s + "gas/pressure/eps_assembled", g.pressure.eps_assembled);
-  w.PutDoubles(s + "gas/pressure/eps_factorized", g.pressure.eps_factorized);
+  w.PutDoubles(s + "gas/pressure/coeff_assembled", g.pressure.coeff_assembled);
+  w.PutDoubles(s + "gas/pressure/coeff_factorized", g.pressure.coeff_factorized);
   w.PutDoubles(s + "gas/pressure/flags",
                {g.pressure.refactor_next ? 1.0 : 0.0, g.pressure.just_factorized ? 1.0 : 0.0,
                 static_cast<double>(g.pressure.stale_iterations)});
@@ -182,8 +182,8 @@ void RiserSimulation::Load(const StateReader& r) {
   g.eps_before = r.GetDoubles(s + "gas/eps_before");
   g.dt_last = r.GetDouble(s + "gas/dt_last");
   g.phi = r.GetDoubles(s + "gas/phi");
-  g.pressure.eps_assembled = r.GetDoubles(s + "gas/pressure/eps_assembled");
-  g.pressure.eps_factorized = r.GetDoubles(s + "gas/pressure/eps_factorized");
+  g.pressure.coeff_assembled = r.GetDoubles(s + "gas/pressure/coeff_assembled");
+  g.pressure.coeff_factorized = r.GetDoubles(s + "gas/pressure/coeff_factorized");
   const auto flags = r.GetDoubles(s + "gas/pressure/flags");
   g.pressure.refactor_next = flags.at(0) != 0;
   g.pressure.just_factorized = flags.at(1) != 0;
