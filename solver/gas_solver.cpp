@@ -91,7 +91,9 @@ GasSolver::GasSolver(const CaseParams& params, GasFields& fields, GasSolverOptio
       coeff_x_(fields.grid.cells(), 0.0),
       coeff_y_(fields.grid.cells(), 0.0),
       rhs_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))),
-      phi_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))) {
+      phi_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))),
+      dphi_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(fields.grid.cells()))),
+      phi_old_(fields.grid.cells(), 0.0) {
   const Grid& g = fields.grid;
   if (g.nx < 1 || g.ny < 1 || !(g.width_m > 0) || !(g.height_m > 0)) {
     throw std::invalid_argument("GasSolver: empty grid");
@@ -423,7 +425,7 @@ void GasSolver::UpdateDragDamping(double dt) {
       } else if (!periodic_y_) {
         ky = eps[c];
       }
-      if (implicit) {
+      if (implicit && !opt_.incremental_pressure) {
         const int iu = i + 1 == nx_ && periodic_x_ ? 0 : i + 1;
         const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
         kx *= damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(iu)];
@@ -454,6 +456,9 @@ void GasSolver::Predict(double dt, double gamma) {
   const auto nxc = static_cast<std::size_t>(nx_);
   const double* damp_u = damp_u_.data();
   const double* damp_v = damp_v_.data();
+  // Incremental projection: the predictor carries the pressure gradient of the last step.
+  const bool incremental = opt_.incremental_pressure;
+  const std::vector<double>& p_old = phi_old_;
   auto tau_xy = [&](int i, int j)
                     RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
   // Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
@@ -509,7 +514,8 @@ void GasSolver::Predict(double dt, double gamma) {
         (Ca(tau_xx_, i, j) - Ca(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
     const double s = drag ? 0.5 * (Ca(f_.drag_x, i - 1, j) + Ca(f_.drag_x, i, j)) : 0.0;
     const double damp = damp_u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
-    return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho));
+    const double gp = incremental ? (Ca(p_old, i, j) - Ca(p_old, i - 1, j)) / dx_ : 0.0;
+    return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho) - gp / rho);
   };
   const int i0 = periodic_x_ ? 0 : 1;
   // Faces with every stencil point in range: rows 1 .. ny - 2, columns 1 .. nx - 1.
@@ -558,7 +564,14 @@ void GasSolver::Predict(double dt, double gamma) {
         (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (Ca(tau_yy_, i, j) - Ca(tau_yy_, i, j - 1)) / dy_;
     const double s = drag ? 0.5 * (Ca(f_.drag_y, i, j - 1) + Ca(f_.drag_y, i, j)) : 0.0;
     const double damp = damp_v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
-    return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy);
+    double gp = 0.0;
+    if (incremental) {
+      // The outlet face: p_gauge = 0 half a cell above the last centre, i.e. the ghost -p.
+      const double pb = Ca(p_old, i, j - 1);
+      const double pt = !periodic_y_ && j == ny_ ? -pb : Ca(p_old, i, j);
+      gp = (pt - pb) / dy_;
+    }
+    return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy - gp / rho);
   };
   // Faces with every stencil point in range: rows 1 .. ny - 1, columns 1 .. nx - 2.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
@@ -618,7 +631,12 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const double h = std::min(dx_, dy_);
   const double to_continuity = dt / rho * h / std::max(u_ref, 1e-300);
   const double target = opt_.pressure_tolerance / to_continuity;
-  const PressureSolveStats ps = pressure_.Solve(rhs_, phi_, target);
+  // Incremental: the system is solved for the increment dphi (first guess 0) and the correction
+  // applies dphi; otherwise for the pressure itself, from the last one.
+  const bool incremental = opt_.incremental_pressure;
+  Eigen::VectorXd& x = incremental ? dphi_ : phi_;
+  if (incremental) dphi_.setZero();
+  const PressureSolveStats ps = pressure_.Solve(rhs_, x, target);
   const double residual = ps.residual_norm * to_continuity;
   if (!(residual <= opt_.pressure_tolerance)) {
     std::ostringstream os;
@@ -630,10 +648,12 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   }
   const auto t1 = std::chrono::steady_clock::now();
 
-  auto pc = [&](int i, int j) { return phi_[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
+  auto pc = [&](int i, int j) { return x[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
   // u^{n+1} = u* - d_f (dt / rho) grad p: the predictor's drag factor applies to the pressure
-  // increment too (UpdateDragDamping).
+  // correction too (UpdateDragDamping); the incremental projection corrects by the undamped
+  // (dt / rho) grad dphi.
   const double k = dt / rho;
+  const bool damp_correction = !incremental;
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i <= nx_; ++i) {
       const std::size_t fi = f_.u_index(i, j);
@@ -641,7 +661,7 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
         f_.u[fi] = 0.0;
       } else {
         const int ir = i == nx_ ? 0 : i;
-        const double kd = k * damp_u_[f_.u_index(ir, j)];
+        const double kd = damp_correction ? k * damp_u_[f_.u_index(ir, j)] : k;
         f_.u[fi] = u_star_[fi] - kd * (pc(ir, j) - pc(Wrap(i - 1, nx_), j)) / dx_;
       }
     }
@@ -651,17 +671,19 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
       const std::size_t fi = f_.v_index(i, j);
       if (periodic_y_) {
         const int jt = j == ny_ ? 0 : j;
-        const double kd = k * damp_v_[f_.v_index(i, jt)];
+        const double kd = damp_correction ? k * damp_v_[f_.v_index(i, jt)] : k;
         f_.v[fi] = v_star_[fi] - kd * (pc(i, jt) - pc(i, Wrap(j - 1, ny_))) / dy_;
       } else if (j == 0) {
         f_.v[fi] = v_star_[fi];
       } else if (j == ny_) {
-        f_.v[fi] = v_star_[fi] + k * damp_v_[fi] * 2.0 * pc(i, j - 1) / dy_;
+        f_.v[fi] = v_star_[fi] + (damp_correction ? k * damp_v_[fi] : k) * 2.0 * pc(i, j - 1) / dy_;
       } else {
-        f_.v[fi] = v_star_[fi] - k * damp_v_[fi] * (pc(i, j) - pc(i, j - 1)) / dy_;
+        f_.v[fi] =
+            v_star_[fi] - (damp_correction ? k * damp_v_[fi] : k) * (pc(i, j) - pc(i, j - 1)) / dy_;
       }
     }
   }
+  if (incremental) phi_ += dphi_;
   const double offset = GaugeOffset();
   for (std::size_t c = 0; c < f_.p.size(); ++c)
     f_.p[c] = phi_[static_cast<Eigen::Index>(c)] + offset;
@@ -805,6 +827,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
 
   ComputeStresses();
   UpdateDragDamping(dt);
+  if (opt_.incremental_pressure) phi_old_.assign(phi_.data(), phi_.data() + phi_.size());
   Predict(dt, stats_.donor_cell_gamma);
   Project(dt, step, time_s);
   dt_last_ = dt;

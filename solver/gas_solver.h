@@ -48,6 +48,20 @@ struct GasSolverOptions {
   // gas impulse differs from the deposited one by beta (u^{n+1} - u^n) dt, which vanishes in steady
   // flow (the test GasDragCoupling.* in tests/gas_drag_coupling_test.cpp).
   bool implicit_drag = true;
+  // How the projection closes the point-implicit drag (both give the full drag S at a steady state
+  // for any dt; docs/gas.md, "Interphase drag"):
+  //  true:  incremental projection (Goda / van Kan): the predictor carries -grad p^n / rho inside
+  //         the damped increment and the operator (eps_f alone) solves for the increment
+  //         p^{n+1} - p^n, corrected undamped. The step differs from the exact point-implicit step
+  //         by (1 - d_f) (dt / rho) grad (p^{n+1} - p^n), which vanishes at a steady state. The
+  //         default: the operator keeps the smooth eps_f, so the separable preconditioner needs
+  //         ~12 CG iterations on the demo riser, as without drag.
+  //  false: partial elimination, the pressure correction scaled by d_f and the operator's faces by
+  //         eps_f d_f: the step is the exact point-implicit step, but the faces of dense cells
+  //         (d_f ~ 0.3) make the operator rough and the separable preconditioner needs ~53
+  //         iterations (a coupled step 2x as long). Over 3 seeds of the demo riser (2.5 s) the two
+  //         give the same pressure gradient and solids profile within the seed scatter.
+  bool incremental_pressure = true;
   // Stop a step whose convective CFL number exceeds kCflLimit or whose viscous number exceeds
   // kViscousLimit before computing it. false only for the stability map (bench/stability_map.cpp),
   // which measures where the scheme itself fails, and for a case with
@@ -186,7 +200,9 @@ class GasSolver {
   // pressure operator's face coefficients eps_f d_f (x-face right of / y-face above each cell).
   std::vector<double> damp_u_, damp_v_;
   std::vector<double> coeff_x_, coeff_y_;
-  Eigen::VectorXd rhs_, phi_;  // pressure system right-hand side and solution
+  Eigen::VectorXd rhs_, phi_;    // pressure system right-hand side and solution
+  Eigen::VectorXd dphi_;         // incremental projection: the pressure increment of the step
+  std::vector<double> phi_old_;  // incremental projection: phi of the last step, for Predict
   GasStepStats stats_;
 };
 

@@ -102,14 +102,31 @@ void DepositFrozenBlock(GasFields& f) {
   }
 }
 
-BlockFlow RunBlock(double dt, bool implicit) {
+// How the gas takes the drag: explicitly, or point-implicitly with either projection
+// (GasSolverOptions::incremental_pressure).
+enum class Coupling { kExplicit, kPartialElimination, kIncremental };
+
+const char* Name(Coupling c) {
+  switch (c) {
+    case Coupling::kExplicit:
+      return "explicit";
+    case Coupling::kPartialElimination:
+      return "partial elimination";
+    case Coupling::kIncremental:
+      return "incremental";
+  }
+  return "?";
+}
+
+BlockFlow RunBlock(double dt, Coupling coupling) {
   const CaseParams c = ChannelCase(dt);
   GasFields f(testing::MakeGrid(kNx, kNy, kWidth, kHeight, false, false));
   for (int j = 0; j < kNy; ++j) {
     for (int i = 0; i < kNx; ++i) f.eps_g[f.grid.cell(i, j)] = InBlock(i, j) ? kBlockEps : 1.0;
   }
   GasSolverOptions opt;
-  opt.implicit_drag = implicit;
+  opt.implicit_drag = coupling != Coupling::kExplicit;
+  opt.incremental_pressure = coupling == Coupling::kIncremental;
   GasSolver gas(c, f, opt);
   gas.InitializeUniformFlow();
   const auto steps = static_cast<std::uint64_t>(std::llround(kEndTime / dt));
@@ -174,26 +191,28 @@ BlockFlow RunBlock(double dt, bool implicit) {
   return r;
 }
 
-void Print(const char* what, double dt, const BlockFlow& r) {
+void Print(Coupling what, double dt, const BlockFlow& r) {
   std::printf(
       "%s dt %.0e s: split %.6f, dp %.6f Pa, drag %.6e N/m, pressure force %.6e, wall %.6e, "
       "weight %.6e, flux %.3e, tau_yy %.3e, steadiness %.2e\n",
-      what, dt, r.flow_split, r.pressure_drop, r.drag, r.pressure_force, r.wall_shear, r.gas_weight,
+      Name(what), dt, r.flow_split, r.pressure_drop, r.drag, r.pressure_force, r.wall_shear, r.gas_weight,
       r.momentum_flux, r.normal_viscous, r.steadiness);
 }
 
 // RunBlock once per (dt, coupling) for the whole test program.
-const BlockFlow& Block(double dt, bool implicit) {
-  static std::map<std::pair<double, bool>, BlockFlow> runs;
-  const auto key = std::make_pair(dt, implicit);
+const BlockFlow& Block(double dt, Coupling coupling) {
+  static std::map<std::pair<double, Coupling>, BlockFlow> runs;
+  const auto key = std::make_pair(dt, coupling);
   auto it = runs.find(key);
-  if (it == runs.end()) it = runs.emplace(key, RunBlock(dt, implicit)).first;
+  if (it == runs.end()) it = runs.emplace(key, RunBlock(dt, coupling)).first;
   return it->second;
 }
 
 // The reference: explicit coupling at dt = 1e-5 s, a nineteenth of its stability limit, where the
 // exchange is exact step by step.
-const BlockFlow& ExplicitReference() { return Block(1e-5, false); }
+const BlockFlow& ExplicitReference() { return Block(1e-5, Coupling::kExplicit); }
+
+class GasDragCoupling : public ::testing::TestWithParam<Coupling> {};
 
 // The steady state of the point-implicit coupling solves R - S / (eps_f rho) = grad p / rho
 // whatever dt (gas_solver.cpp, UpdateDragDamping): the flow split, the pressure drop across the
@@ -203,17 +222,17 @@ const BlockFlow& ExplicitReference() { return Block(1e-5, false); }
 // feel d_f S: measured on this channel, the flow through the block then rises from 2.46% of the
 // total (explicit) to 2.64% at 1e-5 s and 8.80% at 4e-4 s, and the deposited drag exceeds what
 // the gas balance holds by 2% and 47% of the pressure force.
-TEST(GasDragCoupling, FrozenBlockSteadyFlowIsIndependentOfTheStep) {
+TEST_P(GasDragCoupling, FrozenBlockSteadyFlowIsIndependentOfTheStep) {
   const BlockFlow& ref = ExplicitReference();
-  Print("explicit", 1e-5, ref);
+  Print(Coupling::kExplicit, 1e-5, ref);
   ASSERT_LT(ref.steadiness, 1e-6);
   // The block must carry a real share of the pressure force for the test to mean anything: its
   // drag is over a third of the force on the CV, the walls and the gas weight the rest.
   ASSERT_GT(ref.drag, 0.3 * ref.pressure_force);
   ASSERT_GT(ref.flow_split, 0.01);
   for (double dt : {1e-5, 3e-5, 1e-4, 2e-4, 4e-4}) {
-    const BlockFlow& r = Block(dt, true);
-    Print("implicit", dt, r);
+    const BlockFlow& r = Block(dt, GetParam());
+    Print(GetParam(), dt, r);
     EXPECT_LT(r.steadiness, 1e-6) << dt;
     EXPECT_NEAR(r.flow_split / ref.flow_split, 1.0, 5e-3) << dt;
     EXPECT_NEAR(r.pressure_drop / ref.pressure_drop, 1.0, 5e-3) << dt;
@@ -228,14 +247,21 @@ TEST(GasDragCoupling, FrozenBlockSteadyFlowIsIndependentOfTheStep) {
 // solver's own donor-cell fluxes, so they close the balance only to their own truncation error:
 // they are ~0.6% of the pressure force (rho U^2 W against a few Pa x W), and differ from the
 // solver's terms by O(h^2) of that. Closure to 1e-3 of the pressure force is asked.
-TEST(GasDragCoupling, FrozenBlockGasMomentumBalanceCloses) {
+TEST_P(GasDragCoupling, FrozenBlockGasMomentumBalanceCloses) {
   for (double dt : {1e-5, 4e-4}) {
-    const BlockFlow& r = Block(dt, true);
-    Print("implicit", dt, r);
+    const BlockFlow& r = Block(dt, GetParam());
+    Print(GetParam(), dt, r);
     const double rhs = r.drag + r.wall_shear + r.gas_weight + r.momentum_flux - r.normal_viscous;
     EXPECT_NEAR(r.pressure_force / rhs, 1.0, 1e-3) << dt;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Projections, GasDragCoupling,
+                         ::testing::Values(Coupling::kPartialElimination, Coupling::kIncremental),
+                         [](const ::testing::TestParamInfo<Coupling>& info) {
+                           return info.param == Coupling::kIncremental ? "Incremental"
+                                                                       : "PartialElimination";
+                         });
 
 }  // namespace
 }  // namespace riser::solver
