@@ -146,6 +146,7 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   in.partner = &partner;
   in.normal = &normal;
   in.selection = &selection;
+  in.group_conservation = settings_.nanbu_group_conservation;
   const double bound = settings_.probability_bound;
 
   // Validity guard: before each sub-step, bound max_i P_i over the remaining time; split it into

@@ -44,6 +44,12 @@ struct DsmcSettings {
   // N_p P > 1 (docs/stability.md); only the stability map, its tests and a case with
   // models.unguarded_stability_study (the constructor then clears it) switch it off.
   bool subcycling = true;
+  // Modified Nanbu: after each sub-step restore every collision group's momentum exactly and set
+  // its internal translational energy to the start value plus half the pair energy changes of its
+  // collisions (collision_nanbu.cpp). false: the printed one-sided scheme, whose group momentum
+  // random-walks and drains the groups' internal temperature in dense gas (docs/dsmc.md); only the
+  // tests that measure that switch it off.
+  bool nanbu_group_conservation = true;
 };
 
 // Per-cell counters of the last step (index = grid cell), for binning Fig. 13 later.

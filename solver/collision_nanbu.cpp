@@ -6,10 +6,29 @@
 // long as N_p P_ki <= 1 (the driver's guard sub-cycles until it is); k = i has P_ii = 0. Written
 // as: frac = R N_p - (k - 1) in [0, 1), collide if frac > 1 - N_p P_ki.
 //
-// Only i's velocity and spin change. All partners are read from the velocities at the start of
-// the sub-step (cell.u/v/w stay untouched while the changes are collected in cell.updates and
-// applied at the end), so the outcome does not
-// depend on the order in which parcels are visited, and so not on threads.
+// Only i's collision is computed (its velocity and spin change). All partners are read from the
+// velocities at the start of the sub-step (a group's velocities stay untouched while its changes
+// are collected in cell.updates and are applied once the group is done; groups share no
+// parcels), so the outcome does not depend on the order in which parcels are visited, and so not
+// on threads.
+//
+// Group conservation (in.group_conservation, the default; a departure from the printed scheme,
+// docs/dsmc.md). A one-sided collision changes the group's momentum by Delta = -(g.n) n, so the
+// group mean velocity random-walks (variance E(g.n)^2 / N_p^2 = 4 theta / N_p^2 per collision)
+// while nothing within the group restores it: each collision moves E(g.n)^2 / (2 N_p) of
+// internal energy (about the group mean) into the mean motion. While parcels stay in their group
+// for many collisions (dense gas: the sub-cell is many mean free paths wide) the group's internal
+// temperature, which sets the rate, falls below theta by O(collisions per residence / N_p)
+// (measured: -17% at eps_s 0.2 with N_p = 95, rate -5%). After the group's updates:
+//   1. momentum: subtract the mean of the group's changes, sum_i Delta_i / N_p, from every
+//      member (the group's momentum is then its start value, to rounding);
+//   2. energy: scale the velocities about the group mean so that the internal translational
+//      energy is its start value plus half the pair energy change of each collision,
+//      1/2 sum (g.Delta + |Delta|^2): a pair collision (both partners changed) changes the pair's
+//      energy by g.Delta + |Delta|^2, and a one-sided collision changes i's by half of that on
+//      average (zero when elastic and smooth, so the group's energy is then exact).
+// Spins are left as the collision set them.
+#include <cmath>
 #include <cstddef>
 
 #include "solver/collision_schemes.h"
@@ -44,6 +63,8 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
     const double npd = static_cast<double>(np);
     const double p_per_g = in.rate_dt / (npd - 1.0);  // P_ik / |g_ik|
     const double inv_np_p = 1.0 / (npd * p_per_g);    // |g| at which N_p P_ik = 1
+    const std::size_t first_update = cell.updates.size();
+    double de_pairs = 0.0;  // sum over the group's collisions of (g.Delta + |Delta|^2)
     for (std::size_t i = b; i < e; ++i) {
       const double r = draws[i];
       const double x = r * npd;
@@ -66,15 +87,60 @@ SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
           HardSphereImpulse(*in.model, nx, ny, u[i], v[i], w[i], u[k], v[k], w[k]);
       if (c.regime == ContactRegime::kSeparating) continue;
       cell.updates.push_back({i, c.du, c.dv, c.domega});
+      de_pairs += gx * c.du + gy * c.dv + (c.du * c.du + c.dv * c.dv);
       ++t.events;
       ++t.parcel_collisions;
       Tally(t, c.regime);
     }
-  }
-  for (const NanbuUpdate& up : cell.updates) {
-    cell.u[up.slot] += up.du;
-    cell.v[up.slot] += up.dv;
-    cell.w[up.slot] += up.dw;
+    const std::size_t last_update = cell.updates.size();
+    if (last_update == first_update) continue;
+    if (!in.group_conservation) {
+      for (std::size_t j = first_update; j < last_update; ++j) {
+        const NanbuUpdate& up = cell.updates[j];
+        cell.u[up.slot] += up.du;
+        cell.v[up.slot] += up.dv;
+        cell.w[up.slot] += up.dw;
+      }
+      continue;
+    }
+    double su = 0, sv = 0;
+    for (std::size_t j = b; j < e; ++j) {
+      su += cell.u[j];
+      sv += cell.v[j];
+    }
+    const double um = su / npd;
+    const double vm = sv / npd;
+    double e0 = 0;
+    for (std::size_t j = b; j < e; ++j) {
+      const double a = cell.u[j] - um;
+      const double c = cell.v[j] - vm;
+      e0 += a * a + c * c;
+    }
+    double du_sum = 0, dv_sum = 0;
+    for (std::size_t j = first_update; j < last_update; ++j) {
+      const NanbuUpdate& up = cell.updates[j];
+      cell.u[up.slot] += up.du;
+      cell.v[up.slot] += up.dv;
+      cell.w[up.slot] += up.dw;
+      du_sum += up.du;
+      dv_sum += up.dv;
+    }
+    // Velocities about the start mean with the group's momentum change removed: (u - um) - du_mean.
+    const double du_mean = du_sum / npd;
+    const double dv_mean = dv_sum / npd;
+    double e1 = 0;
+    for (std::size_t j = b; j < e; ++j) {
+      const double a = (cell.u[j] - um) - du_mean;
+      const double c = (cell.v[j] - vm) - dv_mean;
+      e1 += a * a + c * c;
+    }
+    // Internal energies as sums of squares (twice the energy per unit mass): target e0 + de_pairs.
+    const double target = e0 + de_pairs;
+    const double scale = e1 > 0.0 && target > 0.0 ? std::sqrt(target / e1) : 1.0;
+    for (std::size_t j = b; j < e; ++j) {
+      cell.u[j] = um + scale * ((cell.u[j] - um) - du_mean);
+      cell.v[j] = vm + scale * ((cell.v[j] - vm) - dv_mean);
+    }
   }
   return t;
 }

@@ -47,6 +47,9 @@ struct SubstepInput {
   const double* draws = nullptr;
   const CounterRng* normal = nullptr;     // kCollisionNormal
   const CounterRng* selection = nullptr;  // kNtcSelection (NTC)
+  // Nanbu: restore each group's momentum and its expected energy after the sub-step
+  // (DsmcSettings::nanbu_group_conservation, collision_nanbu.cpp).
+  bool group_conservation = true;
 };
 
 struct SubstepTally {
@@ -58,8 +61,9 @@ struct SubstepTally {
 };
 
 // Eq. (4)-(5), modified Nanbu: for each parcel i one R, candidate k = int(R N_p) + 1 of its group,
-// collision if R > k / N_p - P_ki; only i changes, computed from the sub-step's starting
-// velocities.
+// collision if R > k / N_p - P_ki; only i's collision is computed, from the sub-step's starting
+// velocities. With in.group_conservation the group's momentum is then restored exactly and its
+// internal translational energy set to its expected value (docs/dsmc.md).
 SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in);
 
 // Bird's no-time-counter scheme on each group: 1/2 N_p rate_dt gmax selections (stochastically
