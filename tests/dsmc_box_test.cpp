@@ -90,9 +90,9 @@ TEST_P(DsmcScheme, ElasticCollisionRateMatchesKineticTheory) {
   // eps_s = 0.05 without g0, cells of half a mean free path, 40 parcels per cell in 2 x 2
   // sub-cells (groups of 10): per-parcel rate n (M - 1)/M pi d^2 sqrt(pi theta)
   // (dsmc_test_box.h), counted over 60 steps of nu dt = 0.05: about 1.2e5 parcel collisions,
-  // Poisson sd 0.3%; tolerance 3%. (Nanbu's one-sided update leaves the pair just collided with
-  // |g'| = |g| sin a, so when the same few parcels share a group for several steps its rate is
-  // low by O(1/N_p): measured -2.5% with groups of 5, -1% with groups of 10; NTC keeps |g|.)
+  // Poisson sd 0.3%; tolerance 3%. (The printed one-sided Nanbu update, without the group
+  // conservation step of docs/dsmc.md, was low here by O(1/N_p): -2.5% with groups of 5, -1% with
+  // groups of 10; with the step: 0.995 with groups of 10.)
   const CaseParams p =
       BoxCase(0.05, 32, 32, 0.5 * MeanFreePath(0.05, 1.0), 40, 2, GetParam(), false, 1.0);
   const RateRun r = MeasureRate(p, 60, 0.05);
@@ -112,8 +112,10 @@ TEST_P(DsmcScheme, ElasticFrictionlessBoxConservesEnergy) {
     EXPECT_LT(std::fabs(rel), 1e-11);
     EXPECT_LT(std::fabs(r.px1 - r.px0), 1e-10);
   } else {
-    // Nanbu changes one parcel per collision: dE_i/m = -(V . n)(g . n) for an elastic smooth
-    // collision (V the pair's centre-of-mass velocity). V ~ N(0, theta/2) per component is
+    // With the group conservation step (the default) Nanbu conserves energy per group to rounding,
+    // far inside this bound; the bound is that of the printed one-sided scheme, whose energy is a
+    // martingale. It changes one parcel per collision: dE_i/m = -(V . n)(g . n) for an elastic
+    // smooth collision (V the pair's centre-of-mass velocity). V ~ N(0, theta/2) per component is
     // independent of g and n, so E[dE_i] = 0 and Var = (theta/2) <g_n^2> = (theta/2)(4 theta)
     // = 2 theta^2 (m = 1; <g_n^2> = 4 theta as in Haff's derivation). After C parcel
     // collisions the total E = M theta performs a random walk of sd sqrt(2 C) theta, i.e. a
