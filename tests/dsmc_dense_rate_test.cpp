@@ -192,9 +192,13 @@ TEST(SeedNanbu, OneSidedUpdatesDrainTheGroupTemperatureAtTwoOverNpPerCollision) 
   // Parcels leaving and entering groups carry the differences away, so that is an upper bound on
   // the drain; measured 0.8 of it after one collision per parcel at eps_s 0.2 (sub-cells 19 mean
   // free paths wide), 0.88 with one sub-cell per cell (N_p = 382), 0.78 with 4 x 4 (N_p = 24).
-  // Check: ratio in [0.6, 1.0]; the counting noise of theta_sub / theta is ~0.05% against a drain
-  // of 2%. With group conservation (the default) the drain must vanish: |drain| below 0.1 of the
-  // bound.
+  // Noise: the cross term 2 sum_s N_s V_s . dV_s of the groups' initial means with their changes
+  // has zero mean and relative sd ~ sqrt(2 / (G C)), 0.07 for G = 400 groups and C = 1 (measured
+  // 0.06 over six seeds: ratios 0.79-0.97); the mean over four seeds has sd ~0.035. Check: mean
+  // ratio in [0.6, 1.0], more than 4 sd either side of the measured 0.87. With group conservation
+  // (the default) the drain must vanish: |mean drain| below 0.1 of the bound (its noise, that of
+  // the sub-cell means of independent velocities, sqrt(1/G) / (N_p - 1) = 0.0005, is 0.025 of
+  // the bound per seed). This part runs the full 10 x 10 box in every build (4 steps per seed).
   // The same one-sided scheme then runs 7% below kinetic theory for the step's cell counts over
   // 50 collision times (the sub-cell internal temperature settles ~15% below theta; against the
   // binomial mean of the counts the deficit is 4%, because the mean flow it feeds raises the
@@ -208,27 +212,38 @@ TEST(SeedNanbu, OneSidedUpdatesDrainTheGroupTemperatureAtTwoOverNpPerCollision) 
   DsmcSettings seed;
   seed.nanbu_group_conservation = false;
   const CaseParams p = DenseBox(0.2, CollisionScheme::kModifiedNanbu);
-  const double groups = static_cast<double>(p.nx * p.ny * p.subcells_x * p.subcells_y);
+  CaseParams full =
+      BoxCase(0.2, 10, 10, kCellM, kParcelsPerCell, 2, p.models.collisions, true, 1.0);
+  const double groups = static_cast<double>(full.nx * full.ny * full.subcells_x * full.subcells_y);
   for (int conserve = 0; conserve < 2; ++conserve) {
     DsmcSettings set;
     set.nanbu_group_conservation = conserve == 1;
-    BoxCooling box(p, set);
-    const double m = static_cast<double>(box.parcels().size());
-    const double nu0 = CollisionFrequency(ExpectedPartnerDensityG0(p, box.parcels().size()), 1.0);
-    for (int s = 0; s < 4; ++s) box.Step(0.25 / nu0);
-    const double c = static_cast<double>(box.dsmc().totals().parcel_collisions) / m;
-    const double drain =
-        1.0 - SubcellTemperature(box.parcels(), p) / GranularTemperature(box.parcels());
-    const double bound = 2.0 * c / (m / groups - 1.0);
-    std::printf(
-        "[Nanbu%s] after %.3f collisions per parcel: sub-cell temperature drain %.5f, "
-        "no-exchange bound 2C/(N_p - 1) = %.5f, ratio %.3f\n",
-        conserve ? ", group conservation" : ", printed scheme", c, drain, bound, drain / bound);
+    double sum_ratio = 0;
+    constexpr int kSeeds = 4;
+    for (int k = 0; k < kSeeds; ++k) {
+      full.seed = 1 + k;
+      BoxCooling box(full, set);
+      const double m = static_cast<double>(box.parcels().size());
+      const double nu0 =
+          CollisionFrequency(ExpectedPartnerDensityG0(full, box.parcels().size()), 1.0);
+      for (int s = 0; s < 4; ++s) box.Step(0.25 / nu0);
+      const double c = static_cast<double>(box.dsmc().totals().parcel_collisions) / m;
+      const double drain =
+          1.0 - SubcellTemperature(box.parcels(), full) / GranularTemperature(box.parcels());
+      const double bound = 2.0 * c / (m / groups - 1.0);
+      std::printf(
+          "[Nanbu%s] seed %d, after %.3f collisions per parcel: sub-cell temperature drain %.5f, "
+          "no-exchange bound 2C/(N_p - 1) = %.5f, ratio %.3f\n",
+          conserve ? ", group conservation" : ", printed scheme", 1 + k, c, drain, bound,
+          drain / bound);
+      sum_ratio += drain / bound;
+    }
+    const double mean = sum_ratio / kSeeds;
     if (conserve) {
-      EXPECT_LT(std::fabs(drain), 0.1 * bound);
+      EXPECT_LT(std::fabs(mean), 0.1);
     } else {
-      EXPECT_GT(drain, 0.6 * bound);
-      EXPECT_LT(drain, 1.0 * bound);
+      EXPECT_GT(mean, 0.6);
+      EXPECT_LT(mean, 1.0);
     }
   }
   const DenseRun r = RunDense(p, 50.0, 0.5, seed);
