@@ -55,14 +55,29 @@ EXPECTED_PNGS = [
     "fig12_granular_temperature.png", "fig13_collision_frequency.png",
     "fig15_cluster_time_fraction.png", "fig16_cluster_frequency.png",
     "fig17_cluster_mean_eps.png", "fig19_psd.png", "fig20_wavelet_wall_y50.png",
+    "fig22_axial_pressure.png",
 ]
 
+# The axial pressure profiles of the synthetic riser (H = 1 m): linear in the upper half, with a
+# steeper acceleration zone below H/2 so that a fit over every row would give another slope.
+# Upper half: dp/dy = -300 Pa/m (gas), -200 Pa/m (weight); bottom row (y = 0.0125 m): 540 Pa.
+def pressure_profile(y, height):
+    import numpy as np
+    return 300.0 * (height - y) + 500.0 * np.maximum(0.0, 0.5 * height - y)
 
-def write_synthetic(path, short=False, legacy=False):
+
+def weight_profile(y, height):
+    import numpy as np
+    return 200.0 * (height - y) + 100.0 * np.maximum(0.0, 0.5 * height - y)
+
+
+def write_synthetic(path, short=False, legacy=False, pressure=True, weight=False):
     """A small riser result in the contract layout. short=True: a run too short for the
     cluster, spectrum and wavelet analysis (those groups absent) with empty bins. legacy=True:
     without the noise null model, probe-window attributes and significance attributes (as
-    results written before them), dominant_hz and cluster_frequency_hz always present."""
+    results written before them), dominant_hz and cluster_frequency_hz always present.
+    pressure=True: /mean/p and /mean/p_axial (pressure_profile); weight=True: also
+    /mean/p_axial_weight (weight_profile)."""
     import h5py
     import numpy as np
     rng = np.random.default_rng(7)
@@ -74,7 +89,10 @@ def write_synthetic(path, short=False, legacy=False):
     ns = 2 if short else 512
     t = 0.5 + np.arange(ns) / rate
     with h5py.File(path, "w") as f:
-        f.attrs["case_textproto"] = np.bytes_('name: "synthetic"\ndescription: "report test"\n')
+        f.attrs["case_textproto"] = np.bytes_(
+            'name: "synthetic"\ndescription: "report test"\n'
+            f'geometry {{ width_m: {width} height_m: {height} }}\n'
+            'probes { name: "centre_y10" x_m: 0.04 y_m: 0.1 width_m: 0.01 height_m: 0.02 }\n')
         f.attrs["case_sha256"] = np.bytes_("0" * 64)
         f.attrs["seed"] = 3
         f.attrs["solver_version"] = np.bytes_("riser test")
@@ -93,6 +111,15 @@ def write_synthetic(path, short=False, legacy=False):
         par = np.ones((ny, nx))
         par[0, 0] = 0
         f["mean/parcels"] = par
+        if pressure:
+            pa = pressure_profile(y, height)
+            # a lateral variation of zero row mean, so that p_axial is the row mean of p
+            f["mean/p"] = pa[:, None] + 4.0 * np.cos(2 * np.pi * (X - width / 2) / width)
+            f["mean/p_axial"] = pa
+            f["mean/p"].attrs["units"] = "Pa, relative to gas.outlet_pressure_pa"
+        if weight:
+            f["mean/p_axial_weight"] = weight_profile(y, height)
+            f["mean/p_axial_weight"].attrs["units"] = np.bytes_("Pa")
         f["probes/time"] = t
         for name in METRICS:
             fam, pct = name.split("_y")
@@ -506,6 +533,80 @@ class ReportTest(unittest.TestCase):
         self.assertIn("not a riser result", p.stderr)
         p = subprocess.run([PYTHON, SCRIPT, self.full], capture_output=True, text=True)
         self.assertEqual(p.returncode, 2)  # -o missing
+
+    def axial_caption(self, out):
+        md = read(os.path.join(out, "report.md"))
+        head = "### Fig. 22: Axial gas pressure"
+        self.assertIn(head, md)
+        block = md.split(head, 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
+        self.assertIn("![Fig. 22](fig22_axial_pressure.png)", block)
+        return block
+
+    def test_axial_pressure_figure(self):
+        path = os.path.join(self.out, "fig22_axial_pressure.png")
+        self.assertTrue(os.path.isfile(path), self.proc.stdout)
+        with open(path, "rb") as fh:
+            self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
+        cap = self.axial_caption(self.out)
+        self.assertIn("Solid: /mean/p_axial, the lateral mean of the time-mean gas pressure", cap)
+        self.assertIn("No /mean/p_axial_weight in the file", cap)
+        self.assertNotIn("Dashed:", cap)
+        self.assertIn("p(bottom row) - p(outlet): 540 Pa.", cap)
+        self.assertIn("gas pressure -300 Pa/m.", cap)
+        self.assertIn("Fig. 22: Axial gas pressure", self.page("index.html"))
+
+    def test_axial_pressure_gradients_against_the_weight(self):
+        import numpy as np
+        path = os.path.join(self.tmp, "weight.h5")
+        write_synthetic(path, weight=True)
+        out = os.path.join(self.tmp, "weight_out")
+        p = run_report(path, out)
+        self.assertEqual(p.returncode, 0, p.stderr + p.stdout)
+        self.assertEqual(p.stderr, "")
+        self.assertTrue(os.path.isfile(os.path.join(out, "fig22_axial_pressure.png")))
+        # the least-squares slopes over the rows at y >= H/2, computed here from the profiles
+        height, ny = 1.0, 40
+        y = (np.arange(ny) + 0.5) * height / ny
+        up = y >= 0.5 * height
+
+        def slope(v):
+            ys, vs = y[up], v[up]
+            return float(np.sum((ys - ys.mean()) * (vs - vs.mean()))
+                         / np.sum((ys - ys.mean()) ** 2))
+
+        g = slope(pressure_profile(y, height))
+        gw = slope(weight_profile(y, height))
+        self.assertAlmostEqual(g, -300.0, places=6)
+        self.assertAlmostEqual(gw, -200.0, places=6)
+        cap = self.axial_caption(out)
+        self.assertIn("Dashed: /mean/p_axial_weight", cap)
+        self.assertIn("dp/dy", cap)
+        self.assertIn(f"over {int(up.sum())} rows", cap)
+        self.assertIn(f"gas pressure {fmt4(g)} Pa/m, weight of gas + solids {fmt4(gw)} Pa/m",
+                      cap)
+        self.assertIn(f"{fmt4(g / gw)} times the carried weight's (difference "
+                      f"{fmt4(g - gw)} Pa/m)", cap)
+        self.assertIn("p(bottom row) - p(outlet): 540 Pa.", cap)
+        texts = figure_texts(path, os.path.join(self.tmp, "weight_texts"))
+        fig = texts["fig22_axial_pressure.png"]
+        self.assertIn("weight of gas + solids (hydrostatic)", fig)
+        self.assertIn("height y [m]", fig)
+        self.assertIn("[Pa]", fig)
+
+    def test_axial_pressure_skipped_without_profile(self):
+        path = os.path.join(self.tmp, "nopressure.h5")
+        write_synthetic(path, pressure=False)
+        out = os.path.join(self.tmp, "nopressure_out")
+        p = run_report(path, out)
+        self.assertEqual(p.returncode, 0, p.stderr + p.stdout)
+        self.assertEqual(p.stderr, "")
+        self.assertFalse(os.path.exists(os.path.join(out, "fig22_axial_pressure.png")))
+        for page in ("index.html", "report.md"):
+            text = read(os.path.join(out, page))
+            self.assertIn("Fig. 22 (Axial gas pressure) skipped: no /mean/p_axial in the file",
+                          text, page)
+        for name in EXPECTED_PNGS[:-1]:
+            self.assertTrue(os.path.isfile(os.path.join(out, name)), name)
 
     def test_unwritable_output_exits_3(self):
         blocker = os.path.join(self.tmp, "a_file")

@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""riser report: figures like the seed paper's (Sec. 4, Figs. 4-20) from one riser HDF5 result.
+"""riser report: figures like the seed paper's (Sec. 4, Figs. 4-20) from one riser HDF5 result,
+and the axial gas pressure profile (Fig. 22, not in the paper).
 
 Usage: /usr/bin/python3 riser_report.py RESULT.h5 -o DIR [--wavelet-probe NAME] [--track ID]
                                         [--max-snapshots N]
@@ -1016,6 +1017,123 @@ def fig_wavelet(f, out_dir, opts, probes):
            "no level is marked as the cluster band.") + zs)
 
 
+# The axial pressure profile: not one of the paper's figures; the riser experiments' pressure-tap
+# profile (pressure on x, height on y), numbered after the paper's last figure.
+
+AXIAL_WEIGHT_LABEL = "weight of gas + solids (hydrostatic)"
+
+
+def case_height(f):
+    """geometry.height_m of the case text on / [m], or None."""
+    case = attr_str(f, "case_textproto")
+    g = re.search(r"\bgeometry\s*:?\s*\{([^}]*)\}", case)
+    m = re.search(r"\bheight_m\s*:\s*([-+0-9.eE]+)", g.group(1)) if g else None
+    try:
+        h = float(m.group(1)) if m else None
+    except ValueError:
+        return None
+    return h if h is not None and math.isfinite(h) and h > 0 else None
+
+
+def axial_rows(f, ny):
+    """(row heights [m], riser height H [m]) of the ny rows of a /mean profile: the cell centres
+    /grid/y as the other /mean figures use them, H the case's geometry.height_m (else the top
+    face of the grid); without /grid/y the centres (j + 0.5) H / ny."""
+    import numpy as np
+    gy = dataset(f, "grid/y")
+    h = case_height(f)
+    if gy is not None:
+        gy = gy.ravel()
+        if gy.size != ny:
+            raise Skip(f"/mean/p_axial has {ny} rows but /grid/y {gy.size}")
+        if h is None:
+            dy = (gy[-1] - gy[0]) / (ny - 1) if ny > 1 else 2.0 * gy[0]
+            h = float(gy[-1] + 0.5 * dy)
+        return gy, h
+    if h is None:
+        raise Skip("no /grid/y and no geometry height_m in the case text: row heights unknown")
+    return (np.arange(ny) + 0.5) * h / ny, h
+
+
+def upper_half_gradient(y, p, h):
+    """Least-squares slope dp/dy [Pa/m] over the rows at y >= H/2 (finite values), and the number
+    of rows; (None, n) with fewer than 2 rows."""
+    import numpy as np
+    sel = (y >= 0.5 * h) & np.isfinite(p) & np.isfinite(y)
+    n = int(sel.sum())
+    if n < 2:
+        return None, n
+    ys, ps = y[sel], p[sel]
+    dy = ys - ys.mean()
+    den = float(np.dot(dy, dy))
+    if den <= 0:
+        return None, n
+    return float(np.dot(dy, ps - ps.mean()) / den), n
+
+
+def fig_axial_pressure(f, out_dir, opts):
+    import matplotlib.pyplot as plt
+    p = dataset(f, "mean/p_axial")
+    if p is None:
+        raise Skip("no /mean/p_axial in the file (no time-mean gas pressure stored)")
+    if p.ndim != 1 or p.size < 1:
+        raise Skip(f"/mean/p_axial is {p.shape}, not one value per grid row")
+    ny = p.size
+    y, h = axial_rows(f, ny)
+    pw = dataset(f, "mean/p_axial_weight")
+    weight_note = ""
+    if pw is not None and pw.shape != (ny,):
+        weight_note = (f" /mean/p_axial_weight is {pw.shape}, not ({ny},) like /mean/p_axial: "
+                       "not drawn.")
+        pw = None
+    fig, ax = plt.subplots(figsize=(5, 5.5))
+    ax.plot(p, y, "-", color="C0", lw=1.5, label="gas pressure (lateral mean)")
+    if pw is not None:
+        ax.plot(pw, y, "--", color="C3", lw=1.5, label=AXIAL_WEIGHT_LABEL)
+    ax.axvline(0, color="0.6", lw=0.6)
+    ax.axhline(0.5 * h, color="0.6", lw=0.6, ls=":", label="H/2 (gradients fitted above)")
+    ax.set_ylim(0, h)
+    ax.set_xlabel("p - p(outlet) [Pa]")
+    ax.set_ylabel("height y [m]")
+    ax.set_title("Fig. 22: axial gas pressure", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")  # the profiles start at (0, H), top left
+    fig.tight_layout()
+    fname = savefig(fig, out_dir, "fig22_axial_pressure.png")
+
+    caption = ("Time-mean gas pressure relative to the outlet against height, as a riser's "
+               "pressure taps measure it. Solid: /mean/p_axial, the lateral mean of the "
+               "time-mean gas pressure in each grid row.")
+    if pw is not None:
+        caption += (" Dashed: /mean/p_axial_weight, the pressure that the lateral-mean weight of "
+                    "the gas and of the solids (as the gas feels them) would alone carry, "
+                    "integrated from the outlet downwards: the hydrostatic expectation of the "
+                    "momentum balance.")
+    else:
+        caption += (weight_note or " No /mean/p_axial_weight in the file: the weight of gas + "
+                    "solids is not drawn.")
+    caption += f" Dotted: y = H/2 = {fmt(0.5 * h)} m, H the riser height."
+    if math.isfinite(p[0]):
+        caption += (" Pressure drop over the riser, p(bottom row) - p(outlet): "
+                    f"{fmt(float(p[0]))} Pa.")
+    g, n = upper_half_gradient(y, p, h)
+    gw = upper_half_gradient(y, pw, h)[0] if pw is not None else None
+    if g is None:
+        caption += f" Too few rows above H/2 ({n}) for a pressure gradient."
+    else:
+        caption += (f" Mean pressure gradient dp/dy over the upper half (rows at y >= H/2; "
+                    f"least-squares slope over {n} rows; y upwards, so a pressure falling with "
+                    f"height has dp/dy < 0): gas pressure {fmt(g)} Pa/m")
+        if gw is not None:
+            caption += f", weight of gas + solids {fmt(gw)} Pa/m"
+            if gw != 0:
+                caption += (f"; the gas pressure gradient is {fmt(g / gw)} times the carried "
+                            f"weight's (difference {fmt(g - gw)} Pa/m)")
+        elif pw is not None:
+            caption += "; too few finite rows of /mean/p_axial_weight above H/2 for its gradient"
+        caption += "."
+    return fname, caption
+
+
 FIGURES = [
     (4, "Snapshots of particle velocity, gas velocity and eps_s", fig_snapshots, False),
     (5, "Tracked parcel", fig_track, False),
@@ -1032,6 +1150,7 @@ FIGURES = [
     (17, "Mean eps_s in clusters against height", fig_cluster_eps, True),
     (19, "Power spectral density", fig_psd, True),
     (20, "Wavelet multi-resolution analysis", fig_wavelet, True),
+    (22, "Axial gas pressure", fig_axial_pressure, False),
 ]
 
 
