@@ -238,6 +238,8 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   const double inv_m = 1.0 / m;
   const double inv_dt = 1.0 / dt;
   const double min_h = cfg_.drag_corrector_min_h;
+  const double inv_dy_rows = static_cast<double>(grid_.ny) / height;  // rebound rows
+  const double max_row = static_cast<double>(grid_.ny - 1);
   const bool exponential = cfg_.integration == DragIntegration::kExponential;
   const DennisSpinStep spin_step = MakeSpinStep(spin_, dt);
   const double gravity_net =
@@ -265,6 +267,8 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   drag_bands_.chunks.resize(chunks);
   chunk_jx_.assign(chunks, 0.0);
   chunk_jy_.assign(chunks, 0.0);
+  chunk_wall_.resize(chunks);
+  for (auto& wc : chunk_wall_) wc.clear();
   const std::size_t stride = lat_c_.stride;
   const std::ptrdiff_t nc = static_cast<std::ptrdiff_t>(chunks);
 
@@ -557,8 +561,14 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
           s.x = WrapPeriodic(s.x, width);
           s.y = WrapPeriodic(s.y, height);
         } else {
+          const double v_before = s.v;
           const int hits = ReflectAtSideWalls(s.x, s.u, s.v, width, cfg_.wall);
-          if (hits > 0) w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+          if (hits > 0) {
+            w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+            const double row = std::floor(s.y * inv_dy_rows);
+            const auto j = static_cast<std::uint32_t>(std::clamp(row, 0.0, max_row));
+            chunk_wall_[static_cast<std::size_t>(c)].emplace_back(j, v_before - s.v);
+          }
           impacts += static_cast<std::uint64_t>(hits);
         }
         // One test for the five components: a NaN or infinity in any makes the sum non-finite
@@ -592,6 +602,13 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   }
   drag_deposited_ = deposit;
   state_.counters.wall_impacts += impacts;
+  if (!periodic) {
+    std::vector<double>& wi = state_.wall_impulse_y;
+    wi.resize(static_cast<std::size_t>(grid_.ny), 0.0);
+    for (const auto& wc : chunk_wall_) {
+      for (const auto& [j, dv] : wc) wi[j] += dv * particle_mass_ * cfg_.real_per_parcel;
+    }
+  }
   if (bad > 0) {
     throw DivergenceError(std::to_string(bad) + " parcel(s) with a non-finite state", step, time_s);
   }

@@ -13,6 +13,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "solver/case_params.h"
@@ -97,6 +98,10 @@ struct ParcelPushState {
   std::uint64_t next_id = 0;  // id of the next injected parcel (ids are never reused)
   double inflow_carry = 0;    // fractional parcel owed by the inflow accumulator, in [0, 1)
   ParcelCounters counters;
+  // Axial momentum the real particles gave the side walls in their rebounds (Eq. 30-31), summed
+  // since the start, per cell row of the rebound [kg m/s]; positive when the walls slowed upward
+  // particles. Empty without side walls.
+  std::vector<double> wall_impulse_y;
 };
 
 class ParcelPush {
@@ -201,6 +206,9 @@ class ParcelPush {
   ChunkBands drag_bands_;
   bool drag_deposited_ = false;
   std::vector<double> chunk_jx_, chunk_jy_;
+  // Per chunk, the rebounds of the last Move: (cell row, v before - v after of one real particle),
+  // added to state_.wall_impulse_y in chunk order.
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> chunk_wall_;
   ChunkBands solids_bands_;           // DepositSolids' chunks
   std::vector<double> solids_count_;  // scratch: real particles per cell
   double last_jx_total_ = 0, last_jy_total_ = 0;

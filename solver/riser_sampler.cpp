@@ -262,9 +262,10 @@ RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
   acc_.resize(probes_.size());
   const std::size_t n = grid.cells();
   for (auto* v : {&n_, &su_, &sv_, &suu_, &svv_, &sum_eps_, &sum_ug_x_, &sum_ug_y_, &sum_p_,
-                  &sum_pu_, &sum_pv_, &sum_n_}) {
+                  &sum_pu_, &sum_pv_, &sum_n_, &sum_drag_y_}) {
     v->assign(n, 0.0);
   }
+  sum_wall_shear_.assign(static_cast<std::size_t>(grid.ny), 0.0);
 }
 
 std::size_t RiserSampler::CellOf(double x, double y) const {
@@ -499,12 +500,28 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
   }
   std::vector<double> ugx, ugy;
   CellCentredGasVelocity(fields, ugx, ugy);
+  const int nx = grid_.nx;
+  const double dx = grid_.dx();
+  for (int j = 0; j < grid_.ny; ++j) {
+    double p_row = 0;
+    for (int i = 0; i < nx; ++i) p_row += fields.p[grid_.cell(i, j)] - params_.outlet_pressure_pa;
+    p_axial_series_.push_back(p_row / nx);
+    if (!grid_.periodic_x) {
+      double tau = 0;
+      for (const int i : {0, nx - 1}) {
+        const std::size_t c = grid_.cell(i, j);
+        tau += (params_.mu_g + fields.mu_t[c]) * 2.0 * ugy[c] / dx;
+      }
+      sum_wall_shear_[static_cast<std::size_t>(j)] += tau;
+    }
+  }
   for (std::size_t c = 0; c < cells; ++c) {
     const double eps_s = 1.0 - fields.eps_g[c];
     sum_eps_[c] += eps_s;
     sum_ug_x_[c] += ugx[c];
     sum_ug_y_[c] += ugy[c];
     sum_p_[c] += fields.p[c] - params_.outlet_pressure_pa;
+    sum_drag_y_[c] += fields.drag_y[c];
     sum_pu_[c] += su_[c];
     sum_pv_[c] += sv_[c];
     sum_n_[c] += n_[c];
@@ -587,6 +604,34 @@ std::vector<double> RiserSampler::MeanGasVelocityY() const {
 std::vector<double> RiserSampler::MeanGasPressure() const {
   return Divide(sum_p_, static_cast<double>(times_.size()));
 }
+std::vector<double> RiserSampler::MeanDragY() const {
+  return Divide(sum_drag_y_, static_cast<double>(times_.size()));
+}
+void RiserSampler::RecordWallImpulse(const std::vector<double>& cumulative) {
+  if (times_.size() == wall_impulse_samples_) return;  // no sample since the last call
+  if (wall_impulse_first_.empty()) wall_impulse_first_ = cumulative;
+  wall_impulse_last_ = cumulative;
+  wall_impulse_samples_ = times_.size();
+}
+
+std::vector<double> RiserSampler::MeanSolidsWallForce() const {
+  const auto ny = static_cast<std::size_t>(grid_.ny);
+  std::vector<double> f(ny, 0.0);
+  if (times_.size() < 2 || wall_impulse_last_.size() != ny || wall_impulse_first_.size() != ny) {
+    return f;
+  }
+  const double span = times_.back() - times_.front();
+  const double depth = params_.depth_model == DepthModel::kSlab ? params_.depth_m : params_.d_p;
+  const double volume = grid_.width_m * grid_.dy() * depth;
+  for (std::size_t j = 0; j < ny; ++j) {
+    f[j] = (wall_impulse_last_[j] - wall_impulse_first_[j]) / span / volume;
+  }
+  return f;
+}
+
+std::vector<double> RiserSampler::MeanWallShear() const {
+  return Divide(sum_wall_shear_, static_cast<double>(times_.size()));
+}
 std::vector<double> RiserSampler::MeanParcelVelocityX() const { return Ratio(sum_pu_, sum_n_); }
 std::vector<double> RiserSampler::MeanParcelVelocityY() const { return Ratio(sum_pv_, sum_n_); }
 std::vector<double> RiserSampler::MeanParcels() const {
@@ -662,6 +707,12 @@ void RiserSampler::Save(StateWriter& w) const {
   w.PutDoubles(s + "sum_ug_x", sum_ug_x_);
   w.PutDoubles(s + "sum_ug_y", sum_ug_y_);
   w.PutDoubles(s + "sum_p", sum_p_);
+  w.PutDoubles(s + "sum_drag_y", sum_drag_y_);
+  w.PutDoubles(s + "sum_wall_shear", sum_wall_shear_);
+  w.PutDoubles(s + "p_axial_series", p_axial_series_);
+  w.PutDoubles(s + "wall_impulse_first", wall_impulse_first_);
+  w.PutDoubles(s + "wall_impulse_last", wall_impulse_last_);
+  w.PutInt(s + "wall_impulse_samples", static_cast<std::int64_t>(wall_impulse_samples_));
   w.PutDoubles(s + "sum_pu", sum_pu_);
   w.PutDoubles(s + "sum_pv", sum_pv_);
   w.PutDoubles(s + "sum_n", sum_n_);
@@ -726,6 +777,12 @@ void RiserSampler::Load(const StateReader& r) {
   sum_ug_x_ = r.GetDoubles(s + "sum_ug_x");
   sum_ug_y_ = r.GetDoubles(s + "sum_ug_y");
   sum_p_ = r.GetDoubles(s + "sum_p");
+  sum_drag_y_ = r.GetDoubles(s + "sum_drag_y");
+  sum_wall_shear_ = r.GetDoubles(s + "sum_wall_shear");
+  p_axial_series_ = r.GetDoubles(s + "p_axial_series");
+  wall_impulse_first_ = r.GetDoubles(s + "wall_impulse_first");
+  wall_impulse_last_ = r.GetDoubles(s + "wall_impulse_last");
+  wall_impulse_samples_ = static_cast<std::size_t>(r.GetInt(s + "wall_impulse_samples"));
   sum_pu_ = r.GetDoubles(s + "sum_pu");
   sum_pv_ = r.GetDoubles(s + "sum_pv");
   sum_n_ = r.GetDoubles(s + "sum_n");

@@ -120,6 +120,24 @@ class RiserSampler {
   std::vector<double> MeanGasVelocityY() const;
   // Time-mean gas pressure relative to the outlet pressure, p - outlet_pressure_pa [Pa].
   std::vector<double> MeanGasPressure() const;
+  // Time-mean axial interphase source S_p-g,y = fields.drag_y: the drag of the gas on the
+  // particles per unit volume, which the gas feels as -S [N/m^3].
+  std::vector<double> MeanDragY() const;
+  // Time-mean gas shear stress on the side walls per row, both walls summed, positive against
+  // upward gas: (mu_g + mu_t) 2 v_c / dx at the wall cells (v_c the cell-centre gas velocity; the
+  // solver's corner stress with its mirrored ghost v, taken at the cell centre) [Pa].
+  std::vector<double> MeanWallShear() const;
+  // Takes the push's cumulative wall impulse per row (ParcelPushState::wall_impulse_y) after
+  // AfterStep; it is read at the first and at the last sample, so that MeanSolidsWallForce covers
+  // the sampled time.
+  void RecordWallImpulse(const std::vector<double>& cumulative);
+  // Axial force of the particles on the side walls per unit volume of each row, over the sampled
+  // time: (impulse at the last sample - at the first) / (time between them) / (W dy depth), with
+  // the depth of the depth model (d_p for the monolayer) [N/m^3]; zeros before two samples.
+  std::vector<double> MeanSolidsWallForce() const;
+  // Lateral-mean gas pressure of every sample, row by row (samples x ny, row-major) [Pa]: the
+  // riser's pressure taps as time series.
+  const std::vector<double>& axial_pressure_series() const { return p_axial_series_; }
   std::vector<double> MeanParcels() const;
 
   const Histogram& lateral_velocity() const { return hist_u_; }
@@ -176,6 +194,13 @@ class RiserSampler {
   std::vector<double> n_, su_, sv_, suu_, svv_;
   // Per-cell sums over samples.
   std::vector<double> sum_eps_, sum_ug_x_, sum_ug_y_, sum_pu_, sum_pv_, sum_n_, sum_p_;
+  std::vector<double> sum_drag_y_;      // per cell
+  std::vector<double> sum_wall_shear_;  // per row
+  std::vector<double> p_axial_series_;  // samples x ny
+  // RecordWallImpulse: the cumulative impulse at the first and at the latest sample, and the
+  // samples seen when it was last read.
+  std::vector<double> wall_impulse_first_, wall_impulse_last_;
+  std::size_t wall_impulse_samples_ = 0;
   Histogram hist_u_, hist_v_;
   EpsBinned theta_, fc_, fc_g0_one_, fc_ktgf_;
 };

@@ -148,6 +148,7 @@ void RiserSimulation::Save(StateWriter& w) const {
   const ParcelCounters& pc = ps.counters;
   w.PutU64s(s + "push/ids", {ps.next_id, pc.parcels_in, pc.parcels_out_top, pc.parcels_out_bottom,
                              pc.wall_impacts, pc.eps_bound_hits, pc.eps_bound_hits_last});
+  w.PutDoubles(s + "push/wall_impulse_y", ps.wall_impulse_y);
   w.PutDoubles(s + "push/mass",
                {ps.inflow_carry, pc.mass_in_kg, pc.mass_out_top_kg, pc.mass_out_bottom_kg});
   const DsmcTotals& d = dsmc_.totals();
@@ -204,6 +205,7 @@ void RiserSimulation::Load(const StateReader& r) {
   ps.counters.mass_in_kg = mass.at(1);
   ps.counters.mass_out_top_kg = mass.at(2);
   ps.counters.mass_out_bottom_kg = mass.at(3);
+  ps.wall_impulse_y = r.GetDoubles(s + "push/wall_impulse_y");
   push_.set_state(ps);
   const auto dc = r.GetU64s(s + "dsmc/counts");
   const auto dv = r.GetDoubles(s + "dsmc/values");

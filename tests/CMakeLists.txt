@@ -87,6 +87,16 @@ if(RISER_WITH_SERVICE)
                    --set time.end_s=2.5 --set time.averaging_start_s=1.0 --threads 1 --quiet
                    --out ${RISER_DEMO_RESULT})
   set_tests_properties(RiserDemo.Run PROPERTIES FIXTURES_SETUP riser_demo LABELS long TIMEOUT 1200)
+  # The same run at half the CFL number (about half the step) for the pressure-drop comparison;
+  # riser_demo_test finds it beside RISER_DEMO_RESULT.
+  set(RISER_DEMO_HALF_STEP_RESULT ${CMAKE_CURRENT_BINARY_DIR}/riser_demo_run/demo_half_step.h5)
+  add_test(NAME RiserDemo.RunHalfStep
+           COMMAND $<TARGET_FILE:riser-worker> --case ${PROJECT_SOURCE_DIR}/cases/riser_demo.textproto
+                   --set time.end_s=2.5 --set time.averaging_start_s=1.0
+                   --set time.adaptive.cfl=0.25 --threads 1 --quiet
+                   --out ${RISER_DEMO_HALF_STEP_RESULT})
+  set_tests_properties(RiserDemo.RunHalfStep PROPERTIES FIXTURES_SETUP riser_demo LABELS long
+                       TIMEOUT 1200)
   add_executable(riser_demo_test riser_demo_test.cpp)
   target_link_libraries(riser_demo_test PRIVATE riser_store GTest::gtest GTest::gtest_main
                         riser_warnings)

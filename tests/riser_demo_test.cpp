@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -130,6 +132,136 @@ TEST_F(RiserDemo, SolidsMassInEqualsOutPlusAccumulation) {
   const double from_eps =
       reader_->ReadDoubleAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg");
   EXPECT_NEAR(from_eps, inside, 0.02 * inside);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The axial momentum balance of the riser above the acceleration zone (docs/riser.md, "Pressure
+// profile and momentum balance"), between the rows at y1 = 0.5 m and y2 = 0.9 m. Per unit area of
+// the cross-section (width W, the depth of the depth model), time-mean and lateral-mean:
+//   gas:     p(y1) - p(y2) = int S_y dy + int eps_g rho_g g dy + int tau_w / W dy    (Eq. 7)
+//   solids:  int S_y dy = int rho_f g dy - phi_f (p(y1) - p(y2)) + int f_sw dy + d(flux)
+// with S_y the drag the gas feels (/mean/drag_y), tau_w the gas shear of both walls
+// (/mean/wall_shear), rho_f the solids mass per volume that the gas feels (parcels x real
+// particles x m_p / (dx dy depth); monolayer depth = d_p, so rho_f = (2/3) a rho_s, not
+// eps_s rho_s of Eq. 29), phi_f = rho_f / rho_s the volume the pressure acts on (the particles'
+// buoyancy of Eq. 12), f_sw the particles' wall-rebound force (/mean/solids_wall_force) and
+// d(flux) the change of the solids' momentum flux. Added, the mixture: the pressure drop is the
+// weight of gas and solids as the gas feels them, less the particles' buoyancy, plus the gas and
+// solids wall friction.
+//
+// Tolerances. The pressure drop is a time mean of a correlated series: its 95% CI comes from 10
+// batch means of the pressure-tap series (/pressure_taps/p_axial), t_{0.975, 9} = 2.262. On top:
+//  - Eq. 7 weights the pressure gradient with eps_g (0.99 here) and the time mean of a product
+//    is not the product of the means: at most (1 - min eps_g) of the drop, 1% here;
+//  - tau_w is the cell-centre estimate of the solver's corner stress (the wall cells' v and
+//    mu_t, not the faces'): a quarter of it;
+//  - the mixture: the solids momentum flux change rho_f <v_p>^2 between the ends, measured, and
+//    the solids' kinetic stress, of the same order (counted once more).
+struct Balance {
+  double dp = 0, dp_ci = 0;                   // p(y1) - p(y2) and its 95% CI [Pa]
+  double drag = 0, gas_weight = 0, wall = 0;  // int S, int eps rho_g g, int tau_w / W [Pa]
+  double solids_weight = 0, buoyancy = 0, solids_wall = 0, flux = 0;  // [Pa]
+};
+
+Balance UpperRiserBalance(const store::H5Reader& r) {
+  // cases/riser_demo.textproto: Table 1 particles, 100 real particles per parcel, monolayer.
+  constexpr double kW = 0.08, kH = 1.0, kD = 1e-4, kRhoS = 1700, kRhoG = 1.2, kG = 9.81;
+  constexpr double kRealPerParcel = 100;
+  const auto shape = r.Shape("/mean/eps_s");
+  const auto ny = static_cast<std::size_t>(shape.at(0)), nx = static_cast<std::size_t>(shape.at(1));
+  const double dx = kW / static_cast<double>(nx), dy = kH / static_cast<double>(ny);
+  const double mp = kRhoS * 3.14159265358979323846 / 6.0 * kD * kD * kD;
+  const double per_parcel = kRealPerParcel * mp / (dx * dy * kD);  // rho_f of one parcel
+  const auto eps_s = r.ReadVector("/mean/eps_s");
+  const auto parcels = r.ReadVector("/mean/parcels");
+  const auto vp = r.ReadVector("/mean/vp_y");
+  const auto drag = r.ReadVector("/mean/drag_y");
+  const auto p = r.ReadVector("/mean/p_axial");
+  const auto tau = r.ReadVector("/mean/wall_shear");
+  const auto fsw = r.ReadVector("/mean/solids_wall_force");
+  const auto taps = r.ReadVector("/pressure_taps/p_axial");
+  const auto j1 = static_cast<std::size_t>(0.5 / dy), j2 = static_cast<std::size_t>(0.9 / dy);
+  const auto row_mean = [&](const std::vector<double>& a, std::size_t j) {
+    double s = 0;
+    for (std::size_t i = 0; i < nx; ++i) s += a[j * nx + i];
+    return s / static_cast<double>(nx);
+  };
+  Balance b;
+  b.dp = p[j1] - p[j2];
+  // The integrals between the two row centres by the trapezoid rule.
+  for (std::size_t j = j1; j <= j2; ++j) {
+    const double w = (j == j1 || j == j2) ? 0.5 * dy : dy;
+    b.drag += w * row_mean(drag, j);
+    b.gas_weight += w * (1.0 - row_mean(eps_s, j)) * kRhoG * kG;
+    b.wall += w * tau[j] / kW;
+    b.solids_weight += w * per_parcel * row_mean(parcels, j) * kG;
+    b.solids_wall += w * fsw[j];
+  }
+  double phi = 0;
+  for (std::size_t j = j1; j <= j2; ++j) phi += per_parcel * row_mean(parcels, j) / kRhoS;
+  b.buoyancy = phi / static_cast<double>(j2 - j1 + 1) * b.dp;
+  const auto flux = [&](std::size_t j) {
+    double s = 0;
+    for (std::size_t i = 0; i < nx; ++i) {
+      s += per_parcel * parcels[j * nx + i] * vp[j * nx + i] * vp[j * nx + i];
+    }
+    return s / static_cast<double>(nx);
+  };
+  b.flux = flux(j2) - flux(j1);
+  // 10 batch means of the drop's series.
+  const std::size_t samples = taps.size() / ny;
+  const std::size_t per_batch = samples / 10;
+  std::vector<double> batch(10, 0.0);
+  for (std::size_t k = 0; k < 10 * per_batch; ++k) {
+    batch[k / per_batch] +=
+        (taps[k * ny + j1] - taps[k * ny + j2]) / static_cast<double>(per_batch);
+  }
+  const double mean = std::accumulate(batch.begin(), batch.end(), 0.0) / 10.0;
+  double var = 0;
+  for (double x : batch) var += (x - mean) * (x - mean) / 9.0;
+  b.dp_ci = 2.262 * std::sqrt(var / 10.0);
+  return b;
+}
+
+void PrintBalance(const char* what, const Balance& b) {
+  std::printf(
+      "%s: dp %.1f +- %.1f Pa; gas: drag %.1f + weight %.2f + wall shear %.1f = %.1f; solids: "
+      "weight %.1f - buoyancy %.2f + wall %.1f + flux %.1f = %.1f; mixture %.1f\n",
+      what, b.dp, b.dp_ci, b.drag, b.gas_weight, b.wall, b.drag + b.gas_weight + b.wall,
+      b.solids_weight, b.buoyancy, b.solids_wall, b.flux,
+      b.solids_weight - b.buoyancy + b.solids_wall + b.flux,
+      b.solids_weight + b.gas_weight + b.wall - b.buoyancy + b.solids_wall);
+}
+
+TEST_F(RiserDemo, UpperRiserPressureDropCarriesDragWeightAndWallFriction) {
+  const Balance b = UpperRiserBalance(*reader_);
+  PrintBalance("cfl 0.5", b);
+  ASSERT_GT(b.dp, 0.0);
+  const double eps_term = 0.01 * b.dp, wall_term = 0.25 * b.wall;
+  // Gas, Eq. 7: the drop carries the drag the gas feels.
+  const double gas = b.drag + b.gas_weight + b.wall;
+  EXPECT_NEAR(b.dp, gas, b.dp_ci + eps_term + wall_term);
+  // Mixture: the weight of solids and gas as the gas feels them, less the buoyancy, plus both
+  // wall frictions.
+  const double mixture = b.solids_weight + b.gas_weight + b.wall - b.buoyancy + b.solids_wall;
+  EXPECT_NEAR(b.dp, mixture, b.dp_ci + eps_term + wall_term + 2.0 * std::abs(b.flux));
+  // The weight alone does not carry the drop: the solids' wall rebounds take a real share.
+  EXPECT_GT(b.solids_wall, 0.0);
+}
+
+TEST_F(RiserDemo, UpperRiserPressureDropAgreesAtHalfTheStep) {
+  // The fixture RiserDemo.RunHalfStep writes it beside the demo's result.
+  const std::filesystem::path path =
+      std::filesystem::path(std::getenv("RISER_DEMO_RESULT")).parent_path() / "demo_half_step.h5";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << ": the half-step run left no result";
+  const store::H5Reader half(path.string());
+  const Balance a = UpperRiserBalance(*reader_);
+  const Balance b = UpperRiserBalance(half);
+  PrintBalance("cfl 0.5", a);
+  PrintBalance("cfl 0.25", b);
+  // Two independent time means (different step sequences decorrelate the trajectories): their
+  // difference within the combined 95% CI.
+  EXPECT_NEAR(a.dp, b.dp, std::sqrt(a.dp_ci * a.dp_ci + b.dp_ci * b.dp_ci));
 }
 
 }  // namespace

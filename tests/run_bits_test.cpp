@@ -1,12 +1,14 @@
 // A riser run's bits do not depend on the instruction set of the build (x86-64-v3 or x86-64-v4)
-// nor on the thread count: the golden hash below is that of the x86-64-v3 build of ee8a16f (1
-// thread), which every build for x86-64-v3 or above must reproduce on 1 and on 2 threads
-// (CMakeLists.txt, RISER_ISA; docs/riser.md, ninth pass). The demo riser's first 1000 steps
-// exercise the whole coupled step: inflow, drag, rotation, DSMC collisions with g0, walls, the
-// void-fraction-weighted LES gas and its pressure solve. A change of the physics or numerics that
-// alters a run's bits on purpose must say so and update the constant; an x86-64 baseline build
-// gives other bits by design and skips the check, as do sanitizer and non-Release builds, whose
-// code generation (Eigen's inlining and vectorisation) gives their own bits.
+// nor on the thread count: the golden hash below is that of the x86-64-v3 build of the commit that
+// made the point-implicit drag consistent with the projection and Nanbu's groups conservative
+// (issue 22; the x86-64-v4 build gives the same), which every build for x86-64-v3 or above must
+// reproduce on 1 and on 2 threads (CMakeLists.txt, RISER_ISA; docs/riser.md, ninth pass). The demo
+// riser's first 1000 steps exercise the whole coupled step: inflow, drag, rotation, DSMC
+// collisions with g0, walls, the void-fraction-weighted LES gas and its pressure solve. A change of
+// the physics or numerics that alters a run's bits on purpose must say so and update the constant;
+// an x86-64 baseline build gives other bits by design and skips the check, as do sanitizer and
+// non-Release builds, whose code generation (Eigen's inlining and vectorisation) gives their own
+// bits.
 #include <gtest/gtest.h>
 #ifdef _OPENMP
 #include <omp.h>
@@ -57,9 +59,8 @@ TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
   if (!RISER_GOLDEN_BITS_BUILD)
     GTEST_SKIP() << "not a Release build without sanitizers: the golden is of the Release build's "
                     "code generation (tests/CMakeLists.txt)";
-  // x86-64-v3 build of ee8a16f, 1 thread (its x86-64-v4 build, with Eigen's exp(), sqrt() and dot()
-  // on AVX-512 packets, gave 0x6ff106fb595fa82e).
-  constexpr std::uint64_t kGolden = 0xe48f339ccf9c666eULL;
+  // x86-64-v3 build, 1 thread; the same on 2 threads and in the x86-64-v4 build.
+  constexpr std::uint64_t kGolden = 0x7913340ee5324157ULL;
   for (int threads : {1, 2}) {
     std::size_t parcels = 0;
     std::uint64_t collisions = 0;

@@ -593,12 +593,19 @@ def analyze_windows(riser, run, names, tmpdir):
     worst = 0.0
     for nme in names:
         # The null model too: the same permutations (the stored null_seed is analyze's default).
+        stored = run["clusters"][nme]
         for k in ("time_fraction", "frequency_hz", "null_time_fraction", "null_frequency_hz",
-                  "noise_dominated"):
-            if k not in run["clusters"][nme]:
+                  "frequency_z"):
+            if k not in stored:
                 continue
-            a, b = float(full[nme][k]), run["clusters"][nme][k]
+            a, b = float(full[nme][k]), stored[k]
             worst = max(worst, abs(a - b) / max(abs(b), 1e-12) if b else abs(a))
+        if "noise_dominated" in stored:
+            # A CSV carries no parcel counts, so analyze judges the temporal structure alone; the
+            # run adds the counting-noise test (dispersion index below 2, docs/analysis.md).
+            disp = stored.get("dispersion_index", float("nan"))
+            expect = bool(full[nme]["noise_dominated"]) or (math.isfinite(disp) and disp < 2.0)
+            worst = max(worst, abs(float(expect) - stored["noise_dominated"]))
     return res, worst
 
 
@@ -1283,6 +1290,9 @@ def cmd_doc(a):
          f"at {ge[-1]:.3g}") if len(gt) else "n/a", "rises then falls" if rises_falls else
         "no interior peak")
     ce, f1, f0, fk = collisions_pooled(p49)
+    # A bin without collisions (a short run's most dilute bins) has no ratio.
+    hit = f0 > 0
+    ce, f1, f0, fk = ce[hit], f1[hit], f0[hit], fk[hit]
     if len(ce):
         low = ce <= 0.02
         add(f"collision frequency: with g0 / with g0 = 1 at the densest bin (Ug {p49['ug']:g}, "

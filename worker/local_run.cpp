@@ -148,6 +148,7 @@ LocalRunOutcome RunLocalCase(const LocalRunOptions& o) {
           sim.Step(dt);
           sampler.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(),
                             sim.collisions_on() ? &sim.dsmc() : nullptr);
+          sampler.RecordWallImpulse(sim.push().state().wall_impulse_y);
           if (o.progress) progress.Update(sim.step(), sim.time_s());
           if (o.on_step) o.on_step(sim.step(), sim.time_s(), p.end_time_s);
           if (o.abort_requested != nullptr && o.abort_requested->load()) {

@@ -224,6 +224,26 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
                  std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
                              "/grid/y"));
   w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
+  // The terms of the gas's axial momentum balance beside the pressure (docs/riser.md, "Pressure
+  // profile and momentum balance"): the drag the gas feels, its wall shear, the pressure taps.
+  w.WriteMatrix("/mean/drag_y", rows, cols, s.MeanDragY());
+  w.SetAttribute("/mean/drag_y", "units",
+                 std::string("N/m^3, axial interphase source S_p-g (the gas feels -S)"));
+  w.WriteVector("/mean/wall_shear", s.MeanWallShear());
+  w.SetAttribute("/mean/wall_shear", "units",
+                 std::string("Pa, gas shear stress of both side walls summed, per row of /grid/y, "
+                             "positive against upward gas"));
+  w.WriteVector("/mean/solids_wall_force", s.MeanSolidsWallForce());
+  w.SetAttribute("/mean/solids_wall_force", "units",
+                 std::string("N/m^3, axial force of the particles' wall rebounds per unit volume "
+                             "of each row of /grid/y (depth of the depth model), positive when "
+                             "the walls slow upward particles"));
+  if (s.samples() > 0) {
+    w.WriteMatrix("/pressure_taps/p_axial", s.samples(), rows, s.axial_pressure_series());
+    w.SetAttribute("/pressure_taps/p_axial", "units",
+                   std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
+                               "/grid/y (columns) at each time of /probes/time (rows)"));
+  }
 
   w.WriteVector("/probes/time", s.sample_times());
   for (const auto& pr : s.probes()) {
