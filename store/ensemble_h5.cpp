@@ -9,7 +9,17 @@
 namespace riser::store {
 
 const std::vector<std::string>& AveragedFields() {
-  static const std::vector<std::string> kFields = {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y", "p"};
+  static const std::vector<std::string> kFields = {"eps_s",
+                                                   "vp_x",
+                                                   "vp_y",
+                                                   "ug_x",
+                                                   "ug_y",
+                                                   "p",
+                                                   "p_axial",
+                                                   "p_axial_weight",
+                                                   "drag_y",
+                                                   "wall_shear",
+                                                   "solids_wall_force"};
   return kFields;
 }
 

@@ -223,6 +223,34 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.SetAttribute("/mean/p_axial", "units",
                  std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
                              "/grid/y"));
+  // What the weight of the gas and of the solids as the gas feels them would carry alone: the
+  // integral from the outlet down to each row centre of g (rho_f + eps_g rho_g), rho_f = parcels x
+  // real particles x m_p / (dx dy depth) (depth d_p for the monolayer), lateral means per row.
+  {
+    const double depth = p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p;
+    const double mp = p.rho_s * std::numbers::pi / 6.0 * p.d_p * p.d_p * p.d_p;
+    const double per_parcel = p.real_per_parcel * mp / (g.dx() * g.dy() * depth);
+    const std::vector<double> parcels = s.MeanParcels();
+    const std::vector<double> eps_s = s.MeanEpsS();
+    std::vector<double> load(rows, 0.0), p_weight(rows, 0.0);
+    for (std::size_t j = 0; j < rows; ++j) {
+      double sum = 0;
+      for (std::size_t i = 0; i < cols; ++i) {
+        const std::size_t c = j * cols + i;
+        sum += per_parcel * parcels[c] + (1.0 - eps_s[c]) * p.rho_g;
+      }
+      load[j] = p.gravity * sum / static_cast<double>(cols);
+    }
+    double acc = 0.5 * g.dy() * (rows > 0 ? load[rows - 1] : 0.0);  // top centre to the outlet
+    for (std::size_t j = rows; j-- > 0;) {
+      p_weight[j] = acc;
+      if (j > 0) acc += 0.5 * g.dy() * (load[j] + load[j - 1]);
+    }
+    w.WriteVector("/mean/p_axial_weight", p_weight);
+    w.SetAttribute("/mean/p_axial_weight", "units",
+                   std::string("Pa: the weight per unit area of the gas and of the solids as the "
+                               "gas feels them, from each row centre of /grid/y up to the outlet"));
+  }
   w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
   // The terms of the gas's axial momentum balance beside the pressure (docs/riser.md, "Pressure
   // profile and momentum balance"): the drag the gas feels, its wall shear, the pressure taps.
