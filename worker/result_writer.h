@@ -17,7 +17,7 @@
 
 namespace riser::worker {
 
-inline constexpr const char* kSolverVersion = "riser 0.2.0";
+inline constexpr const char* kSolverVersion = "riser 0.3.0";
 
 struct RunIdentity {
   std::string case_textproto;  // canonical text of the case as run (overrides applied)
