@@ -1334,7 +1334,7 @@ def cmd_doc(a):
              f"thread(s) on a {man.get('nproc')}-core machine).\n")
     L.append("Rebuild the runs and this document:\n")
     L.append("```sh\n/usr/bin/python3 tools/validation.py run --local-service out/validation-service "
-             "--out out/validation      # about 8 min on 2 cores\n/usr/bin/python3 "
+             "--out out/validation      # about 10 min on 2 cores\n/usr/bin/python3 "
              "tools/validation.py doc out/validation\n```\n")
     L.append("## What was run\n")
     L.append(f"- Case: `{man.get('case')}` at Ug = {', '.join(f'{u:g}' for u in man['ug'])} m/s "
