@@ -1,4 +1,4 @@
-# riser_solver: the LES-DSMC physics. Links neither gRPC, SQLite nor HDF5 (ARCHITECTURE.md).
+# riser_solver: the LES-DSMC physics. Links neither gRPC, SQLite nor HDF5 (docs/architecture.md).
 add_library(riser_solver
   drag_difelice.cpp
   rng.cpp

@@ -1,4 +1,4 @@
-// Counting sort of parcels into cells and collision sub-cells (step 4 of ARCHITECTURE.md).
+// Counting sort of parcels into cells and collision sub-cells (step 4 of docs/architecture.md).
 // Each cell (i, j) of the grid is split into subcells_x x subcells_y sub-cells; the sort key of a
 // parcel is cell * S + (row-major sub-cell within the cell), S = subcells_x * subcells_y, so that
 // the sub-cells of a cell are contiguous in the sorted order and a cell is the union of its S

@@ -1,7 +1,8 @@
 // Binary collision of two equal hard spheres moving in the x-y plane and spinning about z:
 // Eq. (18)-(26) of the seed paper with the three-parameter hard-sphere model of Walton (normal
 // restitution e, Coulomb friction mu_f, tangential restitution beta0), as used by Hoomans et al.
-// (1996) and Helland et al. Pure kernels on plain values (STYLE.md): no allocation, no globals.
+// (1996) and Helland et al. Pure kernels on plain values (docs/architecture.md): no allocation, no
+// globals.
 //
 // Conventions (docs/dsmc.md derives every line):
 //  - n is the unit normal from the centre of i to the centre of j at contact; s = z x n = (-n_y,

@@ -1,5 +1,5 @@
-// The parcel step driver (Sec. 3.2, 3.4-3.6 of the seed paper; ARCHITECTURE.md steps 2, 3 and 5):
-// gathers gas velocity, pressure gradient and void fraction to each parcel (Eq. 27), advances
+// The parcel step driver (Sec. 3.2, 3.4-3.6 of the seed paper; docs/architecture.md steps 2, 3 and
+// 5): gathers gas velocity, pressure gradient and void fraction to each parcel (Eq. 27), advances
 // translation (Eq. 12-16) and spin (corrected Eq. 17), applies the boundaries (side walls Eq.
 // 30-31, inflow at the bottom, outflow at the top; or periodic wrap), and deposits the drag
 // reaction (Eq. 10) and the solids fraction (Eq. 28-29 or slab) to the grid in a fixed order.

@@ -1,6 +1,6 @@
-// Parcel storage as a struct of arrays (STYLE.md, after AMReX StructOfArrays): each component is
-// contiguous so that the per-parcel kernels vectorise and the cell sort permutes plain arrays.
-// One parcel stands for CaseParams::real_per_parcel real particles of the same state.
+// Parcel storage as a struct of arrays (docs/architecture.md, after AMReX StructOfArrays): each
+// component is contiguous so that the per-parcel kernels vectorise and the cell sort permutes plain
+// arrays. One parcel stands for CaseParams::real_per_parcel real particles of the same state.
 #pragma once
 
 #include <cstddef>

@@ -1,7 +1,7 @@
-// The coupled riser step of the seed paper (ARCHITECTURE.md "One solver step"): gas (Eq. 6-11),
-// parcel push with drag, buoyancy, gravity, rotation and walls (Eq. 12-17, 27, 30-31), inflow and
-// outflow, DSMC collisions (Eq. 1-5, 18-26), and the deposition of the drag reaction and the solids
-// fraction (Eq. 10, 28-29). Each sub-model runs only when the case switches it on.
+// The coupled riser step of the seed paper (docs/architecture.md, "One solver step"): gas (Eq.
+// 6-11), parcel push with drag, buoyancy, gravity, rotation and walls (Eq. 12-17, 27, 30-31),
+// inflow and outflow, DSMC collisions (Eq. 1-5, 18-26), and the deposition of the drag reaction and
+// the solids fraction (Eq. 10, 28-29). Each sub-model runs only when the case switches it on.
 #pragma once
 
 #include <cstdint>

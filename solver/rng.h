@@ -1,6 +1,7 @@
 // Counter-based random numbers (Random123 Philox4x64-10) keyed by (seed, purpose) with counter
 // (step, parcel id, draw): every draw is a pure function of those values, so results do not depend
-// on thread count, scheduling, or whether the run was restarted (STYLE.md, after HOOMD).
+// on thread count, scheduling, or whether the run was restarted (docs/architecture.md, after
+// HOOMD).
 #pragma once
 
 #include <Random123/philox.h>

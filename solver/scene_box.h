@@ -56,7 +56,7 @@ class BoxCooling {
  public:
   explicit BoxCooling(const CaseParams& params, DsmcSettings settings = {});
 
-  // One step: free flight, then sort + collisions (ARCHITECTURE.md order).
+  // One step: free flight, then sort + collisions (docs/architecture.md order).
   void Step(double dt_s);
   BoxCoolingSample Sample() const;
 
