@@ -35,34 +35,37 @@ GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool per
 
 GasPressureSystem::~GasPressureSystem() = default;
 
-bool GasPressureSystem::SetVoidFraction(const std::vector<double>& eps_g) {
+void GasPressureSystem::VoidFractionFaceCoefficients(const std::vector<double>& eps_g,
+                                                     std::vector<double>& coeff_x,
+                                                     std::vector<double>& coeff_y) const {
   const int nx = grid_.nx;
   const int ny = grid_.ny;
-  const std::size_t n = grid_.cells();
-  std::vector<double>& k = coeff_scratch_;
-  k.assign(2 * n, 0.0);
+  coeff_x.assign(grid_.cells(), 0.0);
+  coeff_y.assign(grid_.cells(), 0.0);
   auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const std::size_t c = grid_.cell(i, j);
       if (i + 1 < nx) {
-        k[c] = 0.5 * (eps(i, j) + eps(i + 1, j));
+        coeff_x[c] = 0.5 * (eps(i, j) + eps(i + 1, j));
       } else if (periodic_x_ && nx > 1) {
-        k[c] = 0.5 * (eps(i, j) + eps(0, j));
+        coeff_x[c] = 0.5 * (eps(i, j) + eps(0, j));
       }
       if (j + 1 < ny) {
-        k[n + c] = 0.5 * (eps(i, j) + eps(i, j + 1));
+        coeff_y[c] = 0.5 * (eps(i, j) + eps(i, j + 1));
       } else if (periodic_y_ && ny > 1) {
-        k[n + c] = 0.5 * (eps(i, j) + eps(i, 0));
+        coeff_y[c] = 0.5 * (eps(i, j) + eps(i, 0));
       } else if (!periodic_y_) {
-        k[n + c] = eps(i, j);  // the outlet face: the cell's own eps_g
+        coeff_y[c] = eps(i, j);  // the outlet face: the cell's own eps_g
       }
     }
   }
-  if (k == coeff_assembled_) return false;
-  Assemble(k);
-  coeff_assembled_ = k;
-  return true;
+}
+
+bool GasPressureSystem::SetVoidFraction(const std::vector<double>& eps_g) {
+  std::vector<double> kx, ky;
+  VoidFractionFaceCoefficients(eps_g, kx, ky);
+  return SetFaceCoefficients(kx, ky);
 }
 
 bool GasPressureSystem::SetFaceCoefficients(const std::vector<double>& coeff_x,

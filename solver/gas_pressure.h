@@ -112,6 +112,10 @@ class GasPressureSystem {
   bool SetFaceCoefficients(const std::vector<double>& coeff_x, const std::vector<double>& coeff_y);
   // The same with d_f = 1: k_f = eps_f from eps_g at the cell centres.
   bool SetVoidFraction(const std::vector<double>& eps_g);
+  // eps_f of every face in the layout of SetFaceCoefficients (0 where there is no face): the mean
+  // of the two cells beside an interior or periodic face, the cell's own eps_g at the outlet.
+  void VoidFractionFaceCoefficients(const std::vector<double>& eps_g, std::vector<double>& coeff_x,
+                                    std::vector<double>& coeff_y) const;
 
   // Solves A p = b; p holds the initial guess (used by CG) on entry and the solution on exit.
   // CG iterates until ||A p - b||_inf < target_residual / 10 (absolute, see GasSolver::Project) or

@@ -405,34 +405,18 @@ void GasSolver::UpdateDragDamping(double dt) {
       }
     }
   }
-  // k_f of the x-face right of cell (i, j) (u-face i + 1; periodic: the last is u-face nx = 0) and
-  // of the y-face above it (v-face j + 1; the outlet face at the top, or v-face ny = 0 when
-  // periodic), in the operator's arithmetic of eps_f (gas_pressure.cpp, SetVoidFraction).
+  // k_f = eps_f, times d_f for partial elimination: the x-face right of cell (i, j) is u-face
+  // i + 1 (periodic: the last is u-face nx = 0), the y-face above it v-face j + 1 (the outlet face
+  // at the top, or v-face ny = 0 when periodic).
+  pressure_.VoidFractionFaceCoefficients(eps, coeff_x_, coeff_y_);
+  if (!implicit || opt_.incremental_pressure) return;
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i < nx_; ++i) {
       const std::size_t c = f_.grid.cell(i, j);
-      double kx = 0;
-      if (i + 1 < nx_) {
-        kx = 0.5 * (eps[c] + eps[c + 1]);
-      } else if (periodic_x_ && nx_ > 1) {
-        kx = 0.5 * (eps[c] + eps[f_.grid.cell(0, j)]);
-      }
-      double ky = 0;
-      if (j + 1 < ny_) {
-        ky = 0.5 * (eps[c] + eps[c + nxc]);
-      } else if (periodic_y_ && ny_ > 1) {
-        ky = 0.5 * (eps[c] + eps[f_.grid.cell(i, 0)]);
-      } else if (!periodic_y_) {
-        ky = eps[c];
-      }
-      if (implicit && !opt_.incremental_pressure) {
-        const int iu = i + 1 == nx_ && periodic_x_ ? 0 : i + 1;
-        const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
-        kx *= damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(iu)];
-        ky *= damp_v_[static_cast<std::size_t>(jv) * nxc + static_cast<std::size_t>(i)];
-      }
-      coeff_x_[c] = kx;
-      coeff_y_[c] = ky;
+      const int iu = i + 1 == nx_ && periodic_x_ ? 0 : i + 1;
+      const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
+      coeff_x_[c] *= damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(iu)];
+      coeff_y_[c] *= damp_v_[static_cast<std::size_t>(jv) * nxc + static_cast<std::size_t>(i)];
     }
   }
 }

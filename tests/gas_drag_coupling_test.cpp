@@ -195,8 +195,8 @@ void Print(Coupling what, double dt, const BlockFlow& r) {
   std::printf(
       "%s dt %.0e s: split %.6f, dp %.6f Pa, drag %.6e N/m, pressure force %.6e, wall %.6e, "
       "weight %.6e, flux %.3e, tau_yy %.3e, steadiness %.2e\n",
-      Name(what), dt, r.flow_split, r.pressure_drop, r.drag, r.pressure_force, r.wall_shear, r.gas_weight,
-      r.momentum_flux, r.normal_viscous, r.steadiness);
+      Name(what), dt, r.flow_split, r.pressure_drop, r.drag, r.pressure_force, r.wall_shear,
+      r.gas_weight, r.momentum_flux, r.normal_viscous, r.steadiness);
 }
 
 // RunBlock once per (dt, coupling) for the whole test program.
@@ -258,9 +258,9 @@ TEST_P(GasDragCoupling, FrozenBlockGasMomentumBalanceCloses) {
 
 INSTANTIATE_TEST_SUITE_P(Projections, GasDragCoupling,
                          ::testing::Values(Coupling::kPartialElimination, Coupling::kIncremental),
-                         [](const ::testing::TestParamInfo<Coupling>& info) {
-                           return info.param == Coupling::kIncremental ? "Incremental"
-                                                                       : "PartialElimination";
+                         [](const ::testing::TestParamInfo<Coupling>& param_info) {
+                           return param_info.param == Coupling::kIncremental ? "Incremental"
+                                                                             : "PartialElimination";
                          });
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <numbers>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -170,7 +171,7 @@ Balance UpperRiserBalance(const store::H5Reader& r) {
   const auto shape = r.Shape("/mean/eps_s");
   const auto ny = static_cast<std::size_t>(shape.at(0)), nx = static_cast<std::size_t>(shape.at(1));
   const double dx = kW / static_cast<double>(nx), dy = kH / static_cast<double>(ny);
-  const double mp = kRhoS * 3.14159265358979323846 / 6.0 * kD * kD * kD;
+  const double mp = kRhoS * std::numbers::pi / 6.0 * kD * kD * kD;
   const double per_parcel = kRealPerParcel * mp / (dx * dy * kD);  // rho_f of one parcel
   const auto eps_s = r.ReadVector("/mean/eps_s");
   const auto parcels = r.ReadVector("/mean/parcels");

@@ -202,12 +202,14 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   const solver::Grid& g = sim.fields().grid;
   const auto rows = static_cast<std::size_t>(g.ny), cols = static_cast<std::size_t>(g.nx);
   WriteGrid(w, g);
-  w.WriteMatrix("/mean/eps_s", rows, cols, s.MeanEpsS());
+  const std::vector<double> mean_eps_s = s.MeanEpsS();
+  const std::vector<double> parcels = s.MeanParcels();
+  w.WriteMatrix("/mean/eps_s", rows, cols, mean_eps_s);
   w.WriteMatrix("/mean/vp_x", rows, cols, s.MeanParcelVelocityX());
   w.WriteMatrix("/mean/vp_y", rows, cols, s.MeanParcelVelocityY());
   w.WriteMatrix("/mean/ug_x", rows, cols, s.MeanGasVelocityX());
   w.WriteMatrix("/mean/ug_y", rows, cols, s.MeanGasVelocityY());
-  w.WriteMatrix("/mean/parcels", rows, cols, s.MeanParcels());
+  w.WriteMatrix("/mean/parcels", rows, cols, parcels);
   // The gas pressure relative to the outlet, and its lateral average per row: the axial profile
   // that a riser's pressure taps measure.
   const std::vector<double> p_mean = s.MeanGasPressure();
@@ -230,14 +232,12 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     const double depth = p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p;
     const double mp = p.rho_s * std::numbers::pi / 6.0 * p.d_p * p.d_p * p.d_p;
     const double per_parcel = p.real_per_parcel * mp / (g.dx() * g.dy() * depth);
-    const std::vector<double> parcels = s.MeanParcels();
-    const std::vector<double> eps_s = s.MeanEpsS();
     std::vector<double> load(rows, 0.0), p_weight(rows, 0.0);
     for (std::size_t j = 0; j < rows; ++j) {
       double sum = 0;
       for (std::size_t i = 0; i < cols; ++i) {
         const std::size_t c = j * cols + i;
-        sum += per_parcel * parcels[c] + (1.0 - eps_s[c]) * p.rho_g;
+        sum += per_parcel * parcels[c] + (1.0 - mean_eps_s[c]) * p.rho_g;
       }
       load[j] = p.gravity * sum / static_cast<double>(cols);
     }
