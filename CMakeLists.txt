@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
-# C is enabled because CMake's FindHDF5 needs it (BUILD-NOTES.md).
-project(riser VERSION 0.2.0 DESCRIPTION "LES-DSMC simulation service for CFB risers"
+# C is enabled because CMake's FindHDF5 needs it (it compiles a C test program).
+project(riser VERSION 0.3.0 DESCRIPTION "LES-DSMC simulation service for CFB risers"
         LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -21,12 +21,12 @@ option(RISER_WERROR "Treat warnings as errors" OFF)
 # the configuring machine's CPU: x86-64-v4 (AVX-512 F/BW/CD/DQ/VL; Intel Xeon since Skylake-SP,
 # AMD since Zen 4) where it has it, else x86-64-v3 (AVX2, FMA, BMI2; Intel Core since 2013, AMD
 # since 2015), else the x86-64 baseline. x86-64-v3 and x86-64-v4 builds give the same bits
-# (docs/riser.md, ninth pass: the code keeps off the few Eigen packet functions that differ
-# between the two), so a fleet may mix them; the x86-64 baseline (SSE2, no FMA in Eigen's packet
-# functions) gives other bits. The v4 build is about 15% faster than v3 at 1e5 parcels, v3 10%
-# faster than the baseline. A program of this build stops at start-up with a message on a CPU
-# without its level (solver/isa_check.cpp): a build for another machine names its level, e.g.
-# -DRISER_ISA=x86-64-v3 to run on every AVX2 machine, -DRISER_ISA=x86-64 for any x86-64 CPU.
+# (docs/determinism.md: the code keeps off the few Eigen packet functions that differ between the
+# two), so a fleet may mix them; the x86-64 baseline (SSE2, no FMA in Eigen's packet functions)
+# gives other bits. docs/performance.md has the speed of each level. A program of this build stops
+# at start-up with a message on a CPU without its level (solver/isa_check.cpp): a build for
+# another machine names its level, e.g. -DRISER_ISA=x86-64-v3 to run on every AVX2 machine,
+# -DRISER_ISA=x86-64 for any x86-64 CPU.
 set(RISER_ISA "auto" CACHE STRING
     "x86-64 instruction-set level of the whole build (-march): auto, x86-64-v4, x86-64-v3, x86-64")
 if(RISER_ISA STREQUAL "auto")
@@ -51,7 +51,7 @@ if(RISER_ISA_LEVEL)
   add_compile_options(-march=${RISER_ISA_LEVEL})
 endif()
 # No contraction of a * b + c into one FMA: the packet loops and their scalar fallbacks must round
-# alike (docs/riser.md, fourth pass), whatever the compiler would contract in one and not the other.
+# alike (docs/determinism.md), whatever the compiler would contract in one and not the other.
 add_compile_options(-ffp-contract=off)
 # riser never traps on floating-point exceptions (non-finite states are tested for and reported).
 # Without the assumption that a comparison may trap, GCC if-converts the selects of the packet

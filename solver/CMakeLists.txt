@@ -1,6 +1,20 @@
 # riser_solver: the LES-DSMC physics. Links neither gRPC, SQLite nor HDF5 (docs/architecture.md).
 add_library(riser_solver
+  # gas: LES on the MAC grid and its pressure projection (docs/gas.md)
+  gas_pressure.cpp
+  gas_solver.cpp
+  scene_gas_channel.cpp
+  # parcels: drag, rotation, walls, inflow, the gather and the deposits (docs/parcels.md)
   drag_difelice.cpp
+  parcel_push.cpp
+  scene_single_parcel.cpp
+  # DSMC collisions (docs/dsmc.md)
+  cell_sort.cpp
+  collision_dsmc.cpp
+  collision_nanbu.cpp
+  collision_ntc.cpp
+  scene_box.cpp
+  # counter-based random numbers
   rng.cpp
 )
 target_include_directories(riser_solver PUBLIC ${PROJECT_SOURCE_DIR})
@@ -8,11 +22,8 @@ target_link_libraries(riser_solver PUBLIC Eigen3::Eigen PRIVATE riser_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(riser_solver PUBLIC OpenMP::OpenMP_CXX)
 endif()
-include(${CMAKE_CURRENT_LIST_DIR}/gas.cmake)
-include(${CMAKE_CURRENT_LIST_DIR}/parcels.cmake)
-include(${CMAKE_CURRENT_LIST_DIR}/dsmc.cmake)
 
-# The coupled riser step and its sampling (issue 6), on top of the three modules above.
+# The coupled riser step and its sampling (docs/riser.md), on top of riser_solver.
 add_library(riser_coupled
   riser_sampler.cpp
   riser_simulation.cpp
