@@ -3,17 +3,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <iterator>
 #include <limits>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "solver/stopwatch.h"
+
 namespace riser::solver {
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
 
 // max |q_k|, NaNs skipped (Eigen's PropagateNumbers; NaN only if every q_k is), 0 for none. Every
 // max is exact, so Eigen's packet order changes no bit.
@@ -114,11 +116,127 @@ void RiserSimulation::Step(double dt) {
 
 }  // namespace riser::solver
 
+// ------------------------------------------------------------------ restartable state
+//
+// The state lives under "sim/" as named entries. Layout 2 (the one written) stores every scalar
+// under its own name and flags as integers; layout 1 packed the clock, the push's counters, the
+// DSMC totals and the pressure system's flags into arrays by position. Both are read, so a
+// checkpoint of either layout resumes with the same bits.
+
 namespace riser::solver {
+namespace {
+
+constexpr std::int64_t kStateLayout = 2;
+
+template <class S, class T>
+struct NamedField {
+  const char* name;
+  T S::*member;
+};
+
+constexpr NamedField<ParcelCounters, std::uint64_t> kCounterCounts[] = {
+    {"parcels_in", &ParcelCounters::parcels_in},
+    {"parcels_out_top", &ParcelCounters::parcels_out_top},
+    {"parcels_out_bottom", &ParcelCounters::parcels_out_bottom},
+    {"wall_impacts", &ParcelCounters::wall_impacts},
+    {"eps_bound_hits", &ParcelCounters::eps_bound_hits},
+    {"eps_bound_hits_last", &ParcelCounters::eps_bound_hits_last},
+};
+constexpr NamedField<ParcelCounters, double> kCounterMasses[] = {
+    {"mass_in_kg", &ParcelCounters::mass_in_kg},
+    {"mass_out_top_kg", &ParcelCounters::mass_out_top_kg},
+    {"mass_out_bottom_kg", &ParcelCounters::mass_out_bottom_kg},
+};
+constexpr NamedField<DsmcTotals, std::uint64_t> kDsmcCounts[] = {
+    {"steps", &DsmcTotals::steps},
+    {"collision_events", &DsmcTotals::collision_events},
+    {"parcel_collisions", &DsmcTotals::parcel_collisions},
+    {"sticking", &DsmcTotals::sticking},
+    {"sliding", &DsmcTotals::sliding},
+    {"active_cell_steps", &DsmcTotals::active_cell_steps},
+    {"subcycled_cell_steps", &DsmcTotals::subcycled_cell_steps},
+    {"substeps", &DsmcTotals::substeps},
+    {"max_substeps", &DsmcTotals::max_substeps},
+    {"g0_clamped_cell_steps", &DsmcTotals::g0_clamped_cell_steps},
+    {"ntc_bound_exceeded", &DsmcTotals::ntc_bound_exceeded},
+    {"unguarded_cell_steps", &DsmcTotals::unguarded_cell_steps},
+};
+constexpr NamedField<DsmcTotals, double> kDsmcValues[] = {
+    {"parcel_collisions_g0_one", &DsmcTotals::parcel_collisions_g0_one},
+    {"max_guard_probability", &DsmcTotals::max_guard_probability},
+};
+
+template <class S, std::size_t N>
+void PutFields(StateWriter& w, const std::string& prefix, const S& s,
+               const NamedField<S, std::uint64_t> (&fields)[N]) {
+  for (const auto& f : fields) w.PutU64s(prefix + f.name, {s.*f.member});
+}
+template <class S, std::size_t N>
+void PutFields(StateWriter& w, const std::string& prefix, const S& s,
+               const NamedField<S, double> (&fields)[N]) {
+  for (const auto& f : fields) w.PutDouble(prefix + f.name, s.*f.member);
+}
+template <class S, std::size_t N>
+void GetFields(const StateReader& r, const std::string& prefix, S& s,
+               const NamedField<S, std::uint64_t> (&fields)[N]) {
+  for (const auto& f : fields) s.*f.member = r.GetU64s(prefix + f.name).at(0);
+}
+template <class S, std::size_t N>
+void GetFields(const StateReader& r, const std::string& prefix, S& s,
+               const NamedField<S, double> (&fields)[N]) {
+  for (const auto& f : fields) s.*f.member = r.GetDouble(prefix + f.name);
+}
+
+// Layout 1: the positional arrays. Its "dsmc/counts" lacks unguarded_cell_steps (left at 0).
+void LoadPackedScalars(const StateReader& r, const std::string& s, double& time_s, double& last_dt,
+                       PressureSystemState& pressure, ParcelPushState& ps, DsmcTotals& d) {
+  const auto clock = r.GetDoubles(s + "clock");
+  time_s = clock.at(0);
+  last_dt = clock.at(1);
+  const auto flags = r.GetDoubles(s + "gas/pressure/flags");
+  pressure.refactor_next = flags.at(0) != 0;
+  pressure.just_factorized = flags.at(1) != 0;
+  pressure.stale_iterations = flags.size() > 2 ? static_cast<int>(flags[2]) : 0;
+  const auto ids = r.GetU64s(s + "push/ids");
+  ps.next_id = ids.at(0);
+  for (std::size_t k = 0; k < std::size(kCounterCounts); ++k) {
+    ps.counters.*kCounterCounts[k].member = ids.at(k + 1);
+  }
+  const auto mass = r.GetDoubles(s + "push/mass");
+  ps.inflow_carry = mass.at(0);
+  for (std::size_t k = 0; k < std::size(kCounterMasses); ++k) {
+    ps.counters.*kCounterMasses[k].member = mass.at(k + 1);
+  }
+  const auto dc = r.GetU64s(s + "dsmc/counts");
+  for (std::size_t k = 0; k + 1 < std::size(kDsmcCounts); ++k) {
+    d.*kDsmcCounts[k].member = dc.at(k);
+  }
+  const auto dv = r.GetDoubles(s + "dsmc/values");
+  for (std::size_t k = 0; k < std::size(kDsmcValues); ++k) d.*kDsmcValues[k].member = dv.at(k);
+}
+
+void LoadNamedScalars(const StateReader& r, const std::string& s, double& time_s, double& last_dt,
+                      PressureSystemState& pressure, ParcelPushState& ps, DsmcTotals& d) {
+  time_s = r.GetDouble(s + "time_s");
+  last_dt = r.GetDouble(s + "last_dt_s");
+  pressure.refactor_next = r.GetInt(s + "gas/pressure/refactor_next") != 0;
+  pressure.just_factorized = r.GetInt(s + "gas/pressure/just_factorized") != 0;
+  pressure.stale_iterations = static_cast<int>(r.GetInt(s + "gas/pressure/stale_iterations"));
+  ps.next_id = r.GetU64s(s + "push/next_id").at(0);
+  ps.inflow_carry = r.GetDouble(s + "push/inflow_carry");
+  GetFields(r, s + "push/counters/", ps.counters, kCounterCounts);
+  GetFields(r, s + "push/counters/", ps.counters, kCounterMasses);
+  GetFields(r, s + "dsmc/", d, kDsmcCounts);
+  GetFields(r, s + "dsmc/", d, kDsmcValues);
+}
+
+}  // namespace
 
 void RiserSimulation::Save(StateWriter& w) const {
   const std::string s = "sim/";
-  w.PutDoubles(s + "clock", {time_s_, last_dt_});
+  w.PutInt(s + "layout", kStateLayout);
+  w.PutDouble(s + "time_s", time_s_);
+  w.PutDouble(s + "last_dt_s", last_dt_);
   w.PutU64s(s + "step", {step_});
   w.PutDoubles(s + "parcels/x", parcels_.x);
   w.PutDoubles(s + "parcels/y", parcels_.y);
@@ -141,28 +259,27 @@ void RiserSimulation::Save(StateWriter& w) const {
   w.PutDoubles(s + "gas/phi", g.phi);
   w.PutDoubles(s + "gas/pressure/coeff_assembled", g.pressure.coeff_assembled);
   w.PutDoubles(s + "gas/pressure/coeff_factorized", g.pressure.coeff_factorized);
-  w.PutDoubles(s + "gas/pressure/flags",
-               {g.pressure.refactor_next ? 1.0 : 0.0, g.pressure.just_factorized ? 1.0 : 0.0,
-                static_cast<double>(g.pressure.stale_iterations)});
+  w.PutInt(s + "gas/pressure/refactor_next", g.pressure.refactor_next ? 1 : 0);
+  w.PutInt(s + "gas/pressure/just_factorized", g.pressure.just_factorized ? 1 : 0);
+  w.PutInt(s + "gas/pressure/stale_iterations", g.pressure.stale_iterations);
   const ParcelPushState& ps = push_.state();
-  const ParcelCounters& pc = ps.counters;
-  w.PutU64s(s + "push/ids", {ps.next_id, pc.parcels_in, pc.parcels_out_top, pc.parcels_out_bottom,
-                             pc.wall_impacts, pc.eps_bound_hits, pc.eps_bound_hits_last});
+  w.PutU64s(s + "push/next_id", {ps.next_id});
+  w.PutDouble(s + "push/inflow_carry", ps.inflow_carry);
+  PutFields(w, s + "push/counters/", ps.counters, kCounterCounts);
+  PutFields(w, s + "push/counters/", ps.counters, kCounterMasses);
   w.PutDoubles(s + "push/wall_impulse_y", ps.wall_impulse_y);
-  w.PutDoubles(s + "push/mass",
-               {ps.inflow_carry, pc.mass_in_kg, pc.mass_out_top_kg, pc.mass_out_bottom_kg});
-  const DsmcTotals& d = dsmc_.totals();
-  w.PutU64s(s + "dsmc/counts", {d.steps, d.collision_events, d.parcel_collisions, d.sticking,
-                                d.sliding, d.active_cell_steps, d.subcycled_cell_steps, d.substeps,
-                                d.max_substeps, d.g0_clamped_cell_steps, d.ntc_bound_exceeded});
-  w.PutDoubles(s + "dsmc/values", {d.parcel_collisions_g0_one, d.max_guard_probability});
+  PutFields(w, s + "dsmc/", dsmc_.totals(), kDsmcCounts);
+  PutFields(w, s + "dsmc/", dsmc_.totals(), kDsmcValues);
 }
 
 void RiserSimulation::Load(const StateReader& r) {
   const std::string s = "sim/";
-  const auto clock = r.GetDoubles(s + "clock");
-  time_s_ = clock.at(0);
-  last_dt_ = clock.at(1);
+  const std::int64_t layout = r.Has(s + "layout") ? r.GetInt(s + "layout") : 1;
+  if (layout < 1 || layout > kStateLayout) {
+    throw std::runtime_error("checkpoint: sim/layout = " + std::to_string(layout) +
+                             ": this build reads layouts 1 to " + std::to_string(kStateLayout) +
+                             " (a checkpoint of a newer riser?)");
+  }
   step_ = r.GetU64s(s + "step").at(0);
   parcels_.x = r.GetDoubles(s + "parcels/x");
   parcels_.y = r.GetDoubles(s + "parcels/y");
@@ -185,44 +302,16 @@ void RiserSimulation::Load(const StateReader& r) {
   g.phi = r.GetDoubles(s + "gas/phi");
   g.pressure.coeff_assembled = r.GetDoubles(s + "gas/pressure/coeff_assembled");
   g.pressure.coeff_factorized = r.GetDoubles(s + "gas/pressure/coeff_factorized");
-  const auto flags = r.GetDoubles(s + "gas/pressure/flags");
-  g.pressure.refactor_next = flags.at(0) != 0;
-  g.pressure.just_factorized = flags.at(1) != 0;
-  // Checkpoints written before the amortised refactorisation rule hold two flags.
-  g.pressure.stale_iterations = flags.size() > 2 ? static_cast<int>(flags[2]) : 0;
-  gas_.Restore(g);
-  const auto ids = r.GetU64s(s + "push/ids");
-  const auto mass = r.GetDoubles(s + "push/mass");
   ParcelPushState ps;
-  ps.next_id = ids.at(0);
-  ps.counters.parcels_in = ids.at(1);
-  ps.counters.parcels_out_top = ids.at(2);
-  ps.counters.parcels_out_bottom = ids.at(3);
-  ps.counters.wall_impacts = ids.at(4);
-  ps.counters.eps_bound_hits = ids.at(5);
-  ps.counters.eps_bound_hits_last = ids.at(6);
-  ps.inflow_carry = mass.at(0);
-  ps.counters.mass_in_kg = mass.at(1);
-  ps.counters.mass_out_top_kg = mass.at(2);
-  ps.counters.mass_out_bottom_kg = mass.at(3);
   ps.wall_impulse_y = r.GetDoubles(s + "push/wall_impulse_y");
-  push_.set_state(ps);
-  const auto dc = r.GetU64s(s + "dsmc/counts");
-  const auto dv = r.GetDoubles(s + "dsmc/values");
   DsmcTotals d;
-  d.steps = dc.at(0);
-  d.collision_events = dc.at(1);
-  d.parcel_collisions = dc.at(2);
-  d.sticking = dc.at(3);
-  d.sliding = dc.at(4);
-  d.active_cell_steps = dc.at(5);
-  d.subcycled_cell_steps = dc.at(6);
-  d.substeps = dc.at(7);
-  d.max_substeps = dc.at(8);
-  d.g0_clamped_cell_steps = dc.at(9);
-  d.ntc_bound_exceeded = dc.at(10);
-  d.parcel_collisions_g0_one = dv.at(0);
-  d.max_guard_probability = dv.at(1);
+  if (layout == 1) {
+    LoadPackedScalars(r, s, time_s_, last_dt_, g.pressure, ps, d);
+  } else {
+    LoadNamedScalars(r, s, time_s_, last_dt_, g.pressure, ps, d);
+  }
+  gas_.Restore(g);
+  push_.set_state(ps);
   dsmc_.set_totals(d);
 }
 

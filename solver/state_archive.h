@@ -24,6 +24,7 @@ class StateWriter {
 class StateReader {
  public:
   virtual ~StateReader() = default;
+  virtual bool Has(const std::string& name) const = 0;
   // Throw std::runtime_error naming the entry when it is missing.
   virtual std::vector<double> GetDoubles(const std::string& name) const = 0;
   virtual std::vector<std::int64_t> GetInts(const std::string& name) const = 0;

@@ -99,6 +99,9 @@ else()
 endif()
 riser_add_test(run_bits_test SOURCES run_bits_test.cpp LIBS riser_casespec riser_coupled)
 target_compile_definitions(run_bits_test PRIVATE RISER_GOLDEN_BITS_BUILD=${RISER_GOLDEN_BITS_BUILD})
+# The solver's restartable state: named entries, the earlier positional layout still read.
+riser_add_test(checkpoint_layout_test SOURCES checkpoint_layout_test.cpp
+               LIBS riser_casespec riser_coupled)
 # Probes as instruments: windows, the box-car, the counting floor (solver/riser_sampler.h).
 riser_add_test(probe_window_test SOURCES probe_window_test.cpp
                LIBS riser_casespec riser_coupled riser_analysis)

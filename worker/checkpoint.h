@@ -28,6 +28,7 @@ class H5StateWriter : public solver::StateWriter {
 class H5StateReader : public solver::StateReader {
  public:
   explicit H5StateReader(const store::H5Reader& r) : r_(r) {}
+  bool Has(const std::string& name) const override { return r_.Exists("/state/" + name); }
   std::vector<double> GetDoubles(const std::string& name) const override {
     return r_.ReadVector("/state/" + name);
   }

@@ -1,0 +1,168 @@
+// The solver's restartable state (RiserSimulation::Save / Load, solver/state_archive.h): every
+// scalar is stored under its own name (layout 2), and checkpoints of the positional layout 1 are
+// still read. The contract checked here is exact: a run saved and loaded continues with the bits of
+// the run that was never interrupted, and a layout-1 checkpoint loads to the same state as the
+// layout-2 checkpoint of the same moment.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <iterator>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bits_hash.h"
+#include "casespec/translate.h"
+#include "casespec_test_util.h"
+#include "solver/riser_simulation.h"
+#include "solver/state_archive.h"
+
+namespace riser::casespec {
+namespace {
+
+namespace sv = riser::solver;
+
+// An in-memory archive: what H5StateWriter / H5StateReader do with an HDF5 file.
+class MapState : public sv::StateWriter, public sv::StateReader {
+ public:
+  void PutDoubles(const std::string& name, const std::vector<double>& v) override {
+    doubles[name] = v;
+  }
+  void PutInts(const std::string& name, const std::vector<std::int64_t>& v) override {
+    ints[name] = v;
+  }
+  bool Has(const std::string& name) const override {
+    return doubles.count(name) != 0 || ints.count(name) != 0;
+  }
+  std::vector<double> GetDoubles(const std::string& name) const override {
+    const auto it = doubles.find(name);
+    if (it == doubles.end()) throw std::runtime_error("no " + name);
+    return it->second;
+  }
+  std::vector<std::int64_t> GetInts(const std::string& name) const override {
+    const auto it = ints.find(name);
+    if (it == ints.end()) throw std::runtime_error("no " + name);
+    return it->second;
+  }
+  std::map<std::string, std::vector<double>> doubles;
+  std::map<std::string, std::vector<std::int64_t>> ints;
+};
+
+sv::CaseParams Demo() { return ToSolverParams(testing::LoadExample("riser_demo")); }
+
+std::uint64_t StateHash(const sv::RiserSimulation& sim) {
+  std::uint64_t h = riser::testing::kFnvOffset;
+  const auto& p = sim.parcels();
+  for (const auto* v : {&p.x, &p.y, &p.u, &p.v, &p.omega}) {
+    riser::testing::MixBits(h, v->data(), v->size());
+  }
+  const auto& f = sim.fields();
+  for (const auto* v : {&f.u, &f.v, &f.p, &f.eps_g, &f.mu_t}) {
+    riser::testing::MixBits(h, v->data(), v->size());
+  }
+  const double t = sim.time_s();
+  riser::testing::MixBits(h, &t, 1);
+  return h;
+}
+
+void Advance(sv::RiserSimulation& sim, int steps) {
+  for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
+}
+
+// The layout-1 archive of the same moment, packed as the earlier writer packed it.
+MapState PackedLayoutOf(const MapState& named) {
+  MapState old = named;
+  const std::string s = "sim/";
+  auto d = [&](const std::string& k) { return named.GetDouble(s + k); };
+  auto u = [&](const std::string& k) { return named.GetInts(s + k).at(0); };
+  for (auto it = old.doubles.begin(); it != old.doubles.end();) {
+    const bool packed = it->first == s + "time_s" || it->first == s + "last_dt_s" ||
+                        it->first == s + "push/inflow_carry" ||
+                        it->first.rfind(s + "push/counters/", 0) == 0 ||
+                        it->first.rfind(s + "dsmc/", 0) == 0;
+    it = packed ? old.doubles.erase(it) : std::next(it);
+  }
+  for (auto it = old.ints.begin(); it != old.ints.end();) {
+    const bool packed = it->first == s + "layout" || it->first == s + "push/next_id" ||
+                        it->first.rfind(s + "push/counters/", 0) == 0 ||
+                        it->first.rfind(s + "dsmc/", 0) == 0 ||
+                        it->first.rfind(s + "gas/pressure/", 0) == 0;
+    it = packed ? old.ints.erase(it) : std::next(it);
+  }
+  old.doubles[s + "clock"] = {d("time_s"), d("last_dt_s")};
+  old.doubles[s + "gas/pressure/flags"] = {static_cast<double>(u("gas/pressure/refactor_next")),
+                                           static_cast<double>(u("gas/pressure/just_factorized")),
+                                           static_cast<double>(u("gas/pressure/stale_iterations"))};
+  const std::string c = "push/counters/";
+  old.ints[s + "push/ids"] = {u("push/next_id"),           u(c + "parcels_in"),
+                              u(c + "parcels_out_top"),    u(c + "parcels_out_bottom"),
+                              u(c + "wall_impacts"),       u(c + "eps_bound_hits"),
+                              u(c + "eps_bound_hits_last")};
+  old.doubles[s + "push/mass"] = {d("push/inflow_carry"), d(c + "mass_in_kg"),
+                                  d(c + "mass_out_top_kg"), d(c + "mass_out_bottom_kg")};
+  std::vector<std::int64_t> counts;
+  for (const char* k : {"steps", "collision_events", "parcel_collisions", "sticking", "sliding",
+                        "active_cell_steps", "subcycled_cell_steps", "substeps", "max_substeps",
+                        "g0_clamped_cell_steps", "ntc_bound_exceeded"}) {
+    counts.push_back(u(std::string("dsmc/") + k));
+  }
+  old.ints[s + "dsmc/counts"] = counts;
+  old.doubles[s + "dsmc/values"] = {d("dsmc/parcel_collisions_g0_one"),
+                                    d("dsmc/max_guard_probability")};
+  return old;
+}
+
+TEST(CheckpointLayout, SavedAndLoadedRunContinuesWithTheBitsOfTheUninterruptedRun) {
+  sv::RiserSimulation straight(Demo());
+  Advance(straight, 40);
+
+  sv::RiserSimulation first(Demo());
+  Advance(first, 20);
+  MapState archive;
+  first.Save(archive);
+  sv::RiserSimulation resumed(Demo());
+  resumed.Load(archive);
+  EXPECT_EQ(resumed.step(), 20u);
+  Advance(resumed, 20);
+
+  EXPECT_EQ(StateHash(resumed), StateHash(straight));
+  EXPECT_EQ(resumed.dsmc().totals().parcel_collisions, straight.dsmc().totals().parcel_collisions);
+  EXPECT_EQ(resumed.push().state().counters.parcels_in,
+            straight.push().state().counters.parcels_in);
+}
+
+TEST(CheckpointLayout, PackedLayoutOfEarlierCheckpointsLoadsToTheSameState) {
+  sv::RiserSimulation sim(Demo());
+  Advance(sim, 20);
+  MapState named;
+  sim.Save(named);
+  ASSERT_GT(named.GetInts("sim/dsmc/parcel_collisions").at(0), 0) << "no collisions to check";
+
+  const MapState packed = PackedLayoutOf(named);
+  ASSERT_FALSE(packed.Has("sim/layout"));
+  sv::RiserSimulation from_packed(Demo());
+  from_packed.Load(packed);
+  MapState again;
+  from_packed.Save(again);
+  // Every entry, bit for bit (the demo runs guarded, so unguarded_cell_steps is 0 in both).
+  EXPECT_EQ(again.doubles, named.doubles);
+  EXPECT_EQ(again.ints, named.ints);
+}
+
+TEST(CheckpointLayout, NewerLayoutIsRefusedNamingTheEntry) {
+  sv::RiserSimulation sim(Demo());
+  MapState archive;
+  sim.Save(archive);
+  archive.ints["sim/layout"] = {3};
+  sv::RiserSimulation other(Demo());
+  try {
+    other.Load(archive);
+    FAIL() << "a layout-3 checkpoint was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("sim/layout = 3"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace riser::casespec
