@@ -1,10 +1,11 @@
 // The bits of the solver's kernels do not depend on the instruction set of the build: an
 // x86-64-v3 (AVX2) and an x86-64-v4 (AVX-512) build must give a run the same bits (CMakeLists.txt,
-// RISER_ISA; docs/riser.md, ninth pass). The golden values below were computed by the x86-64-v3
-// build of ee8a16f, before the kernels were made ISA-independent, with Eigen's own dot(), exp()
-// and sqrt(); every build for x86-64-v3 or above must reproduce them to the bit. An x86-64 baseline
-// build (no FMA in Eigen's packet polynomials) gives other bits by design and skips those checks.
-// A change that alters the kernels' arithmetic on purpose must say so and update the constants.
+// RISER_ISA; docs/determinism.md, "The contract"). The golden values below were computed by the
+// x86-64-v3 build of ee8a16f, with Eigen's own dot(), exp() and sqrt() on AVX2 packets; every build
+// for x86-64-v3 or above must reproduce them to the bit. An x86-64 baseline build (no FMA in
+// Eigen's packet polynomials) gives other bits by design and skips those checks. A change that
+// alters the kernels' arithmetic on purpose must say so and update the constants
+// (RISER_PRINT_GOLDENS=1 prints them; docs/determinism.md, "Regenerating the goldens").
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -75,6 +76,10 @@ TEST(FixedOrderDot, HasTheBitsOfEigensAvx2DotOnEveryBuild) {
     const double dot = FixedOrderDot(a.data(), b.data(), g.n);
     std::printf("n = %zu: dot %a, bits 0x%016llx\n", g.n, dot,
                 static_cast<unsigned long long>(std::bit_cast<std::uint64_t>(dot)));
+    char line[64];
+    std::snprintf(line, sizeof line, "{%zu, 0x%016llxULL},", g.n,
+                  static_cast<unsigned long long>(std::bit_cast<std::uint64_t>(dot)));
+    riser::testing::PrintGolden("FixedOrderDot.HasTheBitsOfEigensAvx2DotOnEveryBuild", line);
     EXPECT_EQ(std::bit_cast<std::uint64_t>(dot), g.bits) << "n = " << g.n;
   }
 }
@@ -154,6 +159,10 @@ TEST(DragBlock, HasTheBitsOfTheAvx2BuildOnEveryFmaBuild) {
   riser::testing::MixBits(h, all.data(), all.size());
   std::printf("drag block hash 0x%016llx\n", static_cast<unsigned long long>(h));
   // The same inputs in an AVX-512 build with Eigen's exp() and sqrt() hash to 0x9623cc6c973770b3.
+  char line[64];
+  std::snprintf(line, sizeof line, "EXPECT_EQ(h, 0x%016llxULL);",
+                static_cast<unsigned long long>(h));
+  riser::testing::PrintGolden("DragBlock.HasTheBitsOfTheAvx2BuildOnEveryFmaBuild", line);
   EXPECT_EQ(h, 0x950200340753a0cbULL);
 }
 

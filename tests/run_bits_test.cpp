@@ -1,14 +1,14 @@
 // A riser run's bits do not depend on the instruction set of the build (x86-64-v3 or x86-64-v4)
 // nor on the thread count: the golden hash below is that of the x86-64-v3 build of the commit that
-// made the point-implicit drag consistent with the projection and Nanbu's groups conservative
-// (issue 22; the x86-64-v4 build gives the same), which every build for x86-64-v3 or above must
-// reproduce on 1 and on 2 threads (CMakeLists.txt, RISER_ISA; docs/riser.md, ninth pass). The demo
-// riser's first 1000 steps exercise the whole coupled step: inflow, drag, rotation, DSMC
-// collisions with g0, walls, the void-fraction-weighted LES gas and its pressure solve. A change of
-// the physics or numerics that alters a run's bits on purpose must say so and update the constant;
-// an x86-64 baseline build gives other bits by design and skips the check, as do sanitizer and
-// non-Release builds, whose code generation (Eigen's inlining and vectorisation) gives their own
-// bits.
+// made the point-implicit drag consistent with the projection and Nanbu's groups conservative (the
+// x86-64-v4 build gives the same), which every build for x86-64-v3 or above must reproduce on 1
+// and on 2 threads (docs/determinism.md, "The contract"). The demo riser's first 1000 steps
+// exercise the whole coupled step: inflow, drag, rotation, DSMC collisions with g0, walls, the
+// void-fraction-weighted LES gas and its pressure solve. A change of the physics or numerics that
+// alters a run's bits on purpose must say so and update the constant (RISER_PRINT_GOLDENS=1 prints
+// it; docs/determinism.md, "Regenerating the goldens"); an x86-64 baseline build gives other bits
+// by design and skips the check, as do sanitizer and non-Release builds, whose code generation
+// (Eigen's inlining and vectorisation) gives their own bits.
 #include <gtest/gtest.h>
 #ifdef _OPENMP
 #include <omp.h>
@@ -70,6 +70,12 @@ TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
                 static_cast<unsigned long long>(h));
     EXPECT_GT(parcels, 1000u);
     EXPECT_GT(collisions, 0u);  // the DSMC ran
+    char line[96];
+    std::snprintf(line, sizeof line,
+                  "constexpr std::uint64_t kGolden = 0x%016llxULL;  // %d thread(s)",
+                  static_cast<unsigned long long>(h), threads);
+    riser::testing::PrintGolden("RunBits.DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads",
+                                line);
     EXPECT_EQ(h, kGolden) << threads << " thread(s)";
   }
 }
