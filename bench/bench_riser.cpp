@@ -89,19 +89,20 @@ void BM_RiserCoupledStep(benchmark::State& state) {
 }
 
 // The demo's weight (100 real particles per parcel, ~2.5e3 parcels), and 10x, 40x (~1e5 parcels,
-// the count of the SPARTA reference) and 100x (every real particle a parcel, ~2.5e5
-// parcels) more parcels; 1 and 2 threads.
+// the count of the SPARTA reference in docs/performance.md) and 100x (every real particle a parcel,
+// ~2.5e5 parcels) more parcels; 1 and 2 threads.
 BENCHMARK(BM_RiserCoupledStep)
     ->ArgsProduct({{1, 10, 40, 100}, {1, 2}})
     ->ArgNames({"parcel_scale", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-// About 1e6 parcels, the second SPARTA point: the same solids flux at a quarter of a real
-// particle per parcel. The case format refuses weights below one (a parcel stands for at least
-// one real particle); the bench sets the solver parameter directly, since what it measures is the
-// cost per parcel. The collision probability, the deposits and the drag reaction all scale with
-// the weight, so the step does the same work per parcel as at the weights a case may have.
+// About 1e6 parcels, the second SPARTA reference point (docs/performance.md): the same solids flux
+// at a quarter of a real particle per parcel. The case format refuses weights below one (a parcel
+// stands for at least one real particle); the bench sets the solver parameter directly, since what
+// it measures is the cost per parcel. The collision probability, the deposits and the drag reaction
+// all scale with the weight, so the step does the same work per parcel as at the weights a case may
+// have.
 BENCHMARK(BM_RiserCoupledStep)
     ->ArgsProduct({{400}, {1, 2}})
     ->ArgNames({"parcel_scale", "threads"})

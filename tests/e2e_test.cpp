@@ -1,4 +1,4 @@
-// End-to-end tests of the service (issue 7) with real processes: a riser-server on a random
+// End-to-end tests of the service with real processes: a riser-server on a random
 // loopback port, riser-worker processes leasing from it, and the `riser` CLI driving it. Every
 // child runs in its own process group, which TearDown kills, so a failed test leaves nothing
 // behind; the files of a test live under RISER_E2E_DIR/<test name>.

@@ -92,7 +92,7 @@ TEST_F(GasChannel, PoiseuilleProfile) {
   const double ratio = vmax / vmean;
   const double n = params_->nx;
   RecordProperty("u_max_over_u_mean", std::to_string(ratio));
-  EXPECT_NEAR(ratio, 1.5, 0.015);                       // the 1%
+  EXPECT_NEAR(ratio, 1.5, 0.015);                       // 1%: the accuracy asked of the channel
   EXPECT_NEAR(ratio, 1.5 / (1 + 2 / (n * n)), 1.5e-4);  // the discrete prediction, 0.01%
   // The outlet mean is the superficial velocity (eps_g = 1): continuity, to the pressure
   // tolerance (1e-10 of U/h per cell, accumulated over 128 rows).

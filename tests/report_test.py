@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Tests of `riser report` (client/report/riser_report.py) on synthetic result files.
 
-The files are written here with h5py in the public HDF5 layout of issue 6 with the noise null
+The files are written here with h5py in the public HDF5 result layout with the noise null
 model, probe windows and significance attributes (write_synthetic), or without them as older
 results are (legacy=True), so no solver run is needed.
 Run: /usr/bin/python3 tests/report_test.py   (unittest; exit 0 when all pass)

@@ -3,9 +3,9 @@
 //   - 0 < eps_s < eps_s,max (0.63) in every cell of the time-mean field and of every snapshot;
 //   - the time-mean eps_s falls with height (Fig. 8: "The particle concentration decreases along
 //     the height");
-// Not checked, because riser does not reproduce it: the core-annulus of Fig. 8 (denser near the
-// walls). With collisions resolved the wall layer is hotter and more dilute than the core; the
-// measurements and the mechanism are in docs/riser.md, "Core-annulus".
+//   - the core-annulus of Fig. 8: the wall columns denser than the core, which this case (the
+//     literal Table 1 reading B) gives and the slab reading C does not (its wall layer is hotter
+//     and more dilute; docs/riser.md, "Core–annulus");
 //   - solids mass in = out + accumulation, from the parcel counters (exact: every parcel carries
 //     the same mass) and from the deposited eps_s field (within 2%).
 // The run is the demo itself, shortened to 2.5 s with averaging from 1 s (the riser fills in
@@ -91,8 +91,8 @@ TEST_F(RiserDemo, MeanSolidsFractionFallsWithHeightAboveTheInlet) {
   // flux eps_s ~ Gs / (rho_s v_p) falls as they accelerate. Compared: the lowest tenth of the
   // riser (the acceleration zone) against the middle fifth, whole width. (Higher up, the
   // whole-width mean rises again as the wall layer thickens, the core-annulus test below; the
-  // core alone keeps falling: docs/riser.md.) Measured with this case over 2.5 s: 1.16 and 1.17 (at
-  // 1 m/s inlet velocity over 4 s: 1.07 and 1.03).
+  // core alone keeps falling: docs/riser.md, "Reading B".) Measured with this case over 2.5 s:
+  // 1.54 (docs/riser.md, "Pressure profile and momentum balance").
   const int tenth = ny_ / 10;
   const double bottom = Band(0, tenth, 0, nx_);
   const double middle = Band(2 * ny_ / 5, 3 * ny_ / 5, 0, nx_);
@@ -108,9 +108,8 @@ TEST_F(RiserDemo, WallZoneDenserThanTheCoreCoreAnnulus) {
   // Fig. 8 of the seed paper: the time-mean eps_s is higher near the walls than in the centre.
   // Compared over the upper two thirds of the riser (where the wall layer has formed): the two
   // columns at each wall (4 mm) against the central eight (16 mm). Measured with this case (the
-  // literal Table 1 reading, monolayer Eq. 28-29) over 2.5 s: 2.50 (1.8 to 2.2 at other inlet
-  // velocities); with the slab reading C the ratio is 0.26 (docs/riser.md), so the test separates
-  // them.
+  // literal Table 1 reading, monolayer Eq. 28-29) over 2.5 s: 2.10; with the slab reading C the
+  // ratio is 0.26 (docs/riser.md, "Reading C"), so the test separates them.
   const int j0 = ny_ / 3;
   const double wall = 0.5 * (Band(j0, ny_, 0, 2) + Band(j0, ny_, nx_ - 2, nx_));
   const double centre = Band(j0, ny_, nx_ / 2 - 4, nx_ / 2 + 4);

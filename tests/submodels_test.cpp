@@ -1,4 +1,4 @@
-// Sub-models per scene (issue 8): the dimensionless numbers of casespec/submodels against hand
+// Sub-models per scene: the dimensionless numbers of casespec/submodels against hand
 // derivations, models.auto's verdicts, and runs showing that a sub-model models.auto drops changes
 // the result by less than the tolerance (dilute riser) and that one it keeps would change it by
 // more (dense box).

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The speed-accuracy ladder of issue 8 (docs/speed_accuracy.md).
+"""The speed-accuracy ladder (docs/speed_accuracy.md).
 
 Runs one case at a ladder of costs through the riser service and compares every rung with a
 high-fidelity reference rung of the same case: the error of the time-averaged eps_s field, of

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Stability charts from runs made through the riser service (issue 8, docs/stability.md).
+"""Stability charts from runs made through the riser service (docs/stability.md).
 
   stability_service.py run [--local-service DIR [--workers N] [--threads T]] [--bin-dir BUILD]
                            [--short] [--max-wait S] --out OUT
@@ -452,7 +452,7 @@ def analyse_dsmc(out):
                                      f"({box['steps'] + 1})")
             # As the stability map: the count over t <= max(tau_Haff, 10 dt). Beyond a few Haff
             # times the cells, whose g0 differs with their parcel count, have cooled to different
-            # theta, and the box-wide theta no longer gives each cell's rate.
+            # theta, and the box-wide theta does not give each cell's rate.
             _, _, nu0, m = dsmc_expectation(x, [box["theta0"]], box)
             tau = 4.0 / ((1 - box["e"] ** 2) * nu0)
             nw = min(len(t) - 1, max(10, math.ceil(tau / box["dt"] - 1e-9)))

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Validation of riser against the seed paper (issue 8; the document is docs/validation.md).
+"""Validation of riser against the seed paper (the document is docs/validation.md).
 
   validation.py run [--case CASE] [--ug 4.0,4.9,8.0] [--seeds 3] [--set path=value]...
                     [--reading literal|as-written] [--local-service DIR [--workers N] [--threads T]]
@@ -28,7 +28,7 @@ document and its figures.
 The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
 reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
 porosity of Eq. (28)-(29) (MONOLAYER), inlet particle velocity 0.5 m/s, collision sub-cells 1 x 2.
-It is the only reading that shows the paper's core-annulus profile (docs/riser.md).
+It is the only reading that shows the paper's core-annulus profile (docs/riser.md, "Core–annulus").
 `--reading as-written` runs the case file unchanged (riser_table1: the slab reading C).
 
 Only the Python standard library, numpy, h5py and matplotlib (Debian packages) are used.
@@ -355,8 +355,8 @@ def load_run(path):
             g = f["probes"][name]
             d = g["eps_s"]
             r["probes"][name] = (float(d.attrs["x"]), float(d.attrs["y"]), d[:])
-            # The probe as an instrument: its window, averaging and parcels (issue 21; absent in
-            # results written before it).
+            # The probe as an instrument: its window, averaging and parcels (absent in results
+            # of solvers that had no probe windows).
             r["instrument"][name] = {k: attr_str(v) if isinstance(v, (bytes, str)) else float(v)
                                      for k, v in g.attrs.items()}
             c = f["clusters"][name]
