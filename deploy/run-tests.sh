@@ -3,10 +3,14 @@
 # UndefinedBehaviorSanitizer (set RISER_SKIP_SANITIZE=1 to skip the second pass). Tests labelled
 # "long" (the demo riser run and its physics checks) run in the Release pass only: under the
 # sanitizers they would take most of an hour and cover no code the other tests do not. Exits
-# non-zero on any failure.
+# non-zero on any failure. The house checks (tools/check_sources.py) run first.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/deploy/install-deps.sh"
+
+echo "== House checks (tools/check_sources.py: paths outside the repository, issue numbers,"
+echo "   function length in solver/, commit subjects)"
+python3 "$root/tools/check_sources.py"
 
 echo "== Release build and tests"
 bash "$root/deploy/build.sh" "$root/build"

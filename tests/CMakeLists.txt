@@ -64,6 +64,12 @@ add_test(NAME SpeedAccuracy.ErrorArithmetic
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/speed_accuracy_test.py ErrorArithmetic)
 set_tests_properties(SpeedAccuracy.ErrorArithmetic PROPERTIES TIMEOUT 120 LABELS speed_accuracy
                      ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# The house checks (tools/check_sources.py, run by deploy/run-tests.sh before the build): each
+# rule against a planted violation and a near miss.
+add_test(NAME HouseChecks.CheckerFindsPlantedViolations
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_sources_test.py)
+set_tests_properties(HouseChecks.CheckerFindsPlantedViolations PROPERTIES TIMEOUT 60
+                     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 # The validation tool (tools/validation.py, docs/validation.md): its arithmetic, no server.
 add_test(NAME Validation.Arithmetic
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation_test.py Arithmetic)

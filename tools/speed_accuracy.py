@@ -128,7 +128,13 @@ def load_ladder(path):
 # ---------------------------------------------------------------------------- running commands
 
 def fmt_cmd(args):
-    return " ".join(shlex.quote(str(a)) for a in args)
+    """The command as a shell line, with paths inside the repository relative to its root (a
+    record that names this machine's checkout would not hold on the reader's)."""
+    return " ".join(shlex.quote(repo_relative(str(a))) for a in args)
+
+
+def repo_relative(text):
+    return text.replace(ROOT + os.sep, "")
 
 
 def run_cmd(args, what, env=None, timeout=None, stdout_path=None):

@@ -182,7 +182,7 @@ def submit_guarded(bins, env, g):
     else:
         err = p.stderr.strip()
         rec["status"] = "refused" if p.returncode == 2 and "INVALID_ARGUMENT" in err else "error"
-        rec["message"] = err
+        rec["message"] = sa.repo_relative(err)
         for rid, sig in RULE_SIGNATURES.items():
             if sig in err:
                 rec["rule"] = rid

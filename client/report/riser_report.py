@@ -10,7 +10,7 @@ cluster metrics per probe, the figures, and one line per skipped figure saying w
 Exit status: 0 done, 2 bad input (missing/unreadable file, not a riser result, bad flags),
 3 failure (cannot write DIR, unexpected error).
 
-Reads the public HDF5 contract of issue 6 (docs/report.md); every group is optional, a figure
+Reads the public HDF5 contract of a result (docs/report.md); every group is optional, a figure
 whose data is absent or too short is skipped with a reason, never a crash. The noise null model
 (noise_dominated, null_*, dispersion_index, white_noise_psd, has_cluster_band, ...) is optional
 too: probes it flags are marked on the table and the figures, older files get no marking.
