@@ -1,12 +1,13 @@
 // The parcel step driver (Sec. 3.2, 3.4-3.6 of the seed paper; docs/architecture.md steps 2, 3 and
-// 5): gathers gas velocity, pressure gradient and void fraction to each parcel (Eq. 27), advances
-// translation (Eq. 12-16) and spin (corrected Eq. 17), applies the boundaries (side walls Eq.
-// 30-31, inflow at the bottom, outflow at the top; or periodic wrap), and deposits the drag
-// reaction (Eq. 10) and the solids fraction (Eq. 28-29 or slab) to the grid in a fixed order.
+// 5): gathers gas velocity, pressure gradient and void fraction to each parcel (Eq. 27,
+// parcel_gather.h), advances translation (Eq. 12-16) and spin (corrected Eq. 17, parcel_series.h),
+// applies the boundaries (side walls Eq. 30-31, inflow at the bottom, outflow at the top; or
+// periodic wrap), and deposits the drag reaction (Eq. 10) and the solids fraction (Eq. 28-29 or
+// slab) to the grid in a fixed order (band_deposit.h).
 //
 // Determinism: the per-parcel update is a pure function of the parcel and the frozen gas fields,
 // run in an OpenMP loop when available; the deposits run in fixed chunks of parcels merged in
-// chunk order (DepositChunked), and removal, injection and counters serially in parcel order, so
+// chunk order (DepositBands), and removal, injection and counters serially in parcel order, so
 // results are bit-identical for any thread count. Inflow positions come from CounterRng(seed,
 // kInflow) keyed by (step, parcel id).
 #pragma once
@@ -16,10 +17,13 @@
 #include <utility>
 #include <vector>
 
+#include "solver/band_deposit.h"
 #include "solver/case_params.h"
 #include "solver/fields.h"
 #include "solver/grid.h"
 #include "solver/interpolation.h"
+#include "solver/parcel_block.h"
+#include "solver/parcel_gather.h"
 #include "solver/parcels.h"
 #include "solver/rotation_dennis.h"
 #include "solver/wall_restitution.h"
@@ -70,8 +74,8 @@ struct ParcelPushConfig {
   // (the gas solver drops gravity when periodic in y and keeps only the periodic part of p).
   bool implied_hydrostatic_buoyancy = false;
   bool buoyancy = true;  // the -(pi/6) d^3 grad p term of Eq. (12) (off only to isolate drag)
-  // Move's Eq. (27) gathers in packets where every axis is interior (the same bits as one parcel
-  // at a time; off only for the test that checks that).
+  // Move's Eq. (27) gathers, and DepositSolids' stencils, in packets where every axis is interior
+  // (the same bits as one parcel at a time; off only for the test that checks that).
   bool packet_gathers = true;
   double inflow_parcels_per_s = 0;  // parcels injected per second at y = 0 (kRiser)
   double inlet_velocity = 0;        // vertical velocity of injected parcels [m/s]
@@ -118,24 +122,24 @@ class ParcelPush {
 
   // Eq. (27) gathers and Eq. (12)-(17) plus walls or wrap for every parcel. Each parcel's drag
   // impulse and coefficient are scattered, at its start position where the gas was sampled, into
-  // per-chunk bands (ChunkBands) that DepositDrag adds to the fields; the parcels may be reordered
-  // or removed in between. Parcels keep their order.
+  // per-chunk bands (DepositBands) that DepositDrag adds to the fields; the parcels may be
+  // reordered or removed in between. Parcels keep their order.
   void Move(Parcels& parcels, const GasFields& fields, double dt, std::uint64_t step,
             double time_s);
   // Reverse Eq. (27) of the impulses recorded by the last Move: drag_x, drag_y = sum of
   // w J real_per_parcel / (V_cell dt) [N/m^3], and drag_coeff = sum of w K real_per_parcel / V_cell
   // [kg/(m^3 s)]. Zeroes the fields first; all zero without two-way coupling. The sums run over
-  // fixed chunks of parcels (see ChunkBands).
+  // fixed chunks of parcels (band_deposit.h).
   void DepositDrag(GasFields& fields, double dt);
   // Outflow at the top (and through the inlet), then inflow at the bottom (kRiser only).
   void Exchange(Parcels& parcels, double dt, std::uint64_t step);
   // Eq. (28)-(29) or slab solids fraction from the parcels' current positions, bounded below by
-  // 1 - eps_s_max (counted). In fixed chunks of parcels (see ChunkBands).
+  // 1 - eps_s_max (counted). In fixed chunks of parcels (band_deposit.h).
   void DepositSolids(const Parcels& parcels, GasFields& fields);
 
   // Parcels per deposit chunk: a fixed number, never derived from the thread count, so that the
-  // deposited sums are the same bits on any number of threads (ChunkBands).
-  static constexpr std::size_t kDepositChunk = 8192;
+  // deposited sums are the same bits on any number of threads (band_deposit.h).
+  static constexpr std::size_t kDepositChunk = kDepositChunkParcels;
 
   // Total drag impulse [N s] on the real particles in the last Move (x, y).
   double last_drag_impulse_x() const { return last_jx_total_; }
@@ -163,30 +167,18 @@ class ParcelPush {
   const std::vector<double>& dpdy_faces() const { return dpdy_; }
 
  private:
-  // Deposits in fixed chunks of kDepositChunk parcels: each chunk scatters, in parcel order, into a
-  // private band of the cell rows its parcels touch (threads take whole chunks), and the bands are
-  // then added to the fields one chunk after the other. Every sum therefore has the same order,
-  // hence the same bits, for any thread count; with one chunk it is the serial parcel-order sum.
-  // After the DSMC sort the parcels are in cell order, so a chunk's band is a few rows and the
-  // merge costs little.
-  struct ChunkBands {
-    struct Chunk {
-      int row0 = 0;                // first cell row of the band
-      std::size_t band = 0;        // values per field: rows * stride
-      std::vector<double> values;  // the fields' bands, back to back
-    };
-    std::vector<Chunk> chunks;
-    // Sizes chunk `chunk` for `fields` fields over the cell rows that the stencils of
-    // py[k0..k1) on the row axis touch, and zeroes it. Returns the field index of the band's first
-    // value (subtract it from a stencil's indices to scatter into the band).
-    std::size_t Open(std::size_t chunk, const double* py, std::size_t k0, std::size_t k1,
-                     const LatticeAxis& row_axis, std::size_t stride, int fields);
-    double* Field(std::size_t chunk, int q) {
-      return chunks[chunk].values.data() + q * chunks[chunk].band;
-    }
-    // Adds every chunk's bands to the `count` fields, in chunk order.
-    void AddTo(double* const* fields, int count, std::size_t stride) const;
-  };
+  struct MoveContext;  // the constants of one Move (parcel_push.cpp)
+  MoveContext MakeMoveContext(const GasFields& fields, double dt) const;
+  // Move for the parcels of deposit chunk c; adds its rebounds and non-finite parcels.
+  void MoveChunk(Parcels& parcels, const MoveContext& mc, std::size_t c, std::uint64_t& impacts,
+                 std::uint64_t& bad);
+  // Walls or wrap for block b of parcels [first, first + nb), then their new state into parcels;
+  // returns the wall rebounds and adds the non-finite parcels to bad.
+  std::uint64_t StoreBlock(Parcels& parcels, const MoveContext& mc, std::size_t c,
+                           std::size_t first, int nb, ParcelBlock& b, std::uint64_t& bad);
+  // After the chunks: the wall impulses and drag totals in chunk order, the divergence check.
+  void FinishMove(std::uint64_t impacts, std::uint64_t bad, bool deposited, std::uint64_t step,
+                  double time_s);
 
   ParcelPushConfig cfg_;
   Grid grid_;
@@ -194,6 +186,7 @@ class ParcelPush {
   // Move's Eq. (27) gathers in packets for parcels inside the interior nodes of all four axes
   // (every axis has two nodes or more, and node indices fit an int).
   bool packet_gathers_ = false;
+  GatherBackend gather_backend_ = GatherBackend::kPerParcel;
   double particle_mass_ = 0;  // one real particle [kg]
   double parcel_mass_ = 0;    // one parcel [kg]
   double cell_volume_ = 0;    // [m^3]
@@ -203,13 +196,13 @@ class ParcelPush {
   std::vector<double> dpdx_, dpdy_;  // face pressure gradients [Pa/m]
   // The last Move's drag deposit (drag_x, drag_y, drag_coeff per chunk; DepositDrag adds them up)
   // and its per-chunk drag impulse sums (x, y) in parcel order.
-  ChunkBands drag_bands_;
+  DepositBands drag_bands_;
   bool drag_deposited_ = false;
   std::vector<double> chunk_jx_, chunk_jy_;
   // Per chunk, the rebounds of the last Move: (cell row, v before - v after of one real particle),
   // added to state_.wall_impulse_y in chunk order.
   std::vector<std::vector<std::pair<std::uint32_t, double>>> chunk_wall_;
-  ChunkBands solids_bands_;           // DepositSolids' chunks
+  DepositBands solids_bands_;         // DepositSolids' chunks
   std::vector<double> solids_count_;  // scratch: real particles per cell
   double last_jx_total_ = 0, last_jy_total_ = 0;
 };
