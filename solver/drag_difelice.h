@@ -54,19 +54,17 @@ inline double DiFeliceDragCoefficient(double d, double rho_g, double mu, double 
 }
 
 // DiFeliceDragCoefficient for a block of kDragBlock parcels at once, vectorised with Eigen, in
-// place of four libm calls per parcel, which took a fifth of a riser step. Writes K [kg/s] per
-// parcel.
+// place of four libm calls per parcel. Writes K [kg/s] per parcel.
 //  - The Cd part, (pi d^2 / 8) rho_g s^2 with s = 0.63 sqrt|w| + 4.8 sqrt(mu / (eps_g rho_g d)),
 //    is evaluated in double (SSE2 packets of two), term by term as the scalar function.
 //  - The voidage factor eps_g^(2 - delta(Re_s)) of Eq. (16) is evaluated in single precision
-//    (packets of four): in double its two logarithms and two exponentials, where Eigen's log and
-//    exp need a division per packet, took about 21 of the block's 25 ns per parcel; in float the
-//    factor takes about 10 ns and the double part 4. Float gives it to ~1e-7 relative (the test
-//    bounds it), five orders
-//    below the scatter of Di Felice's fit (a few per cent), and the same bits on every x86-64
-//    machine: the packet operations are IEEE operations fixed at compile time. At eps_g = 1 the
-//    factor is exactly 1 (log 1 = 0, exp 0 = 1), so the dilute limit, the single-sphere law and
-//    the terminal-velocity test stay exact to double rounding.
+//    (packets of four), because in double its two logarithms and two exponentials dominate the
+//    cost of the drag (docs/performance.md). Float gives it to ~1e-7 relative (the test bounds
+//    it), five orders below the scatter of Di Felice's fit (a few per cent), and the same bits on
+//    every x86-64 machine: the packet operations are IEEE operations fixed at compile time
+//    (docs/determinism.md). At eps_g = 1 the factor is exactly 1 (log 1 = 0, exp 0 = 1), so the
+//    dilute limit, the single-sphere law and the terminal-velocity test stay exact to double
+//    rounding.
 // Every element of the block goes through the packet path (kDragBlock is a multiple of both packet
 // sizes, no scalar tail), so a parcel's K does not depend on where in a block it falls: callers
 // fill unused slots with any finite eps_g in (0, 1] and slip >= 0. The slip comes in squared,
@@ -79,7 +77,7 @@ inline constexpr int kDragBlock = 64;
 // Array::sqrt() is not used because with EIGEN_FAST_MATH (its default) the AVX-512 packet sqrt
 // is rsqrt14 and two Newton steps, off in the last bits (the AVX2 one is sqrtpd), and with
 // EIGEN_FAST_MATH=0 Eigen 3.4 marks the AVX-512 double sqrt unvectorised and the whole block
-// expression falls back to scalar code (push 0.5 ms slower per step at 1e5 parcels).
+// expression falls back to scalar code.
 template <int N>
 inline Eigen::Array<double, N, 1> CorrectlyRoundedSqrt(const Eigen::Array<double, N, 1>& x) {
   Eigen::Array<double, N, 1> out;

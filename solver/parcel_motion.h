@@ -35,7 +35,7 @@ struct TranslationStep {
 // h ~ 0.003) by their Taylor series, phi1 = sum_k (-h)^k / (k+1)!, phi2 = sum_k (-h)^k / (k+2)!,
 // to k = 7: the first omitted terms are h^8 / 9! < 7e-16 and h^8 / 10! < 7e-17 relative to phi1 ~ 1
 // and phi2 ~ 1/2, i.e. below one rounding, and the polynomial avoids both the cancellation of the
-// closed forms at small h and a libm expm1 call per parcel and step (6% of a riser step).
+// closed forms at small h and a libm expm1 call per parcel and step.
 inline constexpr double kExponentialSeriesMaxH = 0.0625;
 
 inline void ExponentialPhiSeries(double h, double& phi1, double& phi2) {
@@ -56,8 +56,8 @@ inline void ExponentialPhi(double h, double& phi1, double& phi2) {
 }
 
 // The kExponential step for given h = dt K / m and its phi1, phi2 (Translate below). Straight-line
-// arithmetic, so that ParcelPush can run it over a block of parcels in packets with the same bits
-// as one parcel at a time.
+// arithmetic, so that StepBlock (parcel_series.h) can run it over a block of parcels in packets
+// with the same bits as one parcel at a time.
 inline TranslationStep TranslateExponential(double x, double y, double u, double v, double ug,
                                             double vg, double ax, double ay, double h, double phi1,
                                             double phi2, double m, double dt) {

@@ -56,7 +56,8 @@ inline DennisSpinStep MakeSpinStep(const DennisSpinRates& r, double dt) {
 }
 
 // Angular velocity [rad/s] after one step of free decay under the corrected Eq. (17), exact.
-// Branch-free (a select at omega = 0, which returns +0), so that ParcelPush runs it in packets.
+// Branch-free (a select at omega = 0, which returns +0), so that StepBlock (parcel_series.h) runs
+// it in packets.
 inline double SpinAfter(double omega, const DennisSpinStep& st) {
   const double s0 = std::sqrt(std::abs(omega));
   const double s = s0 * st.decay / (1.0 + st.q_per_sqrt_s * s0 * st.one_minus_e_over_k);
