@@ -5,8 +5,11 @@ add_library(riser_solver
   gas_solver.cpp
   scene_gas_channel.cpp
   # parcels: drag, rotation, walls, inflow, the gather and the deposits (docs/parcels.md)
+  band_deposit.cpp
   drag_difelice.cpp
+  parcel_gather.cpp
   parcel_push.cpp
+  parcel_series.cpp
   scene_single_parcel.cpp
   # DSMC collisions (docs/dsmc.md)
   cell_sort.cpp
