@@ -101,6 +101,7 @@ class DsmcCollisions {
   const HardSphereModel& model() const { return model_; }
 
  private:
+  // One cell-step's outcome, reduced in cell order by ReduceCellTallies.
   struct CellTally {
     std::uint64_t events = 0;
     std::uint64_t parcel_collisions = 0;
@@ -112,9 +113,14 @@ class DsmcCollisions {
     bool clamped = false;    // eps_s of the cell's count above the g0 clamp (evaluated cells)
     bool unguarded = false;  // the guard asked for sub-steps but sub-cycling is off
     bool failed = false;
+    void Add(const SubstepTally& st) {
+      events += st.events;
+      parcel_collisions += st.parcel_collisions;
+      sticking += st.sticking;
+      sliding += st.sliding;
+      ntc_bound_exceeded += st.ntc_bound_exceeded;
+    }
   };
-  CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,
-                        CellParcels& cell) const;
   // Eq. (2)-(3) of a cell depend on its parcel count only: its eps_s, g0 (eps_s clamped below
   // packing, and whether it was), and the partner rate n_c (N_c - 1) / N_c pi d^2 g0 [1/m].
   struct CountState {
@@ -123,6 +129,23 @@ class DsmcCollisions {
     double rate = 0;
     bool clamped = false;
   };
+
+  // Nanbu: fills first_draws_ with every parcel's partner draw of sub-step 0.
+  void DrawFirstPartnerDraws(const Parcels& parcels, std::uint64_t step, int threads);
+  // CollideCell on every cell (OpenMP over cells), into tally_.
+  void CollideCells(Parcels& parcels, double dt_s, std::uint64_t step, bool active, int threads);
+  // One cell over dt_s: GatherCell, BuildCollisionGroups, RunGuardedSubsteps, then ScatterCell
+  // when the cell was gathered. cell is the calling thread's scratch.
+  CellTally CollideCell(std::size_t c, Parcels& parcels, double dt_s, std::uint64_t step,
+                        CellParcels& cell) const;
+  // The guard's sub-steps of a gathered cell with its groups built, at the cell's partner rate
+  // [1/m]. false when a bound was not finite (tally.failed is then set and substeps left 0).
+  bool RunGuardedSubsteps(CellParcels& cell, double rate, double dt_s, std::uint64_t step,
+                          CellTally& tally) const;
+  // tally_ into cells_ and totals_, in cell order; throws DivergenceError for a failed cell.
+  void ReduceCellTallies(std::uint64_t step);
+  void RecordCellCounters(std::size_t c, const CellTally& t);
+  void AddToTotals(const CellTally& t, double parcel_collisions_g0_one);
   // Extends by_count_ to counts 0 .. max_count (serially, before the parallel cell loop).
   void ExtendCountTable(std::size_t max_count);
 

@@ -35,111 +35,140 @@
 
 namespace riser::solver {
 
+namespace {
+
+// The partner draws R of the cell's slots for this sub-step: those of the step's first sub-step
+// were drawn for all parcels at once (in.draws); a later sub-step draws the cell's at once
+// (PartnerRng::UniformBatch, four parcels per AVX2 pass). Each is a pure function of (seed,
+// step, id, sub-step), so they are the values a draw per parcel would give. The ids and the
+// step were checked against the generator's counter by the driver's pass for sub-step 0 (the
+// sub-step, below max_substeps, always fits), so the batch's check is not needed here.
+const double* PartnerDraws(CellParcels& cell, const SubstepInput& in) {
+  if (in.draws) return in.draws;
+  cell.substep_draws.resize(cell.n);
+  static_cast<void>(in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep),
+                                             cell.id, cell.n, cell.substep_draws.data()));
+  return cell.substep_draws.data();
+}
+
+// Eq. (4)-(5) for every parcel i of the group [b, e) of N_p >= 2 parcels, from the sub-step's
+// starting velocities: i's velocity and spin changes are appended to cell.updates, not applied.
+// Returns the sum over the group's collisions of g.Delta + |Delta|^2 [m^2/s^2].
+double CollectGroupCollisions(CellParcels& cell, const SubstepInput& in, const double* draws,
+                              std::size_t b, std::size_t e, SubstepTally& t) {
+  const double* u = cell.u;
+  const double* v = cell.v;
+  const double* omega = cell.omega;
+  const std::size_t np = e - b;
+  const double npd = static_cast<double>(np);
+  const double p_per_g = in.rate_dt / (npd - 1.0);  // P_ik / |g_ik| [s/m]
+  const double inv_np_p = 1.0 / (npd * p_per_g);    // |g| at which N_p P_ik = 1 [m/s]
+  double de_pairs = 0.0;
+  for (std::size_t i = b; i < e; ++i) {
+    const double x = draws[i] * npd;
+    std::size_t kk = static_cast<std::size_t>(x);
+    if (kk >= np) kk = np - 1;
+    const std::size_t k = b + kk;
+    if (k == i) continue;
+    const double frac = x - static_cast<double>(kk);
+    const double gx = u[i] - u[k];
+    const double gy = v[i] - v[k];
+    const double gsq = gx * gx + gy * gy;
+    // Rejection before the square root: frac > 1 - N_p P needs N_p P > 1 - frac.
+    const double need = (1.0 - frac) * inv_np_p;
+    if (gsq <= need * need) continue;
+    double nx = 0, ny = 0;
+    if (!ImpactNormal(gx, gy, in.normal->Uniform(in.step, cell.id[i], in.substep), nx, ny)) {
+      continue;
+    }
+    const ImpulseChange c =
+        HardSphereImpulse(*in.model, nx, ny, u[i], v[i], omega[i], u[k], v[k], omega[k]);
+    if (c.regime == ContactRegime::kSeparating) continue;
+    cell.updates.push_back({i, c.du, c.dv, c.domega});
+    de_pairs += gx * c.du + gy * c.dv + (c.du * c.du + c.dv * c.dv);
+    ++t.events;
+    ++t.parcel_collisions;
+    Tally(t, c.regime);
+  }
+  return de_pairs;
+}
+
+// The printed scheme: cell.updates [first, last) added to their parcels.
+void ApplyUpdates(CellParcels& cell, std::size_t first, std::size_t last) {
+  for (std::size_t j = first; j < last; ++j) {
+    const NanbuUpdate& up = cell.updates[j];
+    cell.u[up.slot] += up.du;
+    cell.v[up.slot] += up.dv;
+    cell.omega[up.slot] += up.domega;
+  }
+}
+
+// Sum over the group [b, e) of |c|^2, c = v - (um, vm) [m^2/s^2].
+double SquaresAbout(const CellParcels& cell, std::size_t b, std::size_t e, double um, double vm) {
+  double sum = 0;
+  for (std::size_t j = b; j < e; ++j) {
+    const double a = cell.u[j] - um;
+    const double c = cell.v[j] - vm;
+    sum += a * a + c * c;
+  }
+  return sum;
+}
+
+// Group conservation (file comment): cell.updates [first, last) applied to the group [b, e),
+// then its momentum restored to the start value and its internal translational energy set to
+// the start value plus de_pairs / 2 (sums of squares: twice the energy per unit mass).
+void ApplyUpdatesConservingGroup(CellParcels& cell, std::size_t b, std::size_t e, std::size_t first,
+                                 std::size_t last, double de_pairs) {
+  const double npd = static_cast<double>(e - b);
+  double su = 0, sv = 0;
+  for (std::size_t j = b; j < e; ++j) {
+    su += cell.u[j];
+    sv += cell.v[j];
+  }
+  const double um = su / npd;
+  const double vm = sv / npd;
+  const double e0 = SquaresAbout(cell, b, e, um, vm);
+  double du_sum = 0, dv_sum = 0;
+  for (std::size_t j = first; j < last; ++j) {
+    du_sum += cell.updates[j].du;
+    dv_sum += cell.updates[j].dv;
+  }
+  ApplyUpdates(cell, first, last);
+  // Velocities about the start mean with the group's momentum change removed: (u - um) - du_mean.
+  const double du_mean = du_sum / npd;
+  const double dv_mean = dv_sum / npd;
+  double e1 = 0;
+  for (std::size_t j = b; j < e; ++j) {
+    const double a = (cell.u[j] - um) - du_mean;
+    const double c = (cell.v[j] - vm) - dv_mean;
+    e1 += a * a + c * c;
+  }
+  const double target = e0 + de_pairs;
+  const double scale = e1 > 0.0 && target > 0.0 ? std::sqrt(target / e1) : 1.0;
+  for (std::size_t j = b; j < e; ++j) {
+    cell.u[j] = um + scale * ((cell.u[j] - um) - du_mean);
+    cell.v[j] = vm + scale * ((cell.v[j] - vm) - dv_mean);
+  }
+}
+
+}  // namespace
+
 SubstepTally NanbuSubstep(CellParcels& cell, const SubstepInput& in) {
   SubstepTally t;
   cell.updates.clear();
-  const double* u = cell.u;
-  const double* v = cell.v;
-  const double* w = cell.w;
-  // The partner draws first: those of the step's first sub-step were drawn for all parcels
-  // at once (in.draws); later sub-steps draw the cell's at once (PartnerRng::UniformBatch, four
-  // parcels per AVX2 pass). Each is a pure function of (seed, step, id, sub-step), so they are
-  // the values the loop below would draw one by one.
-  // The ids and the step were checked against the generator's counter by CollideSorted's pass
-  // for sub-step 0 (the sub-step, below max_substeps, always fits), so the batch's check is not
-  // needed here.
-  const double* draws = in.draws;
-  if (!draws) {
-    cell.draws.resize(cell.n);
-    static_cast<void>(in.partner->UniformBatch(in.step, static_cast<std::uint32_t>(in.substep),
-                                               cell.id, cell.n, cell.draws.data()));
-    draws = cell.draws.data();
-  }
+  const double* draws = PartnerDraws(cell, in);
   for (std::size_t g = 0; g < cell.groups(); ++g) {
     const std::size_t b = cell.group_begin[g];
     const std::size_t e = cell.group_begin[g + 1];
-    const std::size_t np = e - b;
-    if (np < 2) continue;
-    const double npd = static_cast<double>(np);
-    const double p_per_g = in.rate_dt / (npd - 1.0);  // P_ik / |g_ik|
-    const double inv_np_p = 1.0 / (npd * p_per_g);    // |g| at which N_p P_ik = 1
-    const std::size_t first_update = cell.updates.size();
-    double de_pairs = 0.0;  // sum over the group's collisions of (g.Delta + |Delta|^2)
-    for (std::size_t i = b; i < e; ++i) {
-      const double r = draws[i];
-      const double x = r * npd;
-      std::size_t kk = static_cast<std::size_t>(x);
-      if (kk >= np) kk = np - 1;
-      const std::size_t k = b + kk;
-      if (k == i) continue;
-      const double frac = x - static_cast<double>(kk);
-      const double gx = u[i] - u[k];
-      const double gy = v[i] - v[k];
-      const double gsq = gx * gx + gy * gy;
-      // Cheap rejection before the square root: frac > 1 - N_p P needs N_p P > 1 - frac.
-      const double need = (1.0 - frac) * inv_np_p;
-      if (gsq <= need * need) continue;
-      double nx = 0, ny = 0;
-      if (!ImpactNormal(gx, gy, in.normal->Uniform(in.step, cell.id[i], in.substep), nx, ny)) {
-        continue;
-      }
-      const ImpulseChange c =
-          HardSphereImpulse(*in.model, nx, ny, u[i], v[i], w[i], u[k], v[k], w[k]);
-      if (c.regime == ContactRegime::kSeparating) continue;
-      cell.updates.push_back({i, c.du, c.dv, c.domega});
-      de_pairs += gx * c.du + gy * c.dv + (c.du * c.du + c.dv * c.dv);
-      ++t.events;
-      ++t.parcel_collisions;
-      Tally(t, c.regime);
-    }
-    const std::size_t last_update = cell.updates.size();
-    if (last_update == first_update) continue;
-    if (!in.group_conservation) {
-      for (std::size_t j = first_update; j < last_update; ++j) {
-        const NanbuUpdate& up = cell.updates[j];
-        cell.u[up.slot] += up.du;
-        cell.v[up.slot] += up.dv;
-        cell.w[up.slot] += up.dw;
-      }
-      continue;
-    }
-    double su = 0, sv = 0;
-    for (std::size_t j = b; j < e; ++j) {
-      su += cell.u[j];
-      sv += cell.v[j];
-    }
-    const double um = su / npd;
-    const double vm = sv / npd;
-    double e0 = 0;
-    for (std::size_t j = b; j < e; ++j) {
-      const double a = cell.u[j] - um;
-      const double c = cell.v[j] - vm;
-      e0 += a * a + c * c;
-    }
-    double du_sum = 0, dv_sum = 0;
-    for (std::size_t j = first_update; j < last_update; ++j) {
-      const NanbuUpdate& up = cell.updates[j];
-      cell.u[up.slot] += up.du;
-      cell.v[up.slot] += up.dv;
-      cell.w[up.slot] += up.dw;
-      du_sum += up.du;
-      dv_sum += up.dv;
-    }
-    // Velocities about the start mean with the group's momentum change removed: (u - um) - du_mean.
-    const double du_mean = du_sum / npd;
-    const double dv_mean = dv_sum / npd;
-    double e1 = 0;
-    for (std::size_t j = b; j < e; ++j) {
-      const double a = (cell.u[j] - um) - du_mean;
-      const double c = (cell.v[j] - vm) - dv_mean;
-      e1 += a * a + c * c;
-    }
-    // Internal energies as sums of squares (twice the energy per unit mass): target e0 + de_pairs.
-    const double target = e0 + de_pairs;
-    const double scale = e1 > 0.0 && target > 0.0 ? std::sqrt(target / e1) : 1.0;
-    for (std::size_t j = b; j < e; ++j) {
-      cell.u[j] = um + scale * ((cell.u[j] - um) - du_mean);
-      cell.v[j] = vm + scale * ((cell.v[j] - vm) - dv_mean);
+    if (e - b < 2) continue;
+    const std::size_t first = cell.updates.size();
+    const double de_pairs = CollectGroupCollisions(cell, in, draws, b, e, t);
+    const std::size_t last = cell.updates.size();
+    if (last == first) continue;
+    if (in.group_conservation) {
+      ApplyUpdatesConservingGroup(cell, b, e, first, last, de_pairs);
+    } else {
+      ApplyUpdates(cell, first, last);
     }
   }
   return t;

@@ -1,6 +1,6 @@
 // Internal interface between the DSMC driver (collision_dsmc.cpp) and the two collision schemes
-// (collision_nanbu.cpp, collision_ntc.cpp): one sub-step of one cell, on the cell's parcels
-// copied to contiguous local arrays and split into collision groups.
+// (collision_nanbu.cpp, collision_ntc.cpp): one sub-step of one cell, on the cell's parcels as
+// contiguous arrays split into collision groups.
 #pragma once
 
 #include <cstddef>
@@ -12,28 +12,44 @@
 
 namespace riser::solver {
 
-// A Nanbu velocity change, applied after the sub-step (the partners read the old state).
+// A Nanbu velocity change, applied after the group's collisions (the partners read the old state).
 struct NanbuUpdate {
-  std::size_t slot;  // local index of the parcel
-  double du, dv, dw;
+  std::size_t slot;  // local slot of the parcel in its cell [-]
+  double du;         // x velocity change [m/s]
+  double dv;         // y velocity change [m/s]
+  double domega;     // spin change [rad/s]
 };
 
-// The parcels of one cell in sorted order, and its collision groups. u, v, w, id point into the
-// parcel arrays when they are sorted (kPermuteParcels), else into the gathered local buffers.
+// One cell's parcels in sort order and its collision groups: the driver's per-thread scratch
+// (DsmcCollisions::CollideCell), reused cell after cell so that its vectors keep their capacity.
+// u, v, omega and id point into the parcel arrays when they are stored sorted (kPermuteParcels),
+// else into the gathered_* copies, which the driver writes back after the cell (kIndexOnly).
 struct CellParcels {
-  double* u = nullptr;  // velocity [m/s] of local slot 0 .. n-1
-  double* v = nullptr;
-  double* w = nullptr;                // spin [rad/s]
-  const std::uint64_t* id = nullptr;  // parcel ids (key the random numbers)
-  std::size_t n = 0;                  // parcels in the cell
-  std::vector<double> bu, bv, bw;     // gathered copies (kIndexOnly)
-  std::vector<std::uint64_t> bid;
-  std::vector<NanbuUpdate> updates;      // Nanbu: changes of the sub-step
-  std::vector<double> draws;             // Nanbu: the sub-step's partner draw R of each slot
-  std::vector<std::size_t> group_begin;  // groups: local [group_begin[g], group_begin[g+1])
-  std::vector<std::uint64_t> group_key;  // global sub-cell key of a group's first sub-cell
-  std::vector<double> group_gmax;        // bound c1 + c2 on |v_i - v_k| within the group
+  // The cell's parcels, local slots 0 .. n-1.
+  double* u = nullptr;                // x velocity [m/s]
+  double* v = nullptr;                // y velocity [m/s]
+  double* omega = nullptr;            // spin about z [rad/s]
+  const std::uint64_t* id = nullptr;  // parcel ids, the keys of the random numbers [-]
+  std::size_t n = 0;                  // parcels in the cell, N_c [-]
+  // Nanbu: the partner draws R in [0, 1) of the step's first sub-step, one per slot (null: NTC).
+  const double* first_draws = nullptr;
+
+  // kIndexOnly: the cell's parcels copied through the sort's order array, in slot order.
+  std::vector<double> gathered_u;            // [m/s]
+  std::vector<double> gathered_v;            // [m/s]
+  std::vector<double> gathered_omega;        // [rad/s]
+  std::vector<std::uint64_t> gathered_id;    // [-]
+  std::vector<double> gathered_first_draws;  // Nanbu: first_draws in slot order [-]
+
+  // Collision group g holds the local slots [group_begin[g], group_begin[g + 1]).
+  std::vector<std::size_t> group_begin;  // groups() + 1 entries, the last one n [-]
+  std::vector<std::uint64_t> group_key;  // global sub-cell key of the group's first sub-cell [-]
+  std::vector<double> group_gmax;        // bound c1 + c2 on |v_i - v_k| within the group [m/s]
   std::size_t groups() const { return group_begin.size() - 1; }
+
+  // Scheme scratch of one sub-step.
+  std::vector<NanbuUpdate> updates;   // Nanbu: the sub-step's velocity changes, group by group
+  std::vector<double> substep_draws;  // Nanbu: partner draws R of a later sub-step, per slot [-]
 };
 
 struct SubstepInput {
