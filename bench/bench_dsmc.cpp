@@ -1,8 +1,8 @@
 // DSMC throughput on the box_cooling scene: sort + collide + move, in parcel-steps per second
 // (items_per_second). Elastic smooth spheres at eps_s = 0.05 (stationary, 0.07 collisions per
 // parcel per step as SPARTA's bench/in.collide), 16 parcels per cell, 2 x 2 sub-cells, cells of
-// half a mean free path. Anchor: SPARTA serial, in.collide, ~21 M particle-steps/s at 1e5 and
-// 8.6 M at 1e6 on one core of this machine class.
+// half a mean free path; the figures and the SPARTA in.collide anchor are in docs/dsmc.md
+// (Throughput).
 //   bench_dsmc --benchmark_filter=Step        full steps, 1 thread
 //   bench_dsmc --benchmark_filter=Threads2    full steps, 2 threads (real time)
 #include <benchmark/benchmark.h>

@@ -44,7 +44,7 @@ namespace {
 
 // The constants of CellSort::Key in locals, so that the sort's loop holds them in registers:
 // stores to the uint32 key array may alias the grid's int members (signed and unsigned variants of
-// a type may alias), which made the compiler reload and recompute them for every parcel.
+// a type may alias), so the compiler would otherwise reload and recompute them for every parcel.
 struct KeyMap {
   double inv_fine_dx, inv_fine_dy, fx_max, fy_max, inv_sx, inv_sy;
   int nx, sx, sy, s_per_cell;
@@ -90,9 +90,9 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   key_.resize(n);
   order_.resize(n);
   identity_ = false;
-  // Below ~16k parcels the sort takes microseconds and a parallel region costs more than it saves
-  // (and far more when the cores are oversubscribed, where OpenMP's barriers spin): one thread.
-  // The permutation is the same for any thread count, so this changes no result.
+  // Below kParallelSortMinParcels a parallel region costs more than the sort it shares out (and
+  // far more on oversubscribed cores, where OpenMP's barriers spin; docs/performance.md): one
+  // thread. The permutation is the same for any thread count, so this changes no result.
 #ifdef _OPENMP
   const int threads = n < kParallelSortMinParcels ? 1 : omp_get_max_threads();
 #else

@@ -160,8 +160,8 @@ class DsmcCollisions {
   std::vector<CellTally> tally_;
   std::vector<CellParcels> work_;  // per-thread scratch of one cell
   // Nanbu: the partner draw of every parcel (in parcel order) for sub-step 0 of this step, drawn
-  // in one pass before the cells (PartnerRng::UniformBatch runs long batches with no tails); it
-  // also checks every id and the step against the generator's counter.
+  // in one pass before the cells by DrawFirstPartnerDraws (PartnerRng::UniformBatch on long
+  // batches), which also checks every id and the step against the generator's counter.
   std::vector<double> first_draws_;
   double eps_clamp_ = 0;              // eps_s_max (1 - 1 / g0_max)^3
   std::vector<CountState> by_count_;  // CountState of a cell of N_c parcels, index N_c

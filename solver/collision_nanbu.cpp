@@ -19,7 +19,7 @@
 // internal energy (about the group mean) into the mean motion. While parcels stay in their group
 // for many collisions (dense gas: the sub-cell is many mean free paths wide) the group's internal
 // temperature, which sets the rate, falls below theta by O(collisions per residence / N_p)
-// (measured: -17% at eps_s 0.2 with N_p = 95, rate -5%). After the group's updates:
+// (docs/dsmc.md, "Dense gas", has the measured deficit). After the group's updates:
 //   1. momentum: subtract the mean of the group's changes, sum_i Delta_i / N_p, from every
 //      member (the group's momentum is then its start value, to rounding);
 //   2. energy: scale the velocities about the group mean so that the internal translational

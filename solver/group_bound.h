@@ -1,4 +1,4 @@
-// The DSMC guard's bounds on one collision group (DsmcCollisions::CollideCell): the largest
+// The DSMC guard's bounds on one collision group (DsmcCollisions::RunGuardedSubsteps): the largest
 // collision probability of any parcel and Nanbu's N_p P_ik, from the spread of the group's
 // velocities about their mean. BoundGroupPair gives two groups' bounds with BoundGroup's bits.
 #pragma once
@@ -63,7 +63,8 @@ inline GroupBound BoundGroup(const double* u, const double* v, std::size_t b, st
 // tracked without branches: with csq not a NaN, c2 <- max(c2, min(c1, csq)) and c1 <- max(c1, csq)
 // are BoundGroup's two if-branches (exact selections); a NaN csq, which BoundGroup's comparisons
 // skip, is masked out of both. A cell's two groups' serial sums, divisions and square roots so run
-// side by side, and the branches on the top two, which mispredict on groups of about 8, are gone.
+// side by side, with no branches on the top two (which mispredict on groups of about 8 parcels;
+// docs/performance.md). Bit-exactness with BoundGroup: docs/determinism.md.
 inline void BoundGroupPair(const double* u, const double* v, std::size_t b0, std::size_t e0,
                            std::size_t b1, std::size_t e1, GroupBound& g0, GroupBound& g1) {
 #if !defined(__SSE4_1__)
