@@ -1,9 +1,20 @@
-# riser_client: the `riser` CLI's subcommands (a library so tests can call them); main.cpp parses flags.
+# riser_client: the `riser` CLI's commands (a library so tests can call them), one file per
+# command in commands/; main.cpp registers them all and runs the one the command line names.
 add_library(riser_client
-  validate_command.cpp
-  analyze_command.cpp
-  report_command.cpp
-  service_commands.cpp
+  command_list.cpp
+  connection.cpp
+  format.cpp
+  commands/validate.cpp
+  commands/analyze.cpp
+  commands/report.cpp
+  commands/submit.cpp
+  commands/status.cpp
+  commands/watch.cpp
+  commands/runs.cpp
+  commands/cancel.cpp
+  commands/metrics.cpp
+  commands/ensemble.cpp
+  commands/download.cpp
 )
 target_compile_definitions(riser_client PRIVATE
   RISER_REPORT_SCRIPT_PATH="${PROJECT_SOURCE_DIR}/client/report/riser_report.py")

@@ -40,7 +40,7 @@ add_test(NAME Validation.Arithmetic
 set_tests_properties(Validation.Arithmetic PROPERTIES TIMEOUT 120 LABELS validation
                      ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 riser_add_test(report_command_test
-  SOURCES report_command_test.cpp ${PROJECT_SOURCE_DIR}/client/report_command.cpp LIBS)
+  SOURCES report_command_test.cpp ${PROJECT_SOURCE_DIR}/client/commands/report.cpp LIBS)
 target_include_directories(report_command_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(report_command_test PRIVATE
   RISER_REPORT_SCRIPT_PATH="${PROJECT_SOURCE_DIR}/client/report/riser_report.py")

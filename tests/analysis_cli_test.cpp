@@ -14,8 +14,8 @@
 #include <sstream>
 #include <string>
 
-#include "client/analyze_command.h"
-#include "client/commands.h"
+#include "client/command.h"
+#include "client/commands/analyze.h"
 
 namespace riser::client {
 namespace {

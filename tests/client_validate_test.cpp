@@ -6,7 +6,7 @@
 #include <string>
 
 #include "casespec_test_util.h"
-#include "client/commands.h"
+#include "client/commands/validate.h"
 
 namespace riser::client {
 namespace {

@@ -1,7 +1,7 @@
 // riser::client::RunReport (client/report_command.cpp) on a synthetic result file written by
 // tests/report_test.py --write-synthetic, and on bad inputs. Needs /usr/bin/python3 with numpy,
 // h5py and matplotlib (Debian packages).
-#include "client/report_command.h"
+#include "client/commands/report.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

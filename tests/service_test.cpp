@@ -16,8 +16,8 @@
 #include <sstream>
 #include <thread>
 
-#include "client/commands.h"
-#include "client/service_commands.h"
+#include "client/command.h"
+#include "client/command_list.h"
 #include "server/ensemble_plan.h"
 #include "server/file_io.h"
 #include "service_test_util.h"
@@ -849,7 +849,7 @@ class CliNoiseColumnTest : public ServiceTest {
     std::vector<const char*> argv;
     for (const auto& a : args) argv.push_back(a.c_str());
     CLI::App app;
-    client::ServiceCommands service(app);
+    client::CommandSet service(app, client::ServiceCommandList());
     CliResult r;
     try {
       app.parse(static_cast<int>(argv.size()), argv.data());

@@ -9,7 +9,8 @@
 #include "casespec/derived.h"
 #include "casespec/translate.h"
 #include "casespec/validate.h"
-#include "client/commands.h"
+#include "client/command_list.h"
+#include "client/commands/validate.h"
 #include "client/json.h"
 
 namespace riser::client {
@@ -169,5 +170,31 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
                                    casespec::ExplicitSwitches(read.value), tol);
   return kExitOk;
 }
+
+namespace {
+
+class ValidateCommand : public Command {
+ public:
+  void Register(CLI::App& app) override {
+    sub_ = app.add_subcommand(
+        "validate", "Check a case file; list every error (exit 2) or print derived quantities");
+    sub_->add_option("CASE", case_path_, "case file in protobuf text format")->required();
+    sub_->add_option("--set", overrides_, "override a scalar field: path.to.field=value")
+        ->take_all();
+    sub_->add_flag("--json", json_, "machine-readable output");
+  }
+  int Run(std::ostream& out, std::ostream& err) override {
+    return RunValidate(case_path_, overrides_, json_, out, err);
+  }
+
+ private:
+  std::string case_path_;
+  std::vector<std::string> overrides_;
+  bool json_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> NewValidateCommand() { return std::make_unique<ValidateCommand>(); }
 
 }  // namespace riser::client

@@ -1,4 +1,4 @@
-#include "client/analyze_command.h"
+#include "client/commands/analyze.h"
 #include "client/json.h"
 
 #include <cmath>
@@ -11,7 +11,8 @@
 
 #include "analysis/signal_analysis.h"
 #include "analysis/signal_csv.h"
-#include "client/commands.h"
+#include "client/command.h"
+#include "client/command_list.h"
 
 namespace riser::client {
 namespace {
@@ -270,5 +271,43 @@ int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ost
     PrintText(signal_path, o, n, results, out);
   return kExitOk;
 }
+
+namespace {
+
+class AnalyzeCommand : public Command {
+ public:
+  void Register(CLI::App& app) override {
+    sub_ = app.add_subcommand(
+        "analyze", "Cluster statistics, PSD and wavelet analysis of each column of a CSV signal");
+    sub_->add_option("SIGNAL", signal_path_,
+                     "CSV file: a header line of names, one column per probe")
+        ->required();
+    sub_->add_option("--rate", o_.rate_hz, "sampling rate of the rows, Hz")->required();
+    sub_->add_flag("--json", o_.json, "machine-readable output");
+    sub_->add_option("--sigma", o_.sigma, "cluster threshold: mean + K sigma (default 2)");
+    sub_->add_option("--wavelet", o_.wavelet, "Daubechies wavelet db1..db20 (default db4)");
+    sub_->add_option("--levels", o_.levels, "wavelet levels (default 7)");
+    sub_->add_option("--mode", o_.mode,
+                     "wavelet boundary mode as PyWavelets' (default periodization)");
+    sub_->add_option("--segment", o_.segment,
+                     "Welch segment length in samples (default 2 floor(N/9): 8 segments)");
+    sub_->add_option("--permutations", o_.permutations,
+                     "permuted copies of the noise null model (default 200)");
+    sub_->add_option("--null-seed", o_.null_seed, "seed of the permutations (default 1853189228)");
+    sub_->add_option("--max-cluster-hz", o_.max_cluster_hz,
+                     "only wavelet levels whose band starts below this; 0 (default): no cap");
+  }
+  int Run(std::ostream& out, std::ostream& err) override {
+    return RunAnalyze(signal_path_, o_, out, err);
+  }
+
+ private:
+  std::string signal_path_;
+  AnalyzeOptions o_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> NewAnalyzeCommand() { return std::make_unique<AnalyzeCommand>(); }
 
 }  // namespace riser::client

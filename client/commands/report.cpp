@@ -1,4 +1,4 @@
-#include "client/report_command.h"
+#include "client/commands/report.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -16,6 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "client/command.h"
+#include "client/command_list.h"
+
 #ifndef RISER_REPORT_SCRIPT_PATH
 #define RISER_REPORT_SCRIPT_PATH "client/report/riser_report.py"
 #endif
@@ -24,11 +27,6 @@ extern char** environ;
 
 namespace riser::client {
 namespace {
-
-// Same values as client/commands.h (kept local so this file compiles on its own).
-constexpr int kReportOk = 0;
-constexpr int kReportBadInput = 2;
-constexpr int kReportFailed = 3;
 
 constexpr const char* kPython = "/usr/bin/python3";
 
@@ -61,37 +59,37 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   std::error_code ec;
   if (result_path.empty()) {
     err << "riser report: no result file given\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (!fs::exists(result_path, ec)) {
     err << "riser report: " << result_path << ": no such file\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (fs::is_directory(result_path, ec) || access(result_path.c_str(), R_OK) != 0) {
     err << "riser report: " << result_path << ": not a readable result file\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (out_dir.empty()) {
     err << "riser report: no output directory given (-o DIR)\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   const std::string script = ScriptPath();
   if (access(script.c_str(), R_OK) != 0) {
     err << "riser report: the report script " << script
         << " is missing or unreadable; set RISER_REPORT_SCRIPT to its path\n";
-    return kReportFailed;
+    return kExitFailed;
   }
   if (access(kPython, X_OK) != 0) {
     err << "riser report: " << kPython
         << " not found; install python3 with python3-numpy, python3-h5py and "
            "python3-matplotlib\n";
-    return kReportFailed;
+    return kExitFailed;
   }
 
   Pipe out_pipe, err_pipe;
   if (!out_pipe.Open() || !err_pipe.Open()) {
     err << "riser report: pipe: " << std::strerror(errno) << "\n";
-    return kReportFailed;
+    return kExitFailed;
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -111,7 +109,7 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   err_pipe.CloseWrite();
   if (rc != 0) {
     err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
-    return kReportFailed;
+    return kExitFailed;
   }
 
   // Forward the child's stdout and stderr as they come.
@@ -142,23 +140,47 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) {
       err << "riser report: waitpid: " << std::strerror(errno) << "\n";
-      return kReportFailed;
+      return kExitFailed;
     }
   }
   if (WIFSIGNALED(status)) {
     err << "riser report: the report script was killed by signal " << WTERMSIG(status) << "\n";
-    return kReportFailed;
+    return kExitFailed;
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (code == kReportOk) {
+  if (code == kExitOk) {
     const fs::path page = fs::path(out_dir) / "index.html";
     out << "riser report: page " << page.string() << " (same content in "
         << (fs::path(out_dir) / "report.md").string() << ")\n";
-    return kReportOk;
+    return kExitOk;
   }
-  if (code == kReportBadInput) return kReportBadInput;
+  if (code == kExitBadInput) return kExitBadInput;
   err << "riser report: the report script failed (exit " << code << ")\n";
-  return kReportFailed;
+  return kExitFailed;
 }
+
+namespace {
+
+class ReportCommand : public Command {
+ public:
+  void Register(CLI::App& app) override {
+    sub_ = app.add_subcommand(
+        "report", "PNG figures like the seed paper's and a page with the cluster metrics of a run");
+    sub_->add_option("RESULT", result_path_, "result file (HDF5) of a run")->required();
+    sub_->add_option("-o,--out", report_dir_, "output folder for the figures and the page")
+        ->required();
+  }
+  int Run(std::ostream& out, std::ostream& err) override {
+    return RunReport(result_path_, report_dir_, out, err);
+  }
+
+ private:
+  std::string result_path_;
+  std::string report_dir_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> NewReportCommand() { return std::make_unique<ReportCommand>(); }
 
 }  // namespace riser::client
