@@ -182,78 +182,96 @@ void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
   out << "]}\n";
 }
 
+// Checks every flag in the order of the flag list; false with the first fault written.
+bool FlagsOk(const AnalyzeOptions& o, std::ostream& err) {
+  if (!(o.rate_hz > 0) || !std::isfinite(o.rate_hz)) {
+    err << "--rate " << Num(o.rate_hz) << ": the sampling rate must be a positive number of Hz\n";
+    return false;
+  }
+  if (!(o.sigma >= 0) || !std::isfinite(o.sigma)) {
+    err << "--sigma " << Num(o.sigma) << ": the threshold multiplier must be >= 0\n";
+    return false;
+  }
+  if (!analysis::WaveletByName(o.wavelet)) {
+    err << "--wavelet " << o.wavelet << ": unknown wavelet (db1..db20 or haar)\n";
+    return false;
+  }
+  if (!analysis::ParseWaveletMode(o.mode)) {
+    err << "--mode " << o.mode
+        << ": unknown mode (periodization, symmetric, zero, constant, periodic, reflect)\n";
+    return false;
+  }
+  if (o.levels < 1) {
+    err << "--levels " << o.levels << ": must be >= 1\n";
+    return false;
+  }
+  if (!(o.max_cluster_hz >= 0) || !std::isfinite(o.max_cluster_hz)) {
+    err << "--max-cluster-hz " << Num(o.max_cluster_hz)
+        << ": must be >= 0 Hz (0: every wavelet level may be the cluster band)\n";
+    return false;
+  }
+  if (o.permutations == 1) {
+    err << "--permutations 1: the null model's spread needs at least 2 copies (0 turns it off)\n";
+    return false;
+  }
+  if (o.segment == 1) {
+    err << "--segment 1: a Welch segment needs at least 2 samples\n";
+    return false;
+  }
+  return true;
+}
+
+// Reads the CSV into `table`; false with the fault written when it cannot be read, has fewer than
+// 2 rows, or is too short for --levels levels of `wavelet`.
+bool ReadSignal(const std::string& signal_path, int levels, const analysis::Wavelet& wavelet,
+                analysis::SignalTable& table, std::ostream& err) {
+  try {
+    table = analysis::ReadSignalCsv(signal_path);
+  } catch (const analysis::SignalCsvError& e) {
+    err << e.what() << "\n";
+    return false;
+  }
+  const std::size_t n = table.rows();
+  if (n < 2) {
+    err << signal_path << ": " << n << " data row(s); the analysis needs at least 2\n";
+    return false;
+  }
+  const int max_level = analysis::DwtMaxLevel(n, wavelet.length());
+  if (levels > max_level) {
+    err << "--levels " << levels << ": " << signal_path << " has " << n << " samples, which allow "
+        << (max_level > 0 ? "at most " + std::to_string(max_level) : std::string("no"))
+        << " level(s) of " << wavelet.name << " (floor(log2(N / " << wavelet.length() - 1
+        << ")))\n";
+    return false;
+  }
+  return true;
+}
+
+analysis::SignalAnalysisOptions SignalOptions(const AnalyzeOptions& o,
+                                              const analysis::Wavelet& wavelet,
+                                              analysis::WaveletMode mode) {
+  analysis::SignalAnalysisOptions so;
+  so.sigma = o.sigma;
+  so.welch_segment = o.segment;
+  so.mra = {.wavelet = wavelet.name, .levels = o.levels, .mode = mode};
+  so.max_cluster_hz = o.max_cluster_hz;
+  so.null_permutations = o.permutations;
+  so.null_seed = o.null_seed;
+  return so;
+}
+
 }  // namespace
 
 int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ostream& out,
                std::ostream& err) {
   // Flags first: they are cheaper to check than the file.
-  if (!(o.rate_hz > 0) || !std::isfinite(o.rate_hz)) {
-    err << "--rate " << Num(o.rate_hz) << ": the sampling rate must be a positive number of Hz\n";
-    return kExitBadInput;
-  }
-  if (!(o.sigma >= 0) || !std::isfinite(o.sigma)) {
-    err << "--sigma " << Num(o.sigma) << ": the threshold multiplier must be >= 0\n";
-    return kExitBadInput;
-  }
-  const auto wavelet = analysis::WaveletByName(o.wavelet);
-  if (!wavelet) {
-    err << "--wavelet " << o.wavelet << ": unknown wavelet (db1..db20 or haar)\n";
-    return kExitBadInput;
-  }
+  if (!FlagsOk(o, err)) return kExitBadInput;
+  const auto wavelet = analysis::WaveletByName(o.wavelet);  // FlagsOk checked both names
   const auto mode = analysis::ParseWaveletMode(o.mode);
-  if (!mode) {
-    err << "--mode " << o.mode
-        << ": unknown mode (periodization, symmetric, zero, constant, periodic, reflect)\n";
-    return kExitBadInput;
-  }
-  if (o.levels < 1) {
-    err << "--levels " << o.levels << ": must be >= 1\n";
-    return kExitBadInput;
-  }
-  if (!(o.max_cluster_hz >= 0) || !std::isfinite(o.max_cluster_hz)) {
-    err << "--max-cluster-hz " << Num(o.max_cluster_hz)
-        << ": must be >= 0 Hz (0: every wavelet level may be the cluster band)\n";
-    return kExitBadInput;
-  }
-  if (o.permutations == 1) {
-    err << "--permutations 1: the null model's spread needs at least 2 copies (0 turns it off)\n";
-    return kExitBadInput;
-  }
-  if (o.segment == 1) {
-    err << "--segment 1: a Welch segment needs at least 2 samples\n";
-    return kExitBadInput;
-  }
-
   analysis::SignalTable table;
-  try {
-    table = analysis::ReadSignalCsv(signal_path);
-  } catch (const analysis::SignalCsvError& e) {
-    err << e.what() << "\n";
-    return kExitBadInput;
-  }
-  const std::size_t n = table.rows();
-  if (n < 2) {
-    err << signal_path << ": " << n << " data row(s); the analysis needs at least 2\n";
-    return kExitBadInput;
-  }
-  const int max_level = analysis::DwtMaxLevel(n, wavelet->length());
-  if (o.levels > max_level) {
-    err << "--levels " << o.levels << ": " << signal_path << " has " << n
-        << " samples, which allow "
-        << (max_level > 0 ? "at most " + std::to_string(max_level) : std::string("no"))
-        << " level(s) of " << wavelet->name << " (floor(log2(N / " << wavelet->length() - 1
-        << ")))\n";
-    return kExitBadInput;
-  }
-
+  if (!ReadSignal(signal_path, o.levels, *wavelet, table, err)) return kExitBadInput;
+  const analysis::SignalAnalysisOptions so = SignalOptions(o, *wavelet, *mode);
   std::vector<ColumnResult> results;
-  analysis::SignalAnalysisOptions so;
-  so.sigma = o.sigma;
-  so.welch_segment = o.segment;
-  so.mra = {.wavelet = wavelet->name, .levels = o.levels, .mode = *mode};
-  so.max_cluster_hz = o.max_cluster_hz;
-  so.null_permutations = o.permutations;
-  so.null_seed = o.null_seed;
   try {
     for (std::size_t c = 0; c < table.names.size(); ++c) {
       ColumnResult r;
@@ -266,9 +284,9 @@ int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ost
     return kExitBadInput;
   }
   if (o.json)
-    PrintJson(signal_path, o, n, results, out);
+    PrintJson(signal_path, o, table.rows(), results, out);
   else
-    PrintText(signal_path, o, n, results, out);
+    PrintText(signal_path, o, table.rows(), results, out);
   return kExitOk;
 }
 

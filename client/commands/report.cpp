@@ -51,10 +51,10 @@ struct Pipe {
   }
 };
 
-}  // namespace
-
-int RunReport(const std::string& result_path, const std::string& out_dir, std::ostream& out,
-              std::ostream& err) {
+// Checks the result file, the output folder, the script and python; kExitOk when all are there,
+// else the exit code with the message written.
+int CheckInputs(const std::string& result_path, const std::string& out_dir,
+                const std::string& script, std::ostream& err) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (result_path.empty()) {
@@ -73,7 +73,6 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
     err << "riser report: no output directory given (-o DIR)\n";
     return kExitBadInput;
   }
-  const std::string script = ScriptPath();
   if (access(script.c_str(), R_OK) != 0) {
     err << "riser report: the report script " << script
         << " is missing or unreadable; set RISER_REPORT_SCRIPT to its path\n";
@@ -85,12 +84,13 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
            "python3-matplotlib\n";
     return kExitFailed;
   }
+  return kExitOk;
+}
 
-  Pipe out_pipe, err_pipe;
-  if (!out_pipe.Open() || !err_pipe.Open()) {
-    err << "riser report: pipe: " << std::strerror(errno) << "\n";
-    return kExitFailed;
-  }
+// Starts `python3 SCRIPT RESULT -o DIR` with stdin from /dev/null and stdout and stderr into the
+// write ends of the pipes, which it then closes here. Returns posix_spawn's error number.
+int SpawnScript(const std::string& script, const std::string& result_path,
+                const std::string& out_dir, Pipe& out_pipe, Pipe& err_pipe, pid_t& pid) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, out_pipe.fd[1], STDOUT_FILENO);
@@ -102,17 +102,16 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
 
-  pid_t pid = -1;
   const int rc = posix_spawn(&pid, kPython, &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   out_pipe.CloseWrite();
   err_pipe.CloseWrite();
-  if (rc != 0) {
-    err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
-    return kExitFailed;
-  }
+  return rc;
+}
 
-  // Forward the child's stdout and stderr as they come.
+// Forwards the child's stdout to `out` and its stderr to `err` as they come, until both close.
+void ForwardOutput(const Pipe& out_pipe, const Pipe& err_pipe, std::ostream& out,
+                   std::ostream& err) {
   std::array<pollfd, 2> fds{pollfd{out_pipe.fd[0], POLLIN, 0}, pollfd{err_pipe.fd[0], POLLIN, 0}};
   std::array<std::ostream*, 2> sinks{&out, &err};
   int open_fds = 2;
@@ -135,7 +134,12 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
       }
     }
   }
+}
 
+// Waits for the script; its exit code mapped to the command's (the script exits 2 for bad input),
+// with the page's path on `out` when it succeeded.
+int ScriptOutcome(pid_t pid, const std::string& out_dir, std::ostream& out, std::ostream& err) {
+  namespace fs = std::filesystem;
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) {
@@ -157,6 +161,26 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   if (code == kExitBadInput) return kExitBadInput;
   err << "riser report: the report script failed (exit " << code << ")\n";
   return kExitFailed;
+}
+
+}  // namespace
+
+int RunReport(const std::string& result_path, const std::string& out_dir, std::ostream& out,
+              std::ostream& err) {
+  const std::string script = ScriptPath();
+  if (const int rc = CheckInputs(result_path, out_dir, script, err); rc != kExitOk) return rc;
+  Pipe out_pipe, err_pipe;
+  if (!out_pipe.Open() || !err_pipe.Open()) {
+    err << "riser report: pipe: " << std::strerror(errno) << "\n";
+    return kExitFailed;
+  }
+  pid_t pid = -1;
+  if (const int rc = SpawnScript(script, result_path, out_dir, out_pipe, err_pipe, pid); rc != 0) {
+    err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
+    return kExitFailed;
+  }
+  ForwardOutput(out_pipe, err_pipe, out, err);
+  return ScriptOutcome(pid, out_dir, out, err);
 }
 
 namespace {

@@ -87,6 +87,50 @@ std::string ProbeLabel(const solver::Probe& pr) {
   return s.str();
 }
 
+void PrintEntries(const std::vector<Entry>& ws, std::ostream& out) {
+  for (std::size_t k = 0; k < ws.size(); ++k) {
+    const auto& w = ws[k];
+    out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(w.rule_id) << "\", \"path\": \""
+        << JsonEscape(w.path) << "\", \"value\": \"" << JsonEscape(w.value) << "\", \"message\": \""
+        << JsonEscape(w.message) << "\"}";
+  }
+}
+
+std::vector<Entry> AsEntries(const std::vector<casespec::Violation>& vs) {
+  std::vector<Entry> ws;
+  for (const auto& v : vs) ws.push_back({v.rule_id, v.path, v.value, v.ToString()});
+  return ws;
+}
+
+// --json: the case, whether it is valid, its errors and its warnings (the step-limit warnings,
+// then the probes' counting noise).
+void PrintJson(const std::string& case_path, const std::vector<casespec::Violation>& violations,
+               const std::vector<casespec::Violation>& warnings, const std::vector<Entry>& noise,
+               std::ostream& out) {
+  std::vector<Entry> all_warnings = AsEntries(warnings);
+  all_warnings.insert(all_warnings.end(), noise.begin(), noise.end());
+  out << "{\"case\": \"" << JsonEscape(case_path)
+      << "\", \"valid\": " << (violations.empty() ? "true" : "false") << ", \"errors\": [";
+  PrintEntries(AsEntries(violations), out);
+  out << "], \"warnings\": [";
+  PrintEntries(all_warnings, out);
+  out << "]}\n";
+}
+
+// The "models: ..." line of a valid case.
+void PrintModels(const solver::ModelSwitches& m, std::ostream& out) {
+  out << "models: gas " << OnOff(m.gas_solve) << ", LES " << OnOff(m.les) << ", rotation "
+      << OnOff(m.rotation) << ", collisions " << CollisionName(m.collisions) << ", g0 "
+      << OnOff(m.radial_distribution) << ", two-way coupling " << OnOff(m.two_way_coupling)
+      << ", wall law "
+      << (m.wall_restitution == solver::WallRestitution::kImpactAngle ? "impact angle (Eq. 31)"
+                                                                      : "constant")
+      << ", drag integration "
+      << (m.drag_integration == solver::DragIntegration::kExponential ? "exponential"
+                                                                      : "explicit Euler")
+      << "\n";
+}
+
 }  // namespace
 
 int RunValidate(const std::string& case_path, const std::vector<std::string>& overrides, bool json,
@@ -108,27 +152,7 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
     noise = CountingNoiseWarnings(read.value, params, derived);
   }
   if (json) {
-    auto list = [&](const std::vector<Entry>& ws) {
-      for (std::size_t k = 0; k < ws.size(); ++k) {
-        const auto& w = ws[k];
-        out << (k ? ", " : "") << "{\"rule\": \"" << JsonEscape(w.rule_id) << "\", \"path\": \""
-            << JsonEscape(w.path) << "\", \"value\": \"" << JsonEscape(w.value)
-            << "\", \"message\": \"" << JsonEscape(w.message) << "\"}";
-      }
-    };
-    auto as_entries = [](const std::vector<casespec::Violation>& vs) {
-      std::vector<Entry> ws;
-      for (const auto& v : vs) ws.push_back({v.rule_id, v.path, v.value, v.ToString()});
-      return ws;
-    };
-    std::vector<Entry> all_warnings = as_entries(warnings);
-    all_warnings.insert(all_warnings.end(), noise.begin(), noise.end());
-    out << "{\"case\": \"" << JsonEscape(case_path)
-        << "\", \"valid\": " << (violations.empty() ? "true" : "false") << ", \"errors\": [";
-    list(as_entries(violations));
-    out << "], \"warnings\": [";
-    list(all_warnings);
-    out << "]}\n";
+    PrintJson(case_path, violations, warnings, noise, out);
     return violations.empty() ? kExitOk : kExitBadInput;
   }
   if (!violations.empty()) {
@@ -147,16 +171,7 @@ int RunValidate(const std::string& case_path, const std::vector<std::string>& ov
         << warnings.size() << " step-limit warning(s)\n";
     for (const auto& v : warnings) out << "warning: " << v.rule_id << ": " << v.ToString() << "\n";
   }
-  out << "models: gas " << OnOff(m.gas_solve) << ", LES " << OnOff(m.les) << ", rotation "
-      << OnOff(m.rotation) << ", collisions " << CollisionName(m.collisions) << ", g0 "
-      << OnOff(m.radial_distribution) << ", two-way coupling " << OnOff(m.two_way_coupling)
-      << ", wall law "
-      << (m.wall_restitution == solver::WallRestitution::kImpactAngle ? "impact angle (Eq. 31)"
-                                                                      : "constant")
-      << ", drag integration "
-      << (m.drag_integration == solver::DragIntegration::kExponential ? "exponential"
-                                                                      : "explicit Euler")
-      << "\n";
+  PrintModels(m, out);
   if (!params.probes.empty()) {
     out << "probes:";
     for (const auto& pr : params.probes) out << " " << ProbeLabel(pr);
