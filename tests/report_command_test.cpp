@@ -1,4 +1,4 @@
-// riser::client::RunReport (client/report_command.cpp) on a synthetic result file written by
+// riser::client::RunReport (client/commands/report.cpp) on a synthetic result file written by
 // tests/report_test.py --write-synthetic, and on bad inputs. Needs /usr/bin/python3 with numpy,
 // h5py and matplotlib (Debian packages).
 #include "client/commands/report.h"
