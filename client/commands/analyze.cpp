@@ -1,4 +1,4 @@
-#include "client/analyze_command.h"
+#include "client/commands/analyze.h"
 #include "client/json.h"
 
 #include <cmath>
@@ -11,7 +11,8 @@
 
 #include "analysis/signal_analysis.h"
 #include "analysis/signal_csv.h"
-#include "client/commands.h"
+#include "client/command.h"
+#include "client/command_list.h"
 
 namespace riser::client {
 namespace {
@@ -181,78 +182,96 @@ void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
   out << "]}\n";
 }
 
+// Checks every flag in the order of the flag list; false with the first fault written.
+bool FlagsOk(const AnalyzeOptions& o, std::ostream& err) {
+  if (!(o.rate_hz > 0) || !std::isfinite(o.rate_hz)) {
+    err << "--rate " << Num(o.rate_hz) << ": the sampling rate must be a positive number of Hz\n";
+    return false;
+  }
+  if (!(o.sigma >= 0) || !std::isfinite(o.sigma)) {
+    err << "--sigma " << Num(o.sigma) << ": the threshold multiplier must be >= 0\n";
+    return false;
+  }
+  if (!analysis::WaveletByName(o.wavelet)) {
+    err << "--wavelet " << o.wavelet << ": unknown wavelet (db1..db20 or haar)\n";
+    return false;
+  }
+  if (!analysis::ParseWaveletMode(o.mode)) {
+    err << "--mode " << o.mode
+        << ": unknown mode (periodization, symmetric, zero, constant, periodic, reflect)\n";
+    return false;
+  }
+  if (o.levels < 1) {
+    err << "--levels " << o.levels << ": must be >= 1\n";
+    return false;
+  }
+  if (!(o.max_cluster_hz >= 0) || !std::isfinite(o.max_cluster_hz)) {
+    err << "--max-cluster-hz " << Num(o.max_cluster_hz)
+        << ": must be >= 0 Hz (0: every wavelet level may be the cluster band)\n";
+    return false;
+  }
+  if (o.permutations == 1) {
+    err << "--permutations 1: the null model's spread needs at least 2 copies (0 turns it off)\n";
+    return false;
+  }
+  if (o.segment == 1) {
+    err << "--segment 1: a Welch segment needs at least 2 samples\n";
+    return false;
+  }
+  return true;
+}
+
+// Reads the CSV into `table`; false with the fault written when it cannot be read, has fewer than
+// 2 rows, or is too short for --levels levels of `wavelet`.
+bool ReadSignal(const std::string& signal_path, int levels, const analysis::Wavelet& wavelet,
+                analysis::SignalTable& table, std::ostream& err) {
+  try {
+    table = analysis::ReadSignalCsv(signal_path);
+  } catch (const analysis::SignalCsvError& e) {
+    err << e.what() << "\n";
+    return false;
+  }
+  const std::size_t n = table.rows();
+  if (n < 2) {
+    err << signal_path << ": " << n << " data row(s); the analysis needs at least 2\n";
+    return false;
+  }
+  const int max_level = analysis::DwtMaxLevel(n, wavelet.length());
+  if (levels > max_level) {
+    err << "--levels " << levels << ": " << signal_path << " has " << n << " samples, which allow "
+        << (max_level > 0 ? "at most " + std::to_string(max_level) : std::string("no"))
+        << " level(s) of " << wavelet.name << " (floor(log2(N / " << wavelet.length() - 1
+        << ")))\n";
+    return false;
+  }
+  return true;
+}
+
+analysis::SignalAnalysisOptions SignalOptions(const AnalyzeOptions& o,
+                                              const analysis::Wavelet& wavelet,
+                                              analysis::WaveletMode mode) {
+  analysis::SignalAnalysisOptions so;
+  so.sigma = o.sigma;
+  so.welch_segment = o.segment;
+  so.mra = {.wavelet = wavelet.name, .levels = o.levels, .mode = mode};
+  so.max_cluster_hz = o.max_cluster_hz;
+  so.null_permutations = o.permutations;
+  so.null_seed = o.null_seed;
+  return so;
+}
+
 }  // namespace
 
 int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ostream& out,
                std::ostream& err) {
   // Flags first: they are cheaper to check than the file.
-  if (!(o.rate_hz > 0) || !std::isfinite(o.rate_hz)) {
-    err << "--rate " << Num(o.rate_hz) << ": the sampling rate must be a positive number of Hz\n";
-    return kExitBadInput;
-  }
-  if (!(o.sigma >= 0) || !std::isfinite(o.sigma)) {
-    err << "--sigma " << Num(o.sigma) << ": the threshold multiplier must be >= 0\n";
-    return kExitBadInput;
-  }
-  const auto wavelet = analysis::WaveletByName(o.wavelet);
-  if (!wavelet) {
-    err << "--wavelet " << o.wavelet << ": unknown wavelet (db1..db20 or haar)\n";
-    return kExitBadInput;
-  }
+  if (!FlagsOk(o, err)) return kExitBadInput;
+  const auto wavelet = analysis::WaveletByName(o.wavelet);  // FlagsOk checked both names
   const auto mode = analysis::ParseWaveletMode(o.mode);
-  if (!mode) {
-    err << "--mode " << o.mode
-        << ": unknown mode (periodization, symmetric, zero, constant, periodic, reflect)\n";
-    return kExitBadInput;
-  }
-  if (o.levels < 1) {
-    err << "--levels " << o.levels << ": must be >= 1\n";
-    return kExitBadInput;
-  }
-  if (!(o.max_cluster_hz >= 0) || !std::isfinite(o.max_cluster_hz)) {
-    err << "--max-cluster-hz " << Num(o.max_cluster_hz)
-        << ": must be >= 0 Hz (0: every wavelet level may be the cluster band)\n";
-    return kExitBadInput;
-  }
-  if (o.permutations == 1) {
-    err << "--permutations 1: the null model's spread needs at least 2 copies (0 turns it off)\n";
-    return kExitBadInput;
-  }
-  if (o.segment == 1) {
-    err << "--segment 1: a Welch segment needs at least 2 samples\n";
-    return kExitBadInput;
-  }
-
   analysis::SignalTable table;
-  try {
-    table = analysis::ReadSignalCsv(signal_path);
-  } catch (const analysis::SignalCsvError& e) {
-    err << e.what() << "\n";
-    return kExitBadInput;
-  }
-  const std::size_t n = table.rows();
-  if (n < 2) {
-    err << signal_path << ": " << n << " data row(s); the analysis needs at least 2\n";
-    return kExitBadInput;
-  }
-  const int max_level = analysis::DwtMaxLevel(n, wavelet->length());
-  if (o.levels > max_level) {
-    err << "--levels " << o.levels << ": " << signal_path << " has " << n
-        << " samples, which allow "
-        << (max_level > 0 ? "at most " + std::to_string(max_level) : std::string("no"))
-        << " level(s) of " << wavelet->name << " (floor(log2(N / " << wavelet->length() - 1
-        << ")))\n";
-    return kExitBadInput;
-  }
-
+  if (!ReadSignal(signal_path, o.levels, *wavelet, table, err)) return kExitBadInput;
+  const analysis::SignalAnalysisOptions so = SignalOptions(o, *wavelet, *mode);
   std::vector<ColumnResult> results;
-  analysis::SignalAnalysisOptions so;
-  so.sigma = o.sigma;
-  so.welch_segment = o.segment;
-  so.mra = {.wavelet = wavelet->name, .levels = o.levels, .mode = *mode};
-  so.max_cluster_hz = o.max_cluster_hz;
-  so.null_permutations = o.permutations;
-  so.null_seed = o.null_seed;
   try {
     for (std::size_t c = 0; c < table.names.size(); ++c) {
       ColumnResult r;
@@ -265,10 +284,48 @@ int RunAnalyze(const std::string& signal_path, const AnalyzeOptions& o, std::ost
     return kExitBadInput;
   }
   if (o.json)
-    PrintJson(signal_path, o, n, results, out);
+    PrintJson(signal_path, o, table.rows(), results, out);
   else
-    PrintText(signal_path, o, n, results, out);
+    PrintText(signal_path, o, table.rows(), results, out);
   return kExitOk;
 }
+
+namespace {
+
+class AnalyzeCommand : public Command {
+ public:
+  void Register(CLI::App& app) override {
+    sub_ = app.add_subcommand(
+        "analyze", "Cluster statistics, PSD and wavelet analysis of each column of a CSV signal");
+    sub_->add_option("SIGNAL", signal_path_,
+                     "CSV file: a header line of names, one column per probe")
+        ->required();
+    sub_->add_option("--rate", o_.rate_hz, "sampling rate of the rows, Hz")->required();
+    sub_->add_flag("--json", o_.json, "machine-readable output");
+    sub_->add_option("--sigma", o_.sigma, "cluster threshold: mean + K sigma (default 2)");
+    sub_->add_option("--wavelet", o_.wavelet, "Daubechies wavelet db1..db20 (default db4)");
+    sub_->add_option("--levels", o_.levels, "wavelet levels (default 7)");
+    sub_->add_option("--mode", o_.mode,
+                     "wavelet boundary mode as PyWavelets' (default periodization)");
+    sub_->add_option("--segment", o_.segment,
+                     "Welch segment length in samples (default 2 floor(N/9): 8 segments)");
+    sub_->add_option("--permutations", o_.permutations,
+                     "permuted copies of the noise null model (default 200)");
+    sub_->add_option("--null-seed", o_.null_seed, "seed of the permutations (default 1853189228)");
+    sub_->add_option("--max-cluster-hz", o_.max_cluster_hz,
+                     "only wavelet levels whose band starts below this; 0 (default): no cap");
+  }
+  int Run(std::ostream& out, std::ostream& err) override {
+    return RunAnalyze(signal_path_, o_, out, err);
+  }
+
+ private:
+  std::string signal_path_;
+  AnalyzeOptions o_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> NewAnalyzeCommand() { return std::make_unique<AnalyzeCommand>(); }
 
 }  // namespace riser::client

@@ -1,4 +1,4 @@
-#include "client/report_command.h"
+#include "client/commands/report.h"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -16,6 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "client/command.h"
+#include "client/command_list.h"
+
 #ifndef RISER_REPORT_SCRIPT_PATH
 #define RISER_REPORT_SCRIPT_PATH "client/report/riser_report.py"
 #endif
@@ -24,11 +27,6 @@ extern char** environ;
 
 namespace riser::client {
 namespace {
-
-// Same values as client/commands.h (kept local so this file compiles on its own).
-constexpr int kReportOk = 0;
-constexpr int kReportBadInput = 2;
-constexpr int kReportFailed = 3;
 
 constexpr const char* kPython = "/usr/bin/python3";
 
@@ -53,46 +51,46 @@ struct Pipe {
   }
 };
 
-}  // namespace
-
-int RunReport(const std::string& result_path, const std::string& out_dir, std::ostream& out,
-              std::ostream& err) {
+// Checks the result file, the output folder, the script and python; kExitOk when all are there,
+// else the exit code with the message written.
+int CheckInputs(const std::string& result_path, const std::string& out_dir,
+                const std::string& script, std::ostream& err) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (result_path.empty()) {
     err << "riser report: no result file given\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (!fs::exists(result_path, ec)) {
     err << "riser report: " << result_path << ": no such file\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (fs::is_directory(result_path, ec) || access(result_path.c_str(), R_OK) != 0) {
     err << "riser report: " << result_path << ": not a readable result file\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
   if (out_dir.empty()) {
     err << "riser report: no output directory given (-o DIR)\n";
-    return kReportBadInput;
+    return kExitBadInput;
   }
-  const std::string script = ScriptPath();
   if (access(script.c_str(), R_OK) != 0) {
     err << "riser report: the report script " << script
         << " is missing or unreadable; set RISER_REPORT_SCRIPT to its path\n";
-    return kReportFailed;
+    return kExitFailed;
   }
   if (access(kPython, X_OK) != 0) {
     err << "riser report: " << kPython
         << " not found; install python3 with python3-numpy, python3-h5py and "
            "python3-matplotlib\n";
-    return kReportFailed;
+    return kExitFailed;
   }
+  return kExitOk;
+}
 
-  Pipe out_pipe, err_pipe;
-  if (!out_pipe.Open() || !err_pipe.Open()) {
-    err << "riser report: pipe: " << std::strerror(errno) << "\n";
-    return kReportFailed;
-  }
+// Starts `python3 SCRIPT RESULT -o DIR` with stdin from /dev/null and stdout and stderr into the
+// write ends of the pipes, which it then closes here. Returns posix_spawn's error number.
+int SpawnScript(const std::string& script, const std::string& result_path,
+                const std::string& out_dir, Pipe& out_pipe, Pipe& err_pipe, pid_t& pid) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, out_pipe.fd[1], STDOUT_FILENO);
@@ -104,17 +102,16 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
 
-  pid_t pid = -1;
   const int rc = posix_spawn(&pid, kPython, &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   out_pipe.CloseWrite();
   err_pipe.CloseWrite();
-  if (rc != 0) {
-    err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
-    return kReportFailed;
-  }
+  return rc;
+}
 
-  // Forward the child's stdout and stderr as they come.
+// Forwards the child's stdout to `out` and its stderr to `err` as they come, until both close.
+void ForwardOutput(const Pipe& out_pipe, const Pipe& err_pipe, std::ostream& out,
+                   std::ostream& err) {
   std::array<pollfd, 2> fds{pollfd{out_pipe.fd[0], POLLIN, 0}, pollfd{err_pipe.fd[0], POLLIN, 0}};
   std::array<std::ostream*, 2> sinks{&out, &err};
   int open_fds = 2;
@@ -137,28 +134,77 @@ int RunReport(const std::string& result_path, const std::string& out_dir, std::o
       }
     }
   }
+}
 
+// Waits for the script; its exit code mapped to the command's (the script exits 2 for bad input),
+// with the page's path on `out` when it succeeded.
+int ScriptOutcome(pid_t pid, const std::string& out_dir, std::ostream& out, std::ostream& err) {
+  namespace fs = std::filesystem;
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) {
       err << "riser report: waitpid: " << std::strerror(errno) << "\n";
-      return kReportFailed;
+      return kExitFailed;
     }
   }
   if (WIFSIGNALED(status)) {
     err << "riser report: the report script was killed by signal " << WTERMSIG(status) << "\n";
-    return kReportFailed;
+    return kExitFailed;
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (code == kReportOk) {
+  if (code == kExitOk) {
     const fs::path page = fs::path(out_dir) / "index.html";
     out << "riser report: page " << page.string() << " (same content in "
         << (fs::path(out_dir) / "report.md").string() << ")\n";
-    return kReportOk;
+    return kExitOk;
   }
-  if (code == kReportBadInput) return kReportBadInput;
+  if (code == kExitBadInput) return kExitBadInput;
   err << "riser report: the report script failed (exit " << code << ")\n";
-  return kReportFailed;
+  return kExitFailed;
 }
+
+}  // namespace
+
+int RunReport(const std::string& result_path, const std::string& out_dir, std::ostream& out,
+              std::ostream& err) {
+  const std::string script = ScriptPath();
+  if (const int rc = CheckInputs(result_path, out_dir, script, err); rc != kExitOk) return rc;
+  Pipe out_pipe, err_pipe;
+  if (!out_pipe.Open() || !err_pipe.Open()) {
+    err << "riser report: pipe: " << std::strerror(errno) << "\n";
+    return kExitFailed;
+  }
+  pid_t pid = -1;
+  if (const int rc = SpawnScript(script, result_path, out_dir, out_pipe, err_pipe, pid); rc != 0) {
+    err << "riser report: cannot run " << kPython << ": " << std::strerror(rc) << "\n";
+    return kExitFailed;
+  }
+  ForwardOutput(out_pipe, err_pipe, out, err);
+  return ScriptOutcome(pid, out_dir, out, err);
+}
+
+namespace {
+
+class ReportCommand : public Command {
+ public:
+  void Register(CLI::App& app) override {
+    sub_ = app.add_subcommand(
+        "report", "PNG figures like the seed paper's and a page with the cluster metrics of a run");
+    sub_->add_option("RESULT", result_path_, "result file (HDF5) of a run")->required();
+    sub_->add_option("-o,--out", report_dir_, "output folder for the figures and the page")
+        ->required();
+  }
+  int Run(std::ostream& out, std::ostream& err) override {
+    return RunReport(result_path_, report_dir_, out, err);
+  }
+
+ private:
+  std::string result_path_;
+  std::string report_dir_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> NewReportCommand() { return std::make_unique<ReportCommand>(); }
 
 }  // namespace riser::client
