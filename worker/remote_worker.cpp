@@ -4,13 +4,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -18,6 +18,7 @@
 #include "rpc/file_transfer.h"
 #include "rpc/token_file.h"
 #include "store/h5_file.h"
+#include "worker/lease_heartbeat.h"
 #include "worker/local_run.h"
 #include "worker/result_metrics.h"
 
@@ -160,6 +161,8 @@ class ProgressState {
   double window_t_ = 0;
 };
 
+class LeaseDir;
+
 class Worker {
  public:
   Worker(const RemoteWorkerOptions& o, const std::atomic<bool>& stop, rpc::Connection& conn)
@@ -170,7 +173,18 @@ class Worker {
  private:
   enum class Handled { kStored, kReleased, kDropped, kFailed };
 
+  // Stages the lease, runs its case with the heartbeat on, then reports how it ended.
   Handled HandleLease(const v1::Lease& lease);
+  // The case file, or the checkpoint to restart from, into `lo`. A handled lease when they
+  // cannot be had (the lease was failed or dropped), nothing otherwise.
+  std::optional<Handled> PrepareInputs(const v1::Lease& lease, const LeaseDir& dir,
+                                       LocalRunOptions* lo);
+  // After the run: upload the result, release with the checkpoint, fail or drop the lease.
+  Handled Finish(const v1::Lease& lease, const LocalRunOptions& lo, const LocalRunOutcome& outcome,
+                 const ProgressState& progress, LeaseHeartbeat& heartbeat);
+  Handled FinishDone(const v1::Lease& lease, const LocalRunOptions& lo, LeaseHeartbeat& heartbeat);
+  Handled FinishCheckpointed(const v1::Lease& lease, const LocalRunOptions& lo,
+                             const LocalRunOutcome& outcome, const v1::Progress& progress);
   // Retries `call` while its status is transient, until it succeeds, fails for good, `budget`
   // passes, or `give_up()` says so. Logs each failed attempt.
   grpc::Status Retry(
@@ -280,196 +294,170 @@ int Worker::Loop() {
   return kExitOk;
 }
 
+// The staging folder of one lease attempt: emptied when made, removed when the lease is handled.
+class LeaseDir {
+ public:
+  LeaseDir(const std::string& work_dir, const v1::Lease& lease)
+      : path_(std::filesystem::path(work_dir) /
+              (lease.run_id() + "-attempt" + std::to_string(lease.attempt()))) {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+    std::filesystem::create_directories(path_, ec);
+  }
+  ~LeaseDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  LeaseDir(const LeaseDir&) = delete;
+  LeaseDir& operator=(const LeaseDir&) = delete;
+
+  std::string File(const char* name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
 Worker::Handled Worker::HandleLease(const v1::Lease& lease) {
-  const std::string& run = lease.run_id();
-  log_("leased " + run + " (attempt " + std::to_string(lease.attempt()) + ", seed " +
+  log_("leased " + lease.run_id() + " (attempt " + std::to_string(lease.attempt()) + ", seed " +
        std::to_string(lease.seed()) + (lease.has_checkpoint() ? ", from its checkpoint" : "") +
        ")");
-  const std::filesystem::path dir =
-      std::filesystem::path(o_.work_dir) / (run + "-attempt" + std::to_string(lease.attempt()));
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
-  std::filesystem::create_directories(dir, ec);
-  struct Cleanup {
-    std::filesystem::path d;
-    ~Cleanup() {
-      std::error_code e;
-      std::filesystem::remove_all(d, e);
-    }
-  } cleanup{dir};
-
+  const LeaseDir dir(o_.work_dir, lease);
   if (stop_.load()) {  // the stop came while the lease was on its way: give it straight back
     Release(lease, "", v1::Progress());
     return Handled::kReleased;
   }
-
   LocalRunOptions lo;
   lo.threads = o_.threads;
-  lo.out_path = (dir / "result.h5").string();
-  lo.checkpoint_path = (dir / "checkpoint.h5").string();
+  lo.out_path = dir.File("result.h5");
+  lo.checkpoint_path = dir.File("checkpoint.h5");
   lo.progress = o_.progress;
-  if (lease.has_checkpoint()) {
-    const std::string restart = (dir / "restart.h5").string();
-    rpc::ReceiveResult got;
-    const grpc::Status s = Retry("DownloadCheckpoint", milliseconds(30000), [&] {
-      v1::DownloadCheckpointRequest req;
-      req.set_run_id(run);
-      req.set_lease_token(lease.lease_token());
-      auto ctx = conn_.Context(milliseconds(120000));
-      auto reader = conn_.stub().DownloadCheckpoint(ctx.get(), req);
-      got = rpc::ReceiveFile(*reader, restart);
-      return got.status;
-    });
-    if (!s.ok() || !got.ok()) {
-      const std::string why = !s.ok() ? rpc::FormatRpcError("DownloadCheckpoint", s, o_.server, "")
-                                      : "checkpoint download: " + got.error;
-      log_(run + ": " + why);
-      if (s.error_code() == grpc::StatusCode::FAILED_PRECONDITION) return Handled::kDropped;
-      Fail(lease, why, true);
-      return Handled::kFailed;
-    }
-    lo.restart_path = restart;
-  } else {
-    lo.case_path = (dir / "case.textproto").string();
-    std::ofstream out(lo.case_path);
-    out << lease.case_textproto();
-    if (!out) {
-      const std::string why = lo.case_path + ": cannot write the case";
-      log_(run + ": " + why);
-      Fail(lease, why, true);
-      return Handled::kFailed;
-    }
-  }
+  if (const std::optional<Handled> refused = PrepareInputs(lease, dir, &lo)) return *refused;
 
   ProgressState progress;
-  // Set by the heartbeat thread; acted on (and logged) by this one.
-  std::atomic<bool> abort{false}, cancelled{false}, lease_lost{false};
-  std::mutex why_mu;
-  std::string lost_why;
   lo.on_step = [&](std::uint64_t step, double t, double end) { progress.Update(step, t, end); };
   lo.stop_requested = &stop_;
-  lo.abort_requested = &abort;
-
-  // Heartbeats: one at once, then every heartbeat_interval_ms until the run is handled.
-  std::mutex hb_mu;
-  std::condition_variable hb_cv;
-  bool hb_done = false;
-  const milliseconds interval(std::max<std::uint32_t>(100, lease.heartbeat_interval_ms()));
-  std::thread heartbeat([&] {
-    std::unique_lock<std::mutex> lock(hb_mu);
-    while (!hb_done) {
-      lock.unlock();
-      v1::HeartbeatRequest req;
-      req.set_run_id(run);
-      req.set_lease_token(lease.lease_token());
-      *req.mutable_progress() = progress.Snapshot();
-      v1::HeartbeatResponse resp;
-      auto ctx = conn_.Context(std::max(interval, milliseconds(5000)));
-      const grpc::Status s = conn_.stub().Heartbeat(ctx.get(), req, &resp);
-      if (s.ok() && resp.cancel()) {
-        cancelled = true;
-        abort = true;
-      } else if (s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
-                 s.error_code() == grpc::StatusCode::NOT_FOUND) {
-        {
-          std::lock_guard<std::mutex> why_lock(why_mu);
-          if (lost_why.empty()) lost_why = s.error_message();
-        }
-        lease_lost = true;
-        abort = true;
-      } else if (!s.ok()) {
-        log_(rpc::FormatRpcError("Heartbeat", s, o_.server, ""));
-      }
-      lock.lock();
-      hb_cv.wait_for(lock, interval, [&] { return hb_done; });
-    }
-  });
-  auto stop_heartbeat = [&] {
-    {
-      std::lock_guard<std::mutex> lock(hb_mu);
-      if (hb_done) return;
-      hb_done = true;
-    }
-    hb_cv.notify_all();
-    heartbeat.join();
-  };
-  struct StopHeartbeat {
-    std::function<void()> f;
-    ~StopHeartbeat() { f(); }
-  } stop_hb{stop_heartbeat};
-
+  LeaseHeartbeat heartbeat(
+      conn_, lease, [&] { return progress.Snapshot(); },
+      [this](const std::string& text) { log_(text); });
+  lo.abort_requested = &heartbeat.gone_flag();
   const LocalRunOutcome outcome = RunLocalCase(lo);
-  const auto gone = [&] { return abort.load(); };
-  const auto why_gone = [&] {
-    if (cancelled) return std::string("it was cancelled");
-    std::lock_guard<std::mutex> why_lock(why_mu);
-    return "the lease was lost: " + lost_why;
-  };
+  return Finish(lease, lo, outcome, progress, heartbeat);
+}
 
+std::optional<Worker::Handled> Worker::PrepareInputs(const v1::Lease& lease, const LeaseDir& dir,
+                                                     LocalRunOptions* lo) {
+  const std::string& run = lease.run_id();
+  if (!lease.has_checkpoint()) {
+    lo->case_path = dir.File("case.textproto");
+    std::ofstream out(lo->case_path);
+    out << lease.case_textproto();
+    if (out) return std::nullopt;
+    const std::string why = lo->case_path + ": cannot write the case";
+    log_(run + ": " + why);
+    Fail(lease, why, true);
+    return Handled::kFailed;
+  }
+  const std::string restart = dir.File("restart.h5");
+  rpc::ReceiveResult got;
+  const grpc::Status s = Retry("DownloadCheckpoint", milliseconds(30000), [&] {
+    v1::DownloadCheckpointRequest req;
+    req.set_run_id(run);
+    req.set_lease_token(lease.lease_token());
+    auto ctx = conn_.Context(milliseconds(120000));
+    auto reader = conn_.stub().DownloadCheckpoint(ctx.get(), req);
+    got = rpc::ReceiveFile(*reader, restart);
+    return got.status;
+  });
+  if (s.ok() && got.ok()) {
+    lo->restart_path = restart;
+    return std::nullopt;
+  }
+  const std::string why = !s.ok() ? rpc::FormatRpcError("DownloadCheckpoint", s, o_.server, "")
+                                  : "checkpoint download: " + got.error;
+  log_(run + ": " + why);
+  if (s.error_code() == grpc::StatusCode::FAILED_PRECONDITION) return Handled::kDropped;
+  Fail(lease, why, true);
+  return Handled::kFailed;
+}
+
+Worker::Handled Worker::Finish(const v1::Lease& lease, const LocalRunOptions& lo,
+                               const LocalRunOutcome& outcome, const ProgressState& progress,
+                               LeaseHeartbeat& heartbeat) {
+  const std::string& run = lease.run_id();
   switch (outcome.end) {
-    case RunEnd::kDone: {
-      if (gone()) {
-        log_(run + ": finished, but " + why_gone() + "; not uploading");
-        return Handled::kDropped;
-      }
-      std::vector<v1::MetricRow> metrics;
-      double wall = 0;
-      try {
-        metrics = MetricsFromResult(lo.out_path);
-        wall = store::H5Reader(lo.out_path).ReadDoubleAttribute("/", "wall_time_s");
-      } catch (const std::exception& e) {
-        const std::string why = std::string("reading the metrics of the result: ") + e.what();
-        log_(run + ": " + why);
-        stop_heartbeat();
-        Fail(lease, why, true);
-        return Handled::kFailed;
-      }
-      v1::UploadResultResponse resp;
-      // The heartbeat keeps the lease while the upload is retried (e.g. the server restarting).
-      const grpc::Status s = Retry(
-          "UploadResult", milliseconds(120000),
-          [&] { return Upload(lease, lo.out_path, metrics, wall, &resp); }, gone);
-      stop_heartbeat();
-      if (!s.ok()) {
-        log_(run + ": " + rpc::FormatRpcError("UploadResult", s, o_.server, "") +
-             "; the result is not stored" + (gone() ? " (" + why_gone() + ")" : ""));
-        return Handled::kFailed;
-      }
-      log_(run + ": result uploaded (" + std::to_string(metrics.size()) + " metrics" +
-           (resp.duplicate() ? ", duplicate" : "") + "), run " +
-           v1::RunState_Name(resp.run().state()));
-      return Handled::kStored;
-    }
-    case RunEnd::kCheckpointed: {
-      stop_heartbeat();
-      v1::Progress p = progress.Snapshot();
-      const grpc::Status s = Release(lease, lo.checkpoint_path, p);
-      if (!s.ok()) {
-        log_(run + ": " + rpc::FormatRpcError("ReleaseRun", s, o_.server, "") +
-             "; the lease will expire instead");
-        return Handled::kFailed;
-      }
-      log_(run + ": released with its checkpoint at step " + std::to_string(outcome.step));
-      return Handled::kReleased;
-    }
+    case RunEnd::kDone:
+      return FinishDone(lease, lo, heartbeat);
+    case RunEnd::kCheckpointed:
+      heartbeat.Stop();
+      return FinishCheckpointed(lease, lo, outcome, progress.Snapshot());
     case RunEnd::kAborted:
-      log_(run + ": stopped at step " + std::to_string(outcome.step) + " because " + why_gone() +
-           "; nothing uploaded");
+      log_(run + ": stopped at step " + std::to_string(outcome.step) + " because " +
+           heartbeat.WhyGone() + "; nothing uploaded");
       return Handled::kDropped;
     case RunEnd::kBadInput:
-      stop_heartbeat();
+      heartbeat.Stop();
       Fail(lease, "invalid case: " + outcome.message, false);
       return Handled::kFailed;
     case RunEnd::kDiverged:
-      stop_heartbeat();
+      heartbeat.Stop();
       Fail(lease, outcome.message, false);
       return Handled::kFailed;
     case RunEnd::kFailed:
-      stop_heartbeat();
+      heartbeat.Stop();
       Fail(lease, outcome.message, true);
       return Handled::kFailed;
   }
   return Handled::kFailed;
+}
+
+Worker::Handled Worker::FinishDone(const v1::Lease& lease, const LocalRunOptions& lo,
+                                   LeaseHeartbeat& heartbeat) {
+  const std::string& run = lease.run_id();
+  if (heartbeat.gone()) {
+    log_(run + ": finished, but " + heartbeat.WhyGone() + "; not uploading");
+    return Handled::kDropped;
+  }
+  std::vector<v1::MetricRow> metrics;
+  double wall = 0;
+  try {
+    metrics = MetricsFromResult(lo.out_path);
+    wall = store::H5Reader(lo.out_path).ReadDoubleAttribute("/", "wall_time_s");
+  } catch (const std::exception& e) {
+    const std::string why = std::string("reading the metrics of the result: ") + e.what();
+    log_(run + ": " + why);
+    heartbeat.Stop();
+    Fail(lease, why, true);
+    return Handled::kFailed;
+  }
+  v1::UploadResultResponse resp;
+  // The heartbeat keeps the lease while the upload is retried (e.g. the server restarting).
+  const grpc::Status s = Retry(
+      "UploadResult", milliseconds(120000),
+      [&] { return Upload(lease, lo.out_path, metrics, wall, &resp); },
+      [&] { return heartbeat.gone(); });
+  heartbeat.Stop();
+  if (!s.ok()) {
+    log_(run + ": " + rpc::FormatRpcError("UploadResult", s, o_.server, "") +
+         "; the result is not stored" + (heartbeat.gone() ? " (" + heartbeat.WhyGone() + ")" : ""));
+    return Handled::kFailed;
+  }
+  log_(run + ": result uploaded (" + std::to_string(metrics.size()) + " metrics" +
+       (resp.duplicate() ? ", duplicate" : "") + "), run " + v1::RunState_Name(resp.run().state()));
+  return Handled::kStored;
+}
+
+Worker::Handled Worker::FinishCheckpointed(const v1::Lease& lease, const LocalRunOptions& lo,
+                                           const LocalRunOutcome& outcome,
+                                           const v1::Progress& progress) {
+  const std::string& run = lease.run_id();
+  const grpc::Status s = Release(lease, lo.checkpoint_path, progress);
+  if (!s.ok()) {
+    log_(run + ": " + rpc::FormatRpcError("ReleaseRun", s, o_.server, "") +
+         "; the lease will expire instead");
+    return Handled::kFailed;
+  }
+  log_(run + ": released with its checkpoint at step " + std::to_string(outcome.step));
+  return Handled::kReleased;
 }
 
 grpc::Status Worker::Upload(const v1::Lease& lease, const std::string& result_path,
