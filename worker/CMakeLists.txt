@@ -3,6 +3,7 @@ add_library(riser_worker
   checkpoint.cpp
   local_run.cpp
   progress.cpp
+  lease_heartbeat.cpp
   remote_worker.cpp
   result_metrics.cpp
   result_writer.cpp
