@@ -181,9 +181,10 @@ LocalRunOutcome RunLocalCase(const LocalRunOptions& o) {
         done.time_s = sim.time_s();
         id.steps = sim.step();
         id.wall_time_s = Since(t0);
+        const RiserAnalysis analysis = AnalyzeRiser(p, sim, sampler);
         store::H5Writer w(o.out_path);
         WriteIdentity(w, id);
-        const auto groups = WriteRiser(w, p, sim, sampler);
+        const auto groups = WriteRiser(w, p, sim, sampler, analysis);
         w.Commit();
         if (!groups.empty()) {
           store::XdmfLayout layout;

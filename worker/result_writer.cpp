@@ -1,11 +1,6 @@
 #include "worker/result_writer.h"
 
-#include <cmath>
-#include <numbers>
-
-#include "analysis/signal_analysis.h"
-#include "analysis/statistics.h"
-#include "solver/porosity.h"
+#include <utility>
 
 namespace riser::worker {
 
@@ -43,19 +38,11 @@ const char* WindowName(solver::ProbeWindow w) {
   return "cell";
 }
 
-double Variance(const std::vector<double>& v) {
-  const auto s = analysis::Summarize(v);
-  return s.stddev * s.stddev;
-}
-
-double Mean(const std::vector<double>& v) { return analysis::Summarize(v).mean; }
-
 std::vector<double> Band(const analysis::FrequencyBand& b) { return {b.low_hz, b.high_hz}; }
 
-}  // namespace
-
-void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& pr,
-                double time_origin_s) {
+// /probes/NAME: the signal, its window and averaging, and the counting noise its parcels imply.
+void WriteProbeRecord(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& pr,
+                      const ProbeAnalysis& a) {
   const std::string base = "/probes/" + pr.name;
   w.WriteVector(base + "/eps_s", pr.eps_s);
   w.WriteVector(base + "/vp_x", pr.vp_x);
@@ -64,7 +51,6 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   w.WriteVector(base + "/parcels_poisson_var", pr.parcels_poisson_var);
   w.SetAttribute(base + "/eps_s", "x", pr.x_m);
   w.SetAttribute(base + "/eps_s", "y", pr.y_m);
-  // The instrument: its window, its averaging, and the counting noise its parcels imply.
   const auto& g = pr.geometry;
   w.SetAttribute(base, "x_m", pr.x_m);
   w.SetAttribute(base, "y_m", pr.y_m);
@@ -78,35 +64,20 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   const bool boxcar = pr.averaging == solver::ProbeAveraging::kSampleInterval;
   w.SetAttribute(base, "averaging", std::string(boxcar ? "SAMPLE_INTERVAL" : "INSTANTANEOUS"));
   w.SetAttribute(base, "averaging_s", boxcar ? 1.0 / p.sample_rate_hz : 0.0);
-  const analysis::SampleStats parcels = analysis::Summarize(pr.parcels);
-  const double mean_parcels = parcels.mean;
-  const double floor_parcels = Mean(pr.parcels_poisson_var);
-  const double var_parcels = parcels.stddev * parcels.stddev;
-  const double dispersion = floor_parcels > 0 ? var_parcels / floor_parcels : 0.0;
-  w.SetAttribute(base, "mean_parcels", mean_parcels);
-  w.SetAttribute(base, "poisson_variance_parcels", floor_parcels);
-  w.SetAttribute(base, "effective_parcels",
-                 floor_parcels > 0 ? mean_parcels * mean_parcels / floor_parcels : 0.0);
-  w.SetAttribute(
-      base, "poisson_variance_eps_s",
-      solver::CountingVarianceOfEpsS(mean_parcels, floor_parcels, p.real_per_parcel, g.area_m2,
-                                     p.d_p, p.depth_model, p.depth_m, p.eps_s_max));
-  w.SetAttribute(base, "variance_parcels", var_parcels);
-  w.SetAttribute(base, "variance_eps_s", Variance(pr.eps_s));
-  w.SetAttribute(base, "dispersion_index", dispersion);
-  if (pr.eps_s.size() < 2) return;  // nothing to analyse in a record this short
+  w.SetAttribute(base, "mean_parcels", a.mean_parcels);
+  w.SetAttribute(base, "poisson_variance_parcels", a.poisson_variance_parcels);
+  w.SetAttribute(base, "effective_parcels", a.effective_parcels);
+  w.SetAttribute(base, "poisson_variance_eps_s", a.poisson_variance_eps_s);
+  w.SetAttribute(base, "variance_parcels", a.variance_parcels);
+  w.SetAttribute(base, "variance_eps_s", a.variance_eps_s);
+  w.SetAttribute(base, "dispersion_index", a.dispersion_index);
+}
 
-  const double rate = p.sample_rate_hz;
-  analysis::SignalAnalysisOptions o;
-  const auto wavelet = analysis::WaveletByName(o.mra.wavelet);
-  o.mra.levels = std::min(7, analysis::DwtMaxLevel(pr.eps_s.size(), wavelet->length()));
-  // A window that never saw a parcel has no counting floor; its signal is all zeros, which the
-  // temporal test already calls noise.
-  if (floor_parcels > 0) o.dispersion_index = dispersion;
-  const analysis::SignalAnalysis a = analysis::AnalyzeSignal(pr.eps_s, rate, o);
-
+// /clusters/NAME, with the noise null model beside every statistic.
+void WriteClusters(H5Writer& w, const std::string& name, const analysis::SignalAnalysis& a,
+                   double dispersion, double time_origin_s) {
   const auto& cl = a.clusters;
-  const std::string c = "/clusters/" + pr.name;
+  const std::string c = "/clusters/" + name;
   w.CreateGroup(c);
   w.SetAttribute(c, "count", static_cast<std::int64_t>(cl.count));
   w.SetAttribute(c, "time_fraction", cl.time_fraction);
@@ -125,7 +96,6 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   }
   w.WriteVector(c + "/start_s", starts);
   w.WriteVector(c + "/end_s", ends);
-  // The noise null model beside every statistic (analysis/signal_analysis.h).
   const auto& nl = a.null;
   const auto& v = a.verdict;
   w.SetAttribute(c, "noise_dominated", static_cast<std::int64_t>(v.noise_dominated ? 1 : 0));
@@ -140,8 +110,11 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   w.SetAttribute(c, "null_permutations", static_cast<std::int64_t>(nl.permutations));
   w.SetAttribute(c, "null_seed", static_cast<std::int64_t>(nl.seed));
   w.SetAttribute(c, "dispersion_index", dispersion);
+}
 
-  const std::string sg = "/spectra/" + pr.name;
+// /spectra/NAME: the Welch PSD and the whole-record periodogram with their peak tests.
+void WriteSpectra(H5Writer& w, const std::string& name, const analysis::SignalAnalysis& a) {
+  const std::string sg = "/spectra/" + name;
   w.WriteVector(sg + "/freq_hz", a.welch.spectrum.freq_hz);
   w.WriteVector(sg + "/psd", a.welch.spectrum.psd);
   w.WriteVector(sg + "/periodogram_freq_hz", a.periodogram.spectrum.freq_hz);
@@ -158,10 +131,13 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
                  static_cast<std::int64_t>(a.periodogram.significant ? 1 : 0));
   if (a.periodogram.significant)
     w.SetAttribute(sg, "periodogram_dominant_hz", a.periodogram.peak_hz);
+}
 
+// /wavelet/NAME: the multiresolution analysis and its band tests (none without an MRA).
+void WriteWavelet(H5Writer& w, const std::string& name, const analysis::SignalAnalysis& a) {
   if (!a.mra) return;
   const auto& mra = *a.mra;
-  const std::string wg = "/wavelet/" + pr.name;
+  const std::string wg = "/wavelet/" + name;
   w.CreateGroup(wg);
   w.SetAttribute(wg, "wavelet", mra.wavelet);
   w.SetAttribute(wg, "levels", static_cast<std::int64_t>(mra.levels));
@@ -196,61 +172,42 @@ void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSig
   }
 }
 
-std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
-                                    const solver::RiserSimulation& sim,
-                                    const solver::RiserSampler& s) {
-  const solver::Grid& g = sim.fields().grid;
-  const auto rows = static_cast<std::size_t>(g.ny), cols = static_cast<std::size_t>(g.nx);
-  WriteGrid(w, g);
-  const std::vector<double> mean_eps_s = s.MeanEpsS();
-  const std::vector<double> parcels = s.MeanParcels();
-  w.WriteMatrix("/mean/eps_s", rows, cols, mean_eps_s);
+}  // namespace
+
+void WriteProbe(H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& pr,
+                const ProbeAnalysis& a, double time_origin_s) {
+  WriteProbeRecord(w, p, pr, a);
+  if (!a.signal) return;
+  WriteClusters(w, pr.name, *a.signal, a.dispersion_index, time_origin_s);
+  WriteSpectra(w, pr.name, *a.signal);
+  WriteWavelet(w, pr.name, *a.signal);
+}
+
+namespace {
+
+using Shape = std::pair<std::size_t, std::size_t>;  // rows (ny), columns (nx)
+
+// /mean: the time-averaged fields, the axial pressure profiles and the momentum balance's terms.
+void WriteMeans(H5Writer& w, const solver::RiserSampler& s, const RiserAnalysis& a, Shape shape) {
+  const auto [rows, cols] = shape;
+  w.WriteMatrix("/mean/eps_s", rows, cols, s.MeanEpsS());
   w.WriteMatrix("/mean/vp_x", rows, cols, s.MeanParcelVelocityX());
   w.WriteMatrix("/mean/vp_y", rows, cols, s.MeanParcelVelocityY());
   w.WriteMatrix("/mean/ug_x", rows, cols, s.MeanGasVelocityX());
   w.WriteMatrix("/mean/ug_y", rows, cols, s.MeanGasVelocityY());
-  w.WriteMatrix("/mean/parcels", rows, cols, parcels);
+  w.WriteMatrix("/mean/parcels", rows, cols, s.MeanParcels());
   // The gas pressure relative to the outlet, and its lateral average per row: the axial profile
   // that a riser's pressure taps measure.
-  const std::vector<double> p_mean = s.MeanGasPressure();
-  w.WriteMatrix("/mean/p", rows, cols, p_mean);
-  std::vector<double> p_axial(rows, 0.0);
-  for (std::size_t j = 0; j < rows; ++j) {
-    double sum = 0;
-    for (std::size_t i = 0; i < cols; ++i) sum += p_mean[j * cols + i];
-    p_axial[j] = sum / static_cast<double>(cols);
-  }
-  w.WriteVector("/mean/p_axial", p_axial);
+  w.WriteMatrix("/mean/p", rows, cols, s.MeanGasPressure());
+  w.WriteVector("/mean/p_axial", a.p_axial);
   w.SetAttribute("/mean/p", "units", std::string("Pa, relative to gas.outlet_pressure_pa"));
   w.SetAttribute("/mean/p_axial", "units",
                  std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
                              "/grid/y"));
-  // What the weight of the gas and of the solids as the gas feels them would carry alone: the
-  // integral from the outlet down to each row centre of g (rho_f + eps_g rho_g), rho_f = parcels x
-  // real particles x m_p / (dx dy depth) (depth d_p for the monolayer), lateral means per row.
-  {
-    const double depth = p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p;
-    const double mp = p.rho_s * std::numbers::pi / 6.0 * p.d_p * p.d_p * p.d_p;
-    const double per_parcel = p.real_per_parcel * mp / (g.dx() * g.dy() * depth);
-    std::vector<double> load(rows, 0.0), p_weight(rows, 0.0);
-    for (std::size_t j = 0; j < rows; ++j) {
-      double sum = 0;
-      for (std::size_t i = 0; i < cols; ++i) {
-        const std::size_t c = j * cols + i;
-        sum += per_parcel * parcels[c] + (1.0 - mean_eps_s[c]) * p.rho_g;
-      }
-      load[j] = p.gravity * sum / static_cast<double>(cols);
-    }
-    double acc = 0.5 * g.dy() * (rows > 0 ? load[rows - 1] : 0.0);  // top centre to the outlet
-    for (std::size_t j = rows; j-- > 0;) {
-      p_weight[j] = acc;
-      if (j > 0) acc += 0.5 * g.dy() * (load[j] + load[j - 1]);
-    }
-    w.WriteVector("/mean/p_axial_weight", p_weight);
-    w.SetAttribute("/mean/p_axial_weight", "units",
-                   std::string("Pa: the weight per unit area of the gas and of the solids as the "
-                               "gas feels them, from each row centre of /grid/y up to the outlet"));
-  }
+  w.WriteVector("/mean/p_axial_weight", a.p_axial_weight);
+  w.SetAttribute("/mean/p_axial_weight", "units",
+                 std::string("Pa: the weight per unit area of the gas and of the solids as the "
+                             "gas feels them, from each row centre of /grid/y up to the outlet"));
   w.SetAttribute("/mean", "samples", static_cast<std::int64_t>(s.samples()));
   // The terms of the gas's axial momentum balance beside the pressure (docs/riser.md, "Pressure
   // profile and momentum balance"): the drag the gas feels, its wall shear, the pressure taps.
@@ -272,12 +229,10 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
                    std::string("Pa, relative to gas.outlet_pressure_pa; lateral mean per row of "
                                "/grid/y (columns) at each time of /probes/time (rows)"));
   }
+}
 
-  w.WriteVector("/probes/time", s.sample_times());
-  for (const auto& pr : s.probes()) {
-    WriteProbe(w, p, pr, s.sample_times().empty() ? 0.0 : s.sample_times().front());
-  }
-
+// /granular, /collisions (binned by eps_s), /histograms and /tracks.
+void WriteStatistics(H5Writer& w, const solver::RiserSampler& s) {
   w.WriteVector("/granular/eps_s_bin", s.granular_temperature().Centres());
   w.WriteVector("/granular/eps_s_edges", s.granular_temperature().edges);
   w.WriteVector("/granular/theta", s.granular_temperature().Means());
@@ -287,7 +242,6 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.WriteVector("/collisions/frequency_g0_1", s.collision_frequency_g0_one().Means());
   w.WriteVector("/collisions/ktgf", s.collision_frequency_ktgf().Means());
   w.WriteVector("/collisions/count", s.collision_frequency().count);
-
   for (const auto* h : {&s.lateral_velocity(), &s.axial_velocity()}) {
     const std::string base =
         std::string("/histograms/") + (h == &s.lateral_velocity() ? "vp_x" : "vp_y");
@@ -296,7 +250,6 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     w.SetAttribute(base, "mean", h->Mean());
     w.SetAttribute(base, "sigma", h->Sigma());
   }
-
   for (const auto& tr : s.tracks()) {
     const std::string base = "/tracks/" + std::to_string(tr.id);
     w.WriteVector(base + "/t", tr.t);
@@ -305,7 +258,11 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     w.WriteVector(base + "/vx", tr.vx);
     w.WriteVector(base + "/vy", tr.vy);
   }
+}
 
+// /snapshots/K; returns the groups written.
+std::vector<std::string> WriteSnapshots(H5Writer& w, const solver::RiserSampler& s, Shape shape) {
+  const auto [rows, cols] = shape;
   std::vector<std::string> groups;
   for (std::size_t k = 0; k < s.snapshots().size(); ++k) {
     const auto& sn = s.snapshots()[k];
@@ -318,7 +275,11 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
     w.SetAttribute(base, "time_s", sn.time_s);
     groups.push_back(base);
   }
+  return groups;
+}
 
+// /mass_balance, /timings and the DSMC totals on /collisions.
+void WriteBalances(H5Writer& w, const solver::RiserSimulation& sim, const RiserAnalysis& a) {
   const auto& c = sim.push().counters();
   w.CreateGroup("/mass_balance");
   w.SetAttribute("/mass_balance", "mass_in_kg", c.mass_in_kg);
@@ -326,33 +287,10 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
   w.SetAttribute("/mass_balance", "mass_out_bottom_kg", c.mass_out_bottom_kg);
   w.SetAttribute("/mass_balance", "mass_in_domain_kg",
                  static_cast<double>(sim.parcels().size()) * sim.push().parcel_mass_kg());
-  {
-    // The same mass from the deposited solids fraction field, a check on the deposition. Slab
-    // reading: eps_s is linear in the particles of a cell, so the field holds
-    // sum_c rho_s eps_s dx dy depth. Monolayer reading (Eq. 28-29): each cell's eps_s is inverted
-    // to its disk area fraction a = (eps_s / 0.8574)^(2/3), i.e. a dx dy / (pi d^2 / 4) particles
-    // of mass m_p. A cell held at the packing bound (eps_bound_hits) reports less than it holds.
-    const auto& cells = sim.fields().grid;
-    const double cell_area = cells.dx() * cells.dy();
-    double mass = 0;
-    for (const double eg : sim.fields().eps_g) {
-      const double eps_s = 1.0 - eg;
-      if (p.depth_model == solver::DepthModel::kSlab) {
-        mass += eps_s * cell_area * p.depth_m * p.rho_s;
-      } else if (eps_s > 0) {
-        const double a = std::cbrt(std::pow(eps_s / solver::kMonolayerTo3D, 2.0));
-        mass += a * cell_area / (0.25 * std::numbers::pi * p.d_p * p.d_p) *
-                sim.push().parcel_mass_kg() / p.real_per_parcel;
-      }
-    }
-    w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg", mass);
-  }
-  const double area = p.width_m * (p.depth_model == solver::DepthModel::kSlab ? p.depth_m : p.d_p);
-  w.SetAttribute("/mass_balance", "gs_out_kg_m2_s",
-                 sim.time_s() > 0 ? c.mass_out_top_kg / (sim.time_s() * area) : 0.0);
+  w.SetAttribute("/mass_balance", "mass_in_domain_from_eps_s_kg", a.mass_in_domain_from_eps_s_kg);
+  w.SetAttribute("/mass_balance", "gs_out_kg_m2_s", a.gs_out_kg_m2_s);
   w.SetAttribute("/mass_balance", "eps_bound_hits", static_cast<std::int64_t>(c.eps_bound_hits));
   w.SetAttribute("/mass_balance", "wall_impacts", static_cast<std::int64_t>(c.wall_impacts));
-
   const auto& t = sim.timings();
   w.CreateGroup("/timings");
   w.SetAttribute("/timings", "gas_s", t.gas_s);
@@ -368,6 +306,25 @@ std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
                    static_cast<std::int64_t>(d.subcycled_cell_steps));
     w.SetAttribute("/collisions", "max_guard_probability", d.max_guard_probability);
   }
+}
+
+}  // namespace
+
+std::vector<std::string> WriteRiser(H5Writer& w, const solver::CaseParams& p,
+                                    const solver::RiserSimulation& sim,
+                                    const solver::RiserSampler& s, const RiserAnalysis& a) {
+  const solver::Grid& g = sim.fields().grid;
+  const Shape shape{static_cast<std::size_t>(g.ny), static_cast<std::size_t>(g.nx)};
+  WriteGrid(w, g);
+  WriteMeans(w, s, a, shape);
+  w.WriteVector("/probes/time", s.sample_times());
+  const double time_origin_s = s.sample_times().empty() ? 0.0 : s.sample_times().front();
+  for (std::size_t k = 0; k < s.probes().size(); ++k) {
+    WriteProbe(w, p, s.probes()[k], a.probes[k], time_origin_s);
+  }
+  WriteStatistics(w, s);
+  std::vector<std::string> groups = WriteSnapshots(w, s, shape);
+  WriteBalances(w, sim, a);
   return groups;
 }
 

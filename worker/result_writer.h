@@ -14,6 +14,7 @@
 #include "solver/scene_gas_channel.h"
 #include "solver/scene_single_parcel.h"
 #include "store/h5_file.h"
+#include "worker/result_analysis.h"
 
 namespace riser::worker {
 
@@ -30,17 +31,22 @@ struct RunIdentity {
 void WriteIdentity(store::H5Writer& w, const RunIdentity& id);
 void WriteGrid(store::H5Writer& w, const solver::Grid& g);
 
-// Riser: /grid, /mean, /probes, /clusters, /spectra, /wavelet, /granular, /collisions, /tracks,
-// /snapshots, /histograms, /mass_balance, /timings. Returns the snapshot groups written.
+// The writers only write: what a riser result derives from its signals is computed before, by
+// AnalyzeRiser and AnalyzeProbe (worker/result_analysis.h).
+//
 // One probe: /probes/NAME (the signal, its window and averaging, and the counting noise its
 // parcels imply), and the analysis of its eps_s with the noise null model: /clusters/NAME,
 // /spectra/NAME, /wavelet/NAME (docs/analysis.md; the layout is docs/report.md's).
 void WriteProbe(store::H5Writer& w, const solver::CaseParams& p, const solver::ProbeSignal& probe,
-                double time_origin_s);
+                const ProbeAnalysis& analysis, double time_origin_s);
 
+// Riser: /grid, /mean, /probes, /clusters, /spectra, /wavelet, /granular, /collisions, /tracks,
+// /snapshots, /histograms, /mass_balance, /timings. `analysis` is AnalyzeRiser(p, sim, sampler).
+// Returns the snapshot groups written.
 std::vector<std::string> WriteRiser(store::H5Writer& w, const solver::CaseParams& p,
                                     const solver::RiserSimulation& sim,
-                                    const solver::RiserSampler& sampler);
+                                    const solver::RiserSampler& sampler,
+                                    const RiserAnalysis& analysis);
 
 // Periodic box: /box/time, /box/theta, /box/theta_rot, /box/collisions.
 void WriteBox(store::H5Writer& w, const std::vector<solver::BoxCoolingSample>& samples);
