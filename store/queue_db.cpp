@@ -12,7 +12,6 @@
 #include <set>
 #include <thread>
 #include <type_traits>
-#include <unordered_map>
 
 #include "analysis/statistics.h"
 
@@ -172,98 +171,17 @@ const char* RunStateName(RunState s) {
   return "UNSPECIFIED";
 }
 
-// ---------------------------------------------------------------- connections and statements
+// ---------------------------------------------------------------- connections
 
-// A prepared statement borrowed from a connection's cache; reset and unbound when it goes.
-class Stmt {
- public:
-  Stmt(sqlite3* db, sqlite3_stmt* st) : db_(db), st_(st) {}
-  ~Stmt() {
-    sqlite3_reset(st_);
-    sqlite3_clear_bindings(st_);
-  }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
-
-  template <typename T>
-  Stmt& Bind(int i, const T& v) {
-    int rc;
-    if constexpr (std::is_same_v<T, std::nullptr_t>) {
-      rc = sqlite3_bind_null(st_, i);
-    } else if constexpr (std::is_same_v<T, bool>) {
-      rc = sqlite3_bind_int64(st_, i, v ? 1 : 0);
-    } else if constexpr (std::is_integral_v<T> || std::is_enum_v<T>) {
-      // uint64 seeds are stored as their two's-complement int64 bits and read back the same way.
-      rc = sqlite3_bind_int64(st_, i, static_cast<sqlite3_int64>(v));
-    } else if constexpr (std::is_floating_point_v<T>) {
-      rc = sqlite3_bind_double(st_, i, v);
-    } else {
-      const std::string& s = v;
-      rc = sqlite3_bind_text(st_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
-    }
-    if (rc != SQLITE_OK) Throw("bind", rc);
-    return *this;
-  }
-  template <typename... T>
-  Stmt& BindAll(const T&... v) {
-    int i = 0;
-    (Bind(++i, v), ...);
-    return *this;
-  }
-  // Steps once: true with a row, false when done.
-  bool Step() {
-    const int rc = sqlite3_step(st_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    Throw("step", rc);
-  }
-  void Run() {
-    while (Step()) {
-    }
-  }
-  std::int64_t Int(int col) { return sqlite3_column_int64(st_, col); }
-  double Dbl(int col) { return sqlite3_column_double(st_, col); }
-  bool Null(int col) { return sqlite3_column_type(st_, col) == SQLITE_NULL; }
-  std::string Text(int col) {
-    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(st_, col));
-    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(st_, col))) : "";
-  }
-
- private:
-  [[noreturn]] void Throw(const char* what, int rc) {
-    throw SqliteError(std::string("SQL ") + what + " failed: " + sqlite3_errmsg(db_) +
-                          " in: " + std::string(sqlite3_sql(st_)).substr(0, 160),
-                      rc);
-  }
-  sqlite3* db_;
-  sqlite3_stmt* st_;
-};
-
+// One SQLite connection with its cache of prepared statements.
 class QueueDb::Conn {
  public:
-  explicit Conn(const std::string& path) : db(path) {}
-  ~Conn() {
-    for (auto& [sql, st] : cache) sqlite3_finalize(st);
-  }
-  Stmt Prepare(const std::string& sql) {
-    auto it = cache.find(sql);
-    if (it == cache.end()) {
-      sqlite3_stmt* st = nullptr;
-      const int rc =
-          sqlite3_prepare_v3(db.handle(), sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
-      if (rc != SQLITE_OK) {
-        throw SqliteError(std::string("SQL prepare failed: ") + sqlite3_errmsg(db.handle()) +
-                              " in: " + sql.substr(0, 160),
-                          rc);
-      }
-      it = cache.emplace(sql, st).first;
-    }
-    return Stmt(db.handle(), it->second);
-  }
+  explicit Conn(const std::string& path) : db(path), statements(db) {}
+  Stmt Prepare(const std::string& sql) { return statements.Prepare(sql); }
   std::int64_t LastId() { return sqlite3_last_insert_rowid(db.handle()); }
 
   SqliteDb db;
-  std::unordered_map<std::string, sqlite3_stmt*> cache;
+  StatementCache statements;
 };
 
 // ---------------------------------------------------------------- schema

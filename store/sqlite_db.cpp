@@ -97,4 +97,52 @@ std::string SqliteDb::JournalMode() {
   return mode;
 }
 
+Stmt::~Stmt() {
+  sqlite3_reset(st_);
+  sqlite3_clear_bindings(st_);
+}
+
+bool Stmt::Step() {
+  const int rc = sqlite3_step(st_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  Throw("step", rc);
+}
+
+void Stmt::Run() {
+  while (Step()) {
+  }
+}
+
+std::string Stmt::Text(int col) {
+  const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(st_, col));
+  return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(st_, col))) : "";
+}
+
+void Stmt::Throw(const char* what, int rc) {
+  throw SqliteError(std::string("SQL ") + what + " failed: " + sqlite3_errmsg(db_) +
+                        " in: " + std::string(sqlite3_sql(st_)).substr(0, 160),
+                    rc);
+}
+
+StatementCache::~StatementCache() {
+  for (auto& [sql, st] : cache_) sqlite3_finalize(st);
+}
+
+Stmt StatementCache::Prepare(const std::string& sql) {
+  auto it = cache_.find(sql);
+  if (it == cache_.end()) {
+    sqlite3_stmt* st = nullptr;
+    const int rc =
+        sqlite3_prepare_v3(db_.handle(), sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &st, nullptr);
+    if (rc != SQLITE_OK) {
+      throw SqliteError(std::string("SQL prepare failed: ") + sqlite3_errmsg(db_.handle()) +
+                            " in: " + sql.substr(0, 160),
+                        rc);
+    }
+    it = cache_.emplace(sql, st).first;
+  }
+  return Stmt(db_.handle(), it->second);
+}
+
 }  // namespace riser::store

@@ -9,6 +9,8 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 namespace riser::store {
@@ -59,6 +61,75 @@ class SqliteDb {
   [[noreturn]] void Fail(const std::string& context, int rc);
   sqlite3* db_ = nullptr;
   std::string path_;
+};
+
+// A prepared statement borrowed from a StatementCache; reset and unbound when it goes. Failures
+// throw SqliteError with SQLite's message and the start of the SQL.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, sqlite3_stmt* st) : db_(db), st_(st) {}
+  ~Stmt();
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  // Binds parameter i (from 1): nullptr, bool (0/1), integers and enums (as int64; a uint64 is
+  // stored as its two's-complement int64 bits and read back the same way), floating point, or
+  // text (anything convertible to const std::string&).
+  template <typename T>
+  Stmt& Bind(int i, const T& v) {
+    int rc;
+    if constexpr (std::is_same_v<T, std::nullptr_t>) {
+      rc = sqlite3_bind_null(st_, i);
+    } else if constexpr (std::is_same_v<T, bool>) {
+      rc = sqlite3_bind_int64(st_, i, v ? 1 : 0);
+    } else if constexpr (std::is_integral_v<T> || std::is_enum_v<T>) {
+      rc = sqlite3_bind_int64(st_, i, static_cast<sqlite3_int64>(v));
+    } else if constexpr (std::is_floating_point_v<T>) {
+      rc = sqlite3_bind_double(st_, i, v);
+    } else {
+      const std::string& s = v;
+      rc = sqlite3_bind_text(st_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
+    }
+    if (rc != SQLITE_OK) Throw("bind", rc);
+    return *this;
+  }
+  // Binds the values to parameters 1, 2, 3, ...
+  template <typename... T>
+  Stmt& BindAll(const T&... v) {
+    int i = 0;
+    (Bind(++i, v), ...);
+    return *this;
+  }
+  // Steps once: true with a row, false when done.
+  bool Step();
+  // Steps until done.
+  void Run();
+  std::int64_t Int(int col) { return sqlite3_column_int64(st_, col); }
+  double Dbl(int col) { return sqlite3_column_double(st_, col); }
+  bool Null(int col) { return sqlite3_column_type(st_, col) == SQLITE_NULL; }
+  std::string Text(int col);  // "" for NULL
+
+ private:
+  [[noreturn]] void Throw(const char* what, int rc);
+  sqlite3* db_;
+  sqlite3_stmt* st_;
+};
+
+// The prepared statements of one connection, by SQL text, prepared once (persistent) and
+// finalized with the cache. The connection must outlive the cache.
+class StatementCache {
+ public:
+  explicit StatementCache(SqliteDb& db) : db_(db) {}
+  ~StatementCache();
+  StatementCache(const StatementCache&) = delete;
+  StatementCache& operator=(const StatementCache&) = delete;
+
+  // The statement for `sql`, prepared on first use; throws SqliteError when it does not compile.
+  Stmt Prepare(const std::string& sql);
+
+ private:
+  SqliteDb& db_;
+  std::unordered_map<std::string, sqlite3_stmt*> cache_;
 };
 
 }  // namespace riser::store
