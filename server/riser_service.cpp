@@ -21,6 +21,7 @@
 #include "server/file_io.h"
 #include "store/ensemble_h5.h"
 #include "store/h5_file.h"
+#include "store/run_ids.h"
 
 namespace riser::server {
 
@@ -28,6 +29,8 @@ namespace fs = std::filesystem;
 using grpc::Status;
 using grpc::StatusCode;
 namespace v1 = riser::v1;
+using store::EnsembleName;
+using store::RunName;
 
 namespace {
 
@@ -41,20 +44,20 @@ std::mutex& H5Mutex() {
 
 Status Invalid(const std::string& msg) { return Status(StatusCode::INVALID_ARGUMENT, msg); }
 
-// "run-12" -> 12; the field name and the rule in the error.
-Status ParseId(const std::string& text, const std::string& prefix, const char* field,
-               std::int64_t* out) {
-  const std::string want = prefix + "-";
+enum class IdKind { kRun, kEnsemble };
+
+// "run-12" -> 12 (kRun), "ens-3" -> 3 (kEnsemble); the field name and the rule in the error.
+Status ParseId(const std::string& text, IdKind kind, const char* field, std::int64_t* out) {
+  const bool run = kind == IdKind::kRun;
+  const std::string want(run ? store::kRunPrefix : store::kEnsemblePrefix);
   if (text.empty()) return Invalid(std::string(field) + " is empty: give an id like " + want + "1");
-  std::int64_t v = 0;
-  const char* b = text.data() + want.size();
-  const char* e = text.data() + text.size();
-  if (text.size() <= want.size() || text.compare(0, want.size(), want) != 0 ||
-      std::from_chars(b, e, v).ptr != e || v <= 0) {
+  const std::optional<std::int64_t> v =
+      run ? store::ParseRunName(text) : store::ParseEnsembleName(text);
+  if (!v) {
     return Invalid(std::string(field) + " = '" + text + "': must be " + want +
                    "<n> with n >= 1 (e.g. " + want + "12)");
   }
-  *out = v;
+  *out = *v;
   return Status::OK;
 }
 
@@ -102,13 +105,10 @@ store::Progress FromProto(const v1::Progress& p) {
   return out;
 }
 
-std::string RunName(std::int64_t id) { return "run-" + std::to_string(id); }
-std::string EnsName(std::int64_t id) { return "ens-" + std::to_string(id); }
-
 v1::Run RunMessage(const store::RunRecord& r) {
   v1::Run m;
   m.set_run_id(RunName(r.id));
-  m.set_ensemble_id(EnsName(r.ensemble_id));
+  m.set_ensemble_id(EnsembleName(r.ensemble_id));
   m.set_index(r.index);
   m.set_sweep_point(r.sweep_point);
   m.set_seed_index(r.seed_index);
@@ -190,7 +190,7 @@ std::string RiserServiceImpl::RunDir(std::int64_t run_id) const {
 
 v1::Ensemble RiserServiceImpl::EnsembleMessage(const store::EnsembleRecord& e) {
   v1::Ensemble m;
-  m.set_ensemble_id(EnsName(e.id));
+  m.set_ensemble_id(EnsembleName(e.id));
   m.set_label(e.label);
   m.set_case_name(e.case_name);
   m.set_case_sha256(e.case_sha256);
@@ -260,13 +260,13 @@ Status RiserServiceImpl::SubmitEnsemble(grpc::ServerContext* context,
     store::NewEnsemble plan;
     if (Status st = PlanEnsemble(*request, &plan); !st.ok()) return st;
     const auto out = db_.Submit(plan);
-    response->set_ensemble_id(EnsName(out.ensemble_id));
+    response->set_ensemble_id(EnsembleName(out.ensemble_id));
     for (const auto id : out.run_ids) response->add_run_ids(RunName(id));
     response->set_case_sha256(out.case_sha256);
     response->set_existing(out.existing);
     if (!out.existing) {
-      spdlog::info("queued {} ({} runs, case {} {})", EnsName(out.ensemble_id), out.run_ids.size(),
-                   plan.case_name, plan.case_sha256.substr(0, 12));
+      spdlog::info("queued {} ({} runs, case {} {})", EnsembleName(out.ensemble_id),
+                   out.run_ids.size(), plan.case_name, plan.case_sha256.substr(0, 12));
     }
     return Status::OK;
   });
@@ -277,7 +277,7 @@ Status RiserServiceImpl::GetRun(grpc::ServerContext* context, const v1::GetRunRe
   if (auto st = auth_.Check(*context, Role::kClient, "GetRun"); !st.ok()) return st;
   return Guard("GetRun", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     *response = RunMessage(db_.GetRun(id));
     return Status::OK;
   });
@@ -289,7 +289,8 @@ Status RiserServiceImpl::GetEnsemble(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kClient, "GetEnsemble"); !st.ok()) return st;
   return Guard("GetEnsemble", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &id); !st.ok()) {
+    if (Status st = ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &id);
+        !st.ok()) {
       return st;
     }
     *response = EnsembleMessage(db_.GetEnsemble(id));
@@ -303,7 +304,8 @@ Status RiserServiceImpl::ListRuns(grpc::ServerContext* context, const v1::ListRu
   return Guard("ListRuns", [&] {
     store::RunFilter f;
     if (!request->ensemble_id().empty()) {
-      if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &f.ensemble_id);
+      if (Status st =
+              ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &f.ensemble_id);
           !st.ok()) {
         return st;
       }
@@ -330,7 +332,7 @@ Status RiserServiceImpl::WatchRun(grpc::ServerContext* context, const v1::WatchR
   if (auto st = auth_.Check(*context, Role::kClient, "WatchRun"); !st.ok()) return st;
   return Guard("WatchRun", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     const auto interval = std::chrono::milliseconds(
         request->min_interval_ms() == 0 ? 500 : std::min(request->min_interval_ms(), 600000u));
     std::string last;
@@ -371,7 +373,7 @@ Status RiserServiceImpl::CancelRun(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kClient, "CancelRun"); !st.ok()) return st;
   return Guard("CancelRun", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     *response = RunMessage(db_.CancelRun(id));
     spdlog::info("cancelled {}", RunName(id));
     return Status::OK;
@@ -384,11 +386,12 @@ Status RiserServiceImpl::CancelEnsemble(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kClient, "CancelEnsemble"); !st.ok()) return st;
   return Guard("CancelEnsemble", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &id); !st.ok()) {
+    if (Status st = ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &id);
+        !st.ok()) {
       return st;
     }
     *response = EnsembleMessage(db_.CancelEnsemble(id));
-    spdlog::info("cancelled the unfinished runs of {}", EnsName(id));
+    spdlog::info("cancelled the unfinished runs of {}", EnsembleName(id));
     return Status::OK;
   });
 }
@@ -400,13 +403,15 @@ Status RiserServiceImpl::QueryMetrics(grpc::ServerContext* context,
   return Guard("QueryMetrics", [&] {
     store::MetricFilter f;
     if (!request->ensemble_id().empty()) {
-      if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &f.ensemble_id);
+      if (Status st =
+              ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &f.ensemble_id);
           !st.ok()) {
         return st;
       }
     }
     if (!request->run_id().empty()) {
-      if (Status st = ParseId(request->run_id(), "run", "run_id", &f.run_id); !st.ok()) return st;
+      if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &f.run_id); !st.ok())
+        return st;
     }
     f.probe = request->probe();
     f.metric = request->metric();
@@ -418,7 +423,7 @@ Status RiserServiceImpl::QueryMetrics(grpc::ServerContext* context,
     for (const auto& r : page.rows) {
       auto* o = response->add_rows();
       o->set_run_id(RunName(r.run_id));
-      o->set_ensemble_id(EnsName(r.ensemble_id));
+      o->set_ensemble_id(EnsembleName(r.ensemble_id));
       o->set_sweep_point(r.sweep_point);
       o->set_seed(r.seed);
       o->set_probe(r.probe);
@@ -436,7 +441,8 @@ Status RiserServiceImpl::GetEnsembleStats(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kClient, "GetEnsembleStats"); !st.ok()) return st;
   return Guard("GetEnsembleStats", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &id); !st.ok()) {
+    if (Status st = ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &id);
+        !st.ok()) {
       return st;
     }
     const auto e = db_.GetEnsemble(id);
@@ -507,7 +513,7 @@ Status RiserServiceImpl::DownloadResult(grpc::ServerContext* context,
   return Guard("DownloadResult", [&] {
     if (request->what_case() == v1::DownloadResultRequest::kRunId) {
       std::int64_t id = 0;
-      if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+      if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
       const auto r = db_.GetRun(id);
       if (r.state != store::RunState::kSucceeded) {
         return Status(StatusCode::FAILED_PRECONDITION, RunName(id) + " is " +
@@ -518,22 +524,23 @@ Status RiserServiceImpl::DownloadResult(grpc::ServerContext* context,
     }
     if (request->what_case() == v1::DownloadResultRequest::kEnsembleId) {
       std::int64_t id = 0;
-      if (Status st = ParseId(request->ensemble_id(), "ens", "ensemble_id", &id); !st.ok()) {
+      if (Status st = ParseId(request->ensemble_id(), IdKind::kEnsemble, "ensemble_id", &id);
+          !st.ok()) {
         return st;
       }
       const auto e = db_.GetEnsemble(id);
       if (request->sweep_point() >= e.sweep_points) {
         return Status(StatusCode::NOT_FOUND,
-                      EnsName(id) + " sweep_point = " + std::to_string(request->sweep_point()) +
-                          ": the ensemble has " + std::to_string(e.sweep_points) +
-                          " sweep point(s), numbered from 0");
+                      EnsembleName(id) + " sweep_point = " +
+                          std::to_string(request->sweep_point()) + ": the ensemble has " +
+                          std::to_string(e.sweep_points) + " sweep point(s), numbered from 0");
       }
       const std::string path =
           store::EnsembleAveragePath(options_.data_dir, id, request->sweep_point());
       if (!fs::exists(path)) UpdateAverage(id, request->sweep_point());
       if (!fs::exists(path)) {
         return Status(StatusCode::FAILED_PRECONDITION,
-                      EnsName(id) + " sweep point " + std::to_string(request->sweep_point()) +
+                      EnsembleName(id) + " sweep point " + std::to_string(request->sweep_point()) +
                           ": no run has succeeded yet, so there is no average");
       }
       return StreamFile(context, path, "", writer);
@@ -588,7 +595,7 @@ Status RiserServiceImpl::Heartbeat(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kWorker, "Heartbeat"); !st.ok()) return st;
   return Guard("Heartbeat", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     const auto out =
         db_.Heartbeat(id, request->lease_token(), FromProto(request->progress()), lease_ms_);
     response->set_expires_unix_ms(out.expires_ms);
@@ -651,7 +658,7 @@ Status RiserServiceImpl::UploadResult(grpc::ServerContext* context,
     }
     const auto& h = first.header();
     std::int64_t id = 0;
-    if (Status st = ParseId(h.run_id(), "run", "header.run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(h.run_id(), IdKind::kRun, "header.run_id", &id); !st.ok()) return st;
     if (h.total_bytes() > options_.max_result_bytes) {
       return Status(StatusCode::RESOURCE_EXHAUSTED,
                     "header.total_bytes = " + std::to_string(h.total_bytes()) +
@@ -724,7 +731,7 @@ Status RiserServiceImpl::FailRun(grpc::ServerContext* context, const v1::FailRun
   if (auto st = auth_.Check(*context, Role::kWorker, "FailRun"); !st.ok()) return st;
   return Guard("FailRun", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     std::string reason = request->reason().substr(0, 4000);
     const auto r = db_.FailRun(id, request->lease_token(), reason, request->retryable());
     spdlog::warn("{} attempt failed ({}): {} -> {}", RunName(id),
@@ -746,7 +753,7 @@ Status RiserServiceImpl::ReleaseRun(grpc::ServerContext* context,
     }
     const auto& h = first.header();
     std::int64_t id = 0;
-    if (Status st = ParseId(h.run_id(), "run", "header.run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(h.run_id(), IdKind::kRun, "header.run_id", &id); !st.ok()) return st;
     std::optional<store::StagedFile> staged;
     std::unique_ptr<StagingFile> part;
     if (h.checkpoint_bytes() > 0) {
@@ -787,7 +794,7 @@ Status RiserServiceImpl::DownloadCheckpoint(grpc::ServerContext* context,
   if (auto st = auth_.Check(*context, Role::kWorker, "DownloadCheckpoint"); !st.ok()) return st;
   return Guard("DownloadCheckpoint", [&] {
     std::int64_t id = 0;
-    if (Status st = ParseId(request->run_id(), "run", "run_id", &id); !st.ok()) return st;
+    if (Status st = ParseId(request->run_id(), IdKind::kRun, "run_id", &id); !st.ok()) return st;
     const auto f = db_.Checkpoint(id, request->lease_token());
     return StreamFile(context, f.final_path, f.sha256, writer);
   });
@@ -808,8 +815,8 @@ void RiserServiceImpl::UpdateAverage(std::int64_t ensemble_id, std::uint32_t swe
         store::EnsembleAveragePath(options_.data_dir, ensemble_id, sweep_point), runs,
         e.case_sha256, ensemble_id, sweep_point);
   } catch (const std::exception& ex) {
-    spdlog::error("ensemble average of {} sweep point {}: {}", EnsName(ensemble_id), sweep_point,
-                  ex.what());
+    spdlog::error("ensemble average of {} sweep point {}: {}", EnsembleName(ensemble_id),
+                  sweep_point, ex.what());
   }
 }
 
@@ -829,7 +836,7 @@ void RiserServiceImpl::RegenerateAverages() {
       }
     }
     if (!current) {
-      spdlog::info("rewriting the average of {} sweep point {}", EnsName(ens), point);
+      spdlog::info("rewriting the average of {} sweep point {}", EnsembleName(ens), point);
       UpdateAverage(ens, point);
     }
   }

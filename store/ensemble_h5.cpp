@@ -5,6 +5,7 @@
 
 #include "analysis/statistics.h"
 #include "store/h5_file.h"
+#include "store/run_ids.h"
 
 namespace riser::store {
 
@@ -38,7 +39,7 @@ void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>
     try {
       files.push_back(std::make_unique<H5Reader>(r.path));
     } catch (const H5Error& e) {
-      throw H5Error("run-" + std::to_string(r.run_id) + ": " + e.what());
+      throw H5Error(RunName(r.run_id) + ": " + e.what());
     }
   }
   const H5Reader& first = *files.front();
@@ -49,8 +50,8 @@ void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>
     const auto values = first.ReadVector(axis);
     for (std::size_t k = 1; k < files.size(); ++k) {
       if (files[k]->ReadVector(axis) != values) {
-        throw H5Error("run-" + std::to_string(runs[k].run_id) + ": " + axis + " differs from run-" +
-                      std::to_string(runs[0].run_id) +
+        throw H5Error(RunName(runs[k].run_id) + ": " + axis + " differs from " +
+                      RunName(runs[0].run_id) +
                       "'s: the runs of one sweep point must share the grid");
       }
     }
@@ -66,8 +67,8 @@ void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>
     std::vector<std::vector<double>> data(n);
     for (std::size_t k = 0; k < n; ++k) {
       if (files[k]->Shape(name) != shape) {
-        throw H5Error("run-" + std::to_string(runs[k].run_id) + ": " + name +
-                      " has a different shape from run-" + std::to_string(runs[0].run_id) + "'s");
+        throw H5Error(RunName(runs[k].run_id) + ": " + name + " has a different shape from " +
+                      RunName(runs[0].run_id) + "'s");
       }
       data[k] = files[k]->ReadVector(name);
     }
@@ -93,13 +94,13 @@ void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>
   for (const auto& r : runs) {
     ids.push_back(r.run_id);
     if (!id_list.empty()) id_list += ',';
-    id_list += "run-" + std::to_string(r.run_id);
+    id_list += RunName(r.run_id);
   }
   w.WriteVectorInt("/run_ids", ids);
   w.SetAttribute("/", "n", static_cast<std::int64_t>(n));
   w.SetAttribute("/", "run_ids", id_list);
   w.SetAttribute("/", "case_sha256", case_sha256);
-  w.SetAttribute("/", "ensemble_id", "ens-" + std::to_string(ensemble_id));
+  w.SetAttribute("/", "ensemble_id", EnsembleName(ensemble_id));
   w.SetAttribute("/", "sweep_point", static_cast<std::int64_t>(sweep_point));
   w.Commit();
 }

@@ -14,6 +14,7 @@
 #include <type_traits>
 
 #include "analysis/statistics.h"
+#include "store/run_ids.h"
 
 namespace riser::store {
 
@@ -31,9 +32,6 @@ std::int64_t SystemNowMs() {
              std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
-
-std::string RunName(std::int64_t id) { return "run-" + std::to_string(id); }
-std::string EnsembleName(std::int64_t id) { return "ens-" + std::to_string(id); }
 
 // Lists of strings stored in one TEXT column: records separated by '\n', fields by '\t', with
 // '\\', '\n' and '\t' escaped inside fields.
