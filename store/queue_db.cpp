@@ -33,8 +33,9 @@ std::int64_t SystemNowMs() {
       .count();
 }
 
-// Lists of strings stored in one TEXT column: records separated by '\n', fields by '\t', with
-// '\\', '\n' and '\t' escaped inside fields.
+// Lists of strings stored in one TEXT column (ensembles.sweep_axes, and runs.sweep_values before
+// schema version 2): records separated by '\n', fields by '\t', with '\\', '\n' and '\t' escaped
+// inside fields.
 std::string Escape(const std::string& s) {
   std::string out;
   out.reserve(s.size());
@@ -72,15 +73,8 @@ std::vector<std::vector<std::string>> SplitRecords(const std::string& text) {
   return records;
 }
 
-std::string EncodeSweepValues(const std::vector<SweepValue>& values) {
-  std::string out;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i) out += '\n';
-    out += Escape(values[i].path) + '\t' + Escape(values[i].value);
-  }
-  return out;
-}
-
+// The TEXT layout of runs.sweep_values up to schema version 1: one "path<TAB>value" per line.
+// Read only by the migration that moves the values into run_sweep_values.
 std::vector<SweepValue> DecodeSweepValues(const std::string& text) {
   std::vector<SweepValue> out;
   for (auto& r : SplitRecords(text)) {
@@ -184,6 +178,35 @@ class QueueDb::Conn {
 
 // ---------------------------------------------------------------- schema
 
+namespace {
+
+// The sweep values of run `run_id`, one row each in their order; `db` is a connection or a
+// StatementCache (anything with Prepare).
+template <typename Db>
+void InsertSweepValues(Db& db, std::int64_t run_id, const std::vector<SweepValue>& values) {
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    db.Prepare("INSERT INTO run_sweep_values (run_id, ord, path, value) VALUES (?, ?, ?, ?)")
+        .BindAll(run_id, k, values[k].path, values[k].value)
+        .Run();
+  }
+}
+
+// Migration 2: every run's TSV sweep_values into run_sweep_values, then the column goes.
+void MoveSweepValuesToRows(SqliteDb& db) {
+  {
+    StatementCache statements(db);
+    std::vector<std::pair<std::int64_t, std::string>> runs;
+    {
+      auto q = statements.Prepare("SELECT id, sweep_values FROM runs ORDER BY id");
+      while (q.Step()) runs.emplace_back(q.Int(0), q.Text(1));
+    }
+    for (const auto& [id, text] : runs) InsertSweepValues(statements, id, DecodeSweepValues(text));
+  }  // every statement finalized before the table changes
+  db.Exec("ALTER TABLE runs DROP COLUMN sweep_values");
+}
+
+}  // namespace
+
 const std::vector<Migration>& QueueDb::Migrations() {
   static const std::vector<Migration> kMigrations = {
       {1, R"sql(
@@ -276,6 +299,16 @@ CREATE TABLE ensemble_stats (
   PRIMARY KEY (ensemble_id, sweep_point, probe, metric)
 );
 )sql"},
+      {2, R"sql(
+CREATE TABLE run_sweep_values (
+  run_id INTEGER NOT NULL REFERENCES runs(id),
+  ord INTEGER NOT NULL,                  -- position of the field in the run's sweep: 0, 1, ...
+  path TEXT NOT NULL,                    -- the swept field, e.g. gas.inlet_velocity_m_s
+  value TEXT NOT NULL,                   -- its value at the run's sweep point, as submitted
+  PRIMARY KEY (run_id, ord)
+);
+)sql",
+       MoveSweepValuesToRows},
   };
   return kMigrations;
 }
@@ -404,12 +437,13 @@ void QueueDb::WakeAll() {
 namespace {
 
 constexpr const char* kRunColumns =
-    "r.id, r.ensemble_id, r.idx, r.sweep_point, r.seed_index, r.seed, r.sweep_values, r.state, "
+    "r.id, r.ensemble_id, r.idx, r.sweep_point, r.seed_index, r.seed, r.state, "
     "r.attempts_used, r.max_attempts, r.worker_id, r.lease_expires_ms, r.p_sim_time_s, "
     "r.p_end_time_s, r.p_step, r.p_steps_per_s, r.p_eta_s, r.p_updated_ms, r.created_ms, "
     "r.finished_ms, r.error, r.case_sha256, r.result_path, r.result_bytes, r.result_sha256, "
     "r.cancel_requested, EXISTS (SELECT 1 FROM checkpoints k WHERE k.run_id = r.id)";
 
+// The columns of kRunColumns; the sweep values come from LoadSweepValues.
 RunRecord RunFromRow(Stmt& q) {
   RunRecord r;
   r.id = q.Int(0);
@@ -418,27 +452,26 @@ RunRecord RunFromRow(Stmt& q) {
   r.sweep_point = static_cast<std::uint32_t>(q.Int(3));
   r.seed_index = static_cast<std::uint32_t>(q.Int(4));
   r.seed = static_cast<std::uint64_t>(q.Int(5));
-  r.sweep = DecodeSweepValues(q.Text(6));
-  r.state = static_cast<RunState>(q.Int(7));
-  r.attempts_used = static_cast<std::uint32_t>(q.Int(8));
-  r.max_attempts = static_cast<std::uint32_t>(q.Int(9));
-  r.worker_id = q.Text(10);
-  r.lease_expires_ms = q.Int(11);
-  r.progress.sim_time_s = q.Dbl(12);
-  r.progress.end_time_s = q.Dbl(13);
-  r.progress.step = static_cast<std::uint64_t>(q.Int(14));
-  r.progress.steps_per_s = q.Dbl(15);
-  r.progress.eta_s = q.Dbl(16);
-  r.progress.updated_ms = q.Int(17);
-  r.created_ms = q.Int(18);
-  r.finished_ms = q.Int(19);
-  r.error = q.Text(20);
-  r.case_sha256 = q.Text(21);
-  r.result_path = q.Text(22);
-  r.result_bytes = static_cast<std::uint64_t>(q.Int(23));
-  r.result_sha256 = q.Text(24);
-  r.cancel_requested = q.Int(25) != 0;
-  r.has_checkpoint = q.Int(26) != 0;
+  r.state = static_cast<RunState>(q.Int(6));
+  r.attempts_used = static_cast<std::uint32_t>(q.Int(7));
+  r.max_attempts = static_cast<std::uint32_t>(q.Int(8));
+  r.worker_id = q.Text(9);
+  r.lease_expires_ms = q.Int(10);
+  r.progress.sim_time_s = q.Dbl(11);
+  r.progress.end_time_s = q.Dbl(12);
+  r.progress.step = static_cast<std::uint64_t>(q.Int(13));
+  r.progress.steps_per_s = q.Dbl(14);
+  r.progress.eta_s = q.Dbl(15);
+  r.progress.updated_ms = q.Int(16);
+  r.created_ms = q.Int(17);
+  r.finished_ms = q.Int(18);
+  r.error = q.Text(19);
+  r.case_sha256 = q.Text(20);
+  r.result_path = q.Text(21);
+  r.result_bytes = static_cast<std::uint64_t>(q.Int(22));
+  r.result_sha256 = q.Text(23);
+  r.cancel_requested = q.Int(24) != 0;
+  r.has_checkpoint = q.Int(25) != 0;
   return r;
 }
 
@@ -461,6 +494,12 @@ struct Ops {
     }
   }
 
+  static void LoadSweepValues(Conn& c, RunRecord& r) {
+    auto q = c.Prepare("SELECT path, value FROM run_sweep_values WHERE run_id = ? ORDER BY ord");
+    q.BindAll(r.id);
+    while (q.Step()) r.sweep.push_back({q.Text(0), q.Text(1)});
+  }
+
   static RunRecord LoadRun(Conn& c, std::int64_t id) {
     auto q = c.Prepare(std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
     q.BindAll(id);
@@ -468,6 +507,7 @@ struct Ops {
       throw QueueError(QueueError::Kind::kNotFound, RunName(id) + ": no such run");
     }
     RunRecord r = RunFromRow(q);
+    LoadSweepValues(c, r);
     LoadAttempts(c, r);
     return r;
   }
@@ -724,14 +764,14 @@ SubmitOutcome QueueDb::Submit(const NewEnsemble& e) {
     std::uint32_t index = 0;
     for (const auto& r : e.runs) {
       c.Prepare(
-           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, sweep_values, "
-           "case_text, case_sha256, state, max_attempts, created_ms) "
-           "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
-          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, r.seed,
-                   EncodeSweepValues(r.sweep), r.case_text, r.case_sha256, RunState::kQueued,
-                   e.max_attempts, now)
+           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
+           "case_sha256, state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, r.seed, r.case_text,
+                   r.case_sha256, RunState::kQueued, e.max_attempts, now)
           .Run();
-      out.run_ids.push_back(c.LastId());
+      const std::int64_t run_id = c.LastId();
+      InsertSweepValues(c, run_id, r.sweep);
+      out.run_ids.push_back(run_id);
     }
     return out;
   });
@@ -763,7 +803,10 @@ RunPage QueueDb::ListRuns(const RunFilter& f) {
       page.runs.pop_back();
       page.next = page.runs.back().id;
     }
-    for (auto& r : page.runs) Ops::LoadAttempts(c, r);
+    for (auto& r : page.runs) {
+      Ops::LoadSweepValues(c, r);
+      Ops::LoadAttempts(c, r);
+    }
     return page;
   });
 }

@@ -80,6 +80,7 @@ void SqliteDb::Migrate(const std::vector<Migration>& migrations) {
   for (int v = stored + 1; v <= latest; ++v) {
     Transaction([&] {
       Exec(migrations[v - 1].sql);
+      if (migrations[v - 1].convert) migrations[v - 1].convert(*this);
       Exec("PRAGMA user_version = " + std::to_string(v));
     });
   }

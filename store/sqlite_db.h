@@ -11,6 +11,7 @@
 #include <string>
 #include <type_traits>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace riser::store {
@@ -24,10 +25,17 @@ class SqliteError : public std::runtime_error {
   int code_;
 };
 
-// One migration: the SQL that takes the schema from version - 1 to version.
+class SqliteDb;
+
+// One migration: the SQL that takes the schema from version - 1 to version, then, when given, a
+// conversion of the stored data that SQL alone cannot express (run in the same transaction).
 struct Migration {
+  Migration(int v, std::string statements, std::function<void(SqliteDb&)> convert_data = {})
+      : version(v), sql(std::move(statements)), convert(std::move(convert_data)) {}
+
   int version;
   std::string sql;
+  std::function<void(SqliteDb&)> convert;
 };
 
 class SqliteDb {
@@ -47,9 +55,10 @@ class SqliteDb {
   // Schema version from PRAGMA user_version.
   int SchemaVersion();
 
-  // Applies, in order, every migration whose version exceeds the stored one, each in its own
-  // transaction together with the user_version bump. Migrations must be numbered 1, 2, 3, ...
-  // A database newer than the code (stored version above the last migration) is refused.
+  // Applies, in order, every migration whose version exceeds the stored one (its SQL, then its
+  // conversion), each in its own transaction together with the user_version bump. Migrations must
+  // be numbered 1, 2, 3, ... A database newer than the code (stored version above the last
+  // migration) is refused.
   void Migrate(const std::vector<Migration>& migrations);
 
   // Journal mode reported by SQLite ("wal" for file databases).

@@ -568,5 +568,44 @@ TEST_F(QueueDbTest, MigrationsAreVersionedAndReopenIsANoOp) {
   EXPECT_EQ(db_->GetEnsemble(1).total, 1u);
 }
 
+// A database written by schema version 1, which kept a run's sweep values as TSV in
+// runs.sweep_values: opening it converts them into run_sweep_values rows, and the runs read back
+// the same values in the same order, escapes ('\\', '\t', '\n' inside a field) undone.
+TEST_F(QueueDbTest, VersionOneSweepValuesAreMigratedToRows) {
+  db_.reset();
+  const std::string path = dir_.path() + "/old.db";
+  {
+    SqliteDb raw(path);
+    raw.Migrate({QueueDb::Migrations()[0]});  // the version-1 CREATE TABLE statements
+    ASSERT_EQ(raw.SchemaVersion(), 1);
+    raw.Exec(
+        "INSERT INTO cases (id, sha256, name, text, created_ms) VALUES (1, 'abc', 'demo', 'x', 1);"
+        "INSERT INTO ensembles (id, label, case_id, sweep_axes, seed_count, sweep_points, "
+        "max_attempts, created_ms) VALUES (1, '', 1, '', 1, 2, 3, 1);"
+        "INSERT INTO runs (id, ensemble_id, idx, sweep_point, seed_index, seed, sweep_values, "
+        "case_text, case_sha256, state, max_attempts, created_ms) VALUES "
+        "(1, 1, 0, 0, 0, 7, 'gas.inlet_velocity_m_s\t4.9\nlabel.note\ta\\tb\\nc\\\\d', 'x', 'h', "
+        "1, 3, 1),"
+        "(2, 1, 1, 1, 0, 8, '', 'x', 'h', 1, 3, 1);");
+  }
+  QueueDb q(path, [this] { return now_.load(); });
+  const RunRecord r = q.GetRun(1);
+  ASSERT_EQ(r.sweep.size(), 2u);
+  EXPECT_EQ(r.sweep[0].path, "gas.inlet_velocity_m_s");
+  EXPECT_EQ(r.sweep[0].value, "4.9");
+  EXPECT_EQ(r.sweep[1].path, "label.note");
+  EXPECT_EQ(r.sweep[1].value, "a\tb\nc\\d");
+  EXPECT_TRUE(q.GetRun(2).sweep.empty());
+  RunFilter f;
+  f.limit = 10;
+  const RunPage page = q.ListRuns(f);
+  ASSERT_EQ(page.runs.size(), 2u);
+  ASSERT_EQ(page.runs[0].sweep.size(), 2u);
+  EXPECT_EQ(page.runs[0].sweep[1].value, "a\tb\nc\\d");
+  SqliteDb raw(path);
+  EXPECT_EQ(raw.SchemaVersion(), static_cast<int>(QueueDb::Migrations().size()));
+  EXPECT_THROW(raw.Exec("SELECT sweep_values FROM runs"), SqliteError);  // the column is gone
+}
+
 }  // namespace
 }  // namespace riser::store
