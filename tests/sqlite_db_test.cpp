@@ -73,5 +73,25 @@ TEST(SqliteStore, FailedMigrationKeepsTheOldVersion) {
   EXPECT_EQ(db.SchemaVersion(), 1);
 }
 
+// A migration's conversion runs after its SQL in the same transaction: its rows land with the
+// version bump, and a conversion that throws takes the migration's SQL back with it.
+TEST(SqliteStore, MigrationConversionRunsInTheMigrationsTransaction) {
+  SqliteDb db(TempDbPath("convert").string());
+  db.Migrate({{1, "CREATE TABLE a (x INTEGER)"},
+              {2, "CREATE TABLE b (y INTEGER)", [](SqliteDb& d) {
+                 StatementCache st(d);
+                 st.Prepare("INSERT INTO b VALUES (?)").BindAll(5).Run();
+               }}});
+  EXPECT_EQ(db.SchemaVersion(), 2);
+  EXPECT_EQ(CountRows(db, "b"), 1);
+  EXPECT_THROW(db.Migrate({{1, "CREATE TABLE a (x INTEGER)"},
+                           {2, "CREATE TABLE b (y INTEGER)"},
+                           {3, "CREATE TABLE c (z INTEGER)",
+                            [](SqliteDb&) { throw std::runtime_error("conversion failed"); }}}),
+               std::runtime_error);
+  EXPECT_EQ(db.SchemaVersion(), 2);
+  EXPECT_THROW(db.Exec("SELECT z FROM c"), SqliteError);  // table c went with the rollback
+}
+
 }  // namespace
 }  // namespace riser::store
