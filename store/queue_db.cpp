@@ -207,9 +207,11 @@ void MoveSweepValuesToRows(SqliteDb& db) {
 
 }  // namespace
 
-const std::vector<Migration>& QueueDb::Migrations() {
-  static const std::vector<Migration> kMigrations = {
-      {1, R"sql(
+namespace {
+
+// Version 1: the queue, its runs (sweep values as TSV in runs.sweep_values), attempts, metrics,
+// checkpoints and ensemble statistics.
+constexpr const char* kSchemaV1 = R"sql(
 CREATE TABLE cases (
   id INTEGER PRIMARY KEY,
   sha256 TEXT NOT NULL UNIQUE,           -- SHA-256 of the canonical text
@@ -298,8 +300,10 @@ CREATE TABLE ensemble_stats (
   ci95_high REAL NOT NULL,
   PRIMARY KEY (ensemble_id, sweep_point, probe, metric)
 );
-)sql"},
-      {2, R"sql(
+)sql";
+
+// Version 2: a run's sweep values as rows (MoveSweepValuesToRows fills them and drops the column).
+constexpr const char* kSchemaV2 = R"sql(
 CREATE TABLE run_sweep_values (
   run_id INTEGER NOT NULL REFERENCES runs(id),
   ord INTEGER NOT NULL,                  -- position of the field in the run's sweep: 0, 1, ...
@@ -307,8 +311,14 @@ CREATE TABLE run_sweep_values (
   value TEXT NOT NULL,                   -- its value at the run's sweep point, as submitted
   PRIMARY KEY (run_id, ord)
 );
-)sql",
-       MoveSweepValuesToRows},
+)sql";
+
+}  // namespace
+
+const std::vector<Migration>& QueueDb::Migrations() {
+  static const std::vector<Migration> kMigrations = {
+      {1, kSchemaV1},
+      {2, kSchemaV2, MoveSweepValuesToRows},
   };
   return kMigrations;
 }
