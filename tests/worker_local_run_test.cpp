@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <string>
 
+#include <unistd.h>
+
 #include "store/h5_file.h"
 
 namespace riser::worker {
@@ -19,7 +21,9 @@ std::string Case(const std::string& name) {
 }
 
 std::filesystem::path TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("riser_worker_test_" + name);
+  // The process id keeps concurrent runs of the suite (two build trees) out of each other's way.
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("riser_worker_test_" + std::to_string(::getpid()) + "_" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
