@@ -227,9 +227,11 @@ def check_commit_subjects(findings):
 def main():
     findings = []
     this = os.path.relpath(os.path.abspath(__file__), ROOT)
+    # This script and its test hold the patterns and planted violations by design.
+    exempt = {this, "tests/check_sources_test.py"}
     for rel in tracked_files():
         path = os.path.join(ROOT, rel)
-        if rel == this or not is_text(rel) or not os.path.isfile(path):
+        if rel in exempt or not is_text(rel) or not os.path.isfile(path):
             continue
         try:
             src = open(path, encoding="utf-8").read()
