@@ -183,6 +183,54 @@ inline double GasSolver::C(const std::vector<double>& a, int i, int j) const {
 
 // ---------------------------------------------------------------------------------------------
 
+// The predictor's two accessors of u, v and cell arrays, with the same values: GhostAccess
+// through U, V and C (ghost values, wrapping, clamping) for any face, PlainAccess by plain indexing
+// for faces whose whole stencil lies inside the arrays. A face computes the same operations in the
+// same order with either, so its bits do not depend on which one it took; the plain one lets the
+// interior rows vectorise (docs/performance.md).
+struct GasSolver::GhostAccess {
+  const GasSolver* s;
+  RISER_INLINE double U(int i, int j) const { return s->U(i, j); }
+  RISER_INLINE double V(int i, int j) const { return s->V(i, j); }
+  RISER_INLINE double C(const std::vector<double>& a, int i, int j) const { return s->C(a, i, j); }
+};
+
+struct GasSolver::PlainAccess {
+  const double* u;
+  const double* v;
+  std::size_t nxu, nxc;  // row lengths of u (nx + 1) and of v and the cells (nx)
+  RISER_INLINE double U(int i, int j) const {
+    return u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
+  }
+  RISER_INLINE double V(int i, int j) const {
+    return v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
+  }
+  RISER_INLINE double C(const std::vector<double>& a, int i, int j) const {
+    return a[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
+  }
+};
+
+namespace {
+
+// eps_g at the cell corner (ic, jc), the mean of its four cells, through the accessor a.
+template <class Access>
+RISER_INLINE inline double EpsCorner(const Access& a, const std::vector<double>& eps, int ic,
+                                     int jc) {
+  return 0.25 * (a.C(eps, ic - 1, jc - 1) + a.C(eps, ic, jc - 1) + a.C(eps, ic - 1, jc) +
+                 a.C(eps, ic, jc));
+}
+
+// Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
+// transport velocity w at a control-volume face of void fraction e.
+struct DonorCellFlux {
+  double gamma;
+  RISER_INLINE double operator()(double e, double w, double phi_a, double phi_b) const {
+    return e * (w * 0.5 * (phi_a + phi_b) + gamma * std::abs(w) * 0.5 * (phi_a - phi_b));
+  }
+};
+
+}  // namespace
+
 double GasSolver::MaxConvectiveRate() const {
   double umax = 0;
   double vmax = 0;
@@ -433,72 +481,46 @@ void GasSolver::UpdateDragDamping(double dt) {
 // anti-diffusion u^2 dt / 2, which keeps the scheme stable (Griebel et al. 1998, Sec. 3.2), and it
 // vanishes as dt -> 0.
 void GasSolver::Predict(double dt, double gamma) {
+  PredictU(dt, gamma);
+  PredictV(dt, gamma);
+}
+
+// x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
+void GasSolver::PredictU(double dt, double gamma) {
   const double rho = p_.rho_g;
   const bool drag = p_.models.two_way_coupling;
   const std::vector<double>& eps = f_.eps_g;
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
-  const auto nxc = static_cast<std::size_t>(nx_);
   const double* damp_u = damp_u_.data();
-  const double* damp_v = damp_v_.data();
   // Incremental projection: the predictor carries the pressure gradient of the last step.
   const bool incremental = opt_.incremental_pressure;
   const std::vector<double>& p_old = phi_old_;
   auto tau_xy = [&](int i, int j)
                     RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
-  // Blended flux of the transported quantity phi (upstream value phi_a, downstream phi_b) by the
-  // transport velocity w at a control-volume face of void fraction e.
-  auto flux = [gamma](double e, double w, double phi_a, double phi_b) RISER_INLINE {
-    return e * (w * 0.5 * (phi_a + phi_b) + gamma * std::abs(w) * 0.5 * (phi_a - phi_b));
-  };
-  // Two sets of accessors with the same values: the boundary-aware U, V and C (ghost values,
-  // wrapping, clamping), and plain indexing for faces whose whole stencil lies inside the arrays.
-  // A face computes the same operations in the same order with either, so the bits do not depend
-  // on which one it took; the plain one lets the interior rows vectorise.
-  const auto u_any = [this](int i, int j) RISER_INLINE { return U(i, j); };
-  const auto v_any = [this](int i, int j) RISER_INLINE { return V(i, j); };
-  const auto c_any = [this](const std::vector<double>& a, int i, int j)
-                         RISER_INLINE { return C(a, i, j); };
-  const double* u_in = f_.u.data();
-  const double* v_in = f_.v.data();
-  const auto u_in_range = [u_in, nxu](int i, int j) RISER_INLINE {
-    return u_in[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
-  };
-  const auto v_in_range = [v_in, nxc](int i, int j) RISER_INLINE {
-    return v_in[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
-  };
-  const auto c_in_range = [nxc](const std::vector<double>& a, int i, int j) RISER_INLINE {
-    return a[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
-  };
-
-  // eps_g at the cell corner (ic, jc), the mean of its four cells, through the accessor Ca.
-  const auto eps_corner = [&](const auto& Ca, int ic, int jc) RISER_INLINE {
-    return 0.25 *
-           (Ca(eps, ic - 1, jc - 1) + Ca(eps, ic, jc - 1) + Ca(eps, ic - 1, jc) + Ca(eps, ic, jc));
-  };
-
-  // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
-  const auto u_face = [&](int i, int j, const auto& Ua, const auto& Va,
-                          const auto& Ca) RISER_INLINE {
-    const double uc = Ua(i, j);
-    const double ur = 0.5 * (uc + Ua(i + 1, j));
-    const double ul = 0.5 * (Ua(i - 1, j) + uc);
-    const double er = Ca(eps, i, j);
-    const double el = Ca(eps, i - 1, j);
-    const double vt = 0.5 * (Va(i - 1, j + 1) + Va(i, j + 1));
-    const double vb = 0.5 * (Va(i - 1, j) + Va(i, j));
-    const double et = eps_corner(Ca, i, j + 1);
-    const double eb = eps_corner(Ca, i, j);
+  const DonorCellFlux flux{gamma};
+  const GhostAccess any{this};
+  const PlainAccess in_range{f_.u.data(), f_.v.data(), nxu, static_cast<std::size_t>(nx_)};
+  const auto u_face = [&](int i, int j, const auto& a) RISER_INLINE {
+    const double uc = a.U(i, j);
+    const double ur = 0.5 * (uc + a.U(i + 1, j));
+    const double ul = 0.5 * (a.U(i - 1, j) + uc);
+    const double er = a.C(eps, i, j);
+    const double el = a.C(eps, i - 1, j);
+    const double vt = 0.5 * (a.V(i - 1, j + 1) + a.V(i, j + 1));
+    const double vb = 0.5 * (a.V(i - 1, j) + a.V(i, j));
+    const double et = EpsCorner(a, eps, i, j + 1);
+    const double eb = EpsCorner(a, eps, i, j);
     const double momentum =
-        (flux(er, ur, uc, Ua(i + 1, j)) - flux(el, ul, Ua(i - 1, j), uc)) / dx_ +
-        (flux(et, vt, uc, Ua(i, j + 1)) - flux(eb, vb, Ua(i, j - 1), uc)) / dy_;
+        (flux(er, ur, uc, a.U(i + 1, j)) - flux(el, ul, a.U(i - 1, j), uc)) / dx_ +
+        (flux(et, vt, uc, a.U(i, j + 1)) - flux(eb, vb, a.U(i, j - 1), uc)) / dy_;
     const double mass = (er * ur - el * ul) / dx_ + (et * vt - eb * vb) / dy_;
     const double eps_f = 0.5 * (el + er);
     const double conv = (momentum - uc * mass) / eps_f;
-    const double visc =
-        (Ca(tau_xx_, i, j) - Ca(tau_xx_, i - 1, j)) / dx_ + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
-    const double s = drag ? 0.5 * (Ca(f_.drag_x, i - 1, j) + Ca(f_.drag_x, i, j)) : 0.0;
+    const double visc = (a.C(tau_xx_, i, j) - a.C(tau_xx_, i - 1, j)) / dx_ +
+                        (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
+    const double s = drag ? 0.5 * (a.C(f_.drag_x, i - 1, j) + a.C(f_.drag_x, i, j)) : 0.0;
     const double damp = damp_u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
-    const double gp = incremental ? (Ca(p_old, i, j) - Ca(p_old, i - 1, j)) / dx_ : 0.0;
+    const double gp = incremental ? (a.C(p_old, i, j) - a.C(p_old, i - 1, j)) / dx_ : 0.0;
     return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho) - gp / rho);
   };
   const int i0 = periodic_x_ ? 0 : 1;
@@ -507,11 +529,11 @@ void GasSolver::Predict(double dt, double gamma) {
   for (int j = 0; j < ny_; ++j) {
     double* out = u_star_.data() + static_cast<std::size_t>(j) * nxu;
     const bool row_in = j >= 1 && j <= ny_ - 2;
-    SplitRange(i0, nx_, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
-      if constexpr (decltype(in_range)::value) {
-        out[i] = u_face(i, j, u_in_range, v_in_range, c_in_range);
+    SplitRange(i0, nx_, 1, row_in ? nx_ - 1 : -1, [&](int i, auto plain) RISER_INLINE {
+      if constexpr (decltype(plain)::value) {
+        out[i] = u_face(i, j, in_range);
       } else {
-        out[i] = u_face(i, j, u_any, v_any, c_any);
+        out[i] = u_face(i, j, any);
       }
     });
     if (periodic_x_) {
@@ -521,52 +543,66 @@ void GasSolver::Predict(double dt, double gamma) {
       u_star_[f_.u_index(nx_, j)] = 0.0;
     }
   }
+}
 
-  // y-momentum on the v faces; face (i, j) sits between cells (i, j-1) and (i, j). With an outlet
-  // the top face j = ny is predicted too (its missing upper cell takes zero-gradient values).
-  const int j0 = periodic_y_ ? 0 : 1;
-  const int j1 = periodic_y_ ? ny_ - 1 : ny_;
+// y-momentum on the v faces; face (i, j) sits between cells (i, j-1) and (i, j). With an outlet
+// the top face j = ny is predicted too (its missing upper cell takes zero-gradient values).
+void GasSolver::PredictV(double dt, double gamma) {
+  const double rho = p_.rho_g;
+  const bool drag = p_.models.two_way_coupling;
+  const std::vector<double>& eps = f_.eps_g;
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  const double* damp_v = damp_v_.data();
+  const bool incremental = opt_.incremental_pressure;
+  const std::vector<double>& p_old = phi_old_;
+  auto tau_xy = [&](int i, int j)
+                    RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
+  const DonorCellFlux flux{gamma};
+  const GhostAccess any{this};
+  const PlainAccess in_range{f_.u.data(), f_.v.data(), nxu, nxc};
   const double gy = periodic_y_ ? 0.0 : -p_.gravity;
-  const auto v_face = [&](int i, int j, const auto& Ua, const auto& Va,
-                          const auto& Ca) RISER_INLINE {
-    const double vc = Va(i, j);
-    const double vt = 0.5 * (vc + Va(i, j + 1));
-    const double vb = 0.5 * (Va(i, j - 1) + vc);
-    const double et = Ca(eps, i, j);
-    const double eb = Ca(eps, i, j - 1);
-    const double ur = 0.5 * (Ua(i + 1, j - 1) + Ua(i + 1, j));
-    const double ul = 0.5 * (Ua(i, j - 1) + Ua(i, j));
-    const double er = eps_corner(Ca, i + 1, j);
-    const double el = eps_corner(Ca, i, j);
+  const auto v_face = [&](int i, int j, const auto& a) RISER_INLINE {
+    const double vc = a.V(i, j);
+    const double vt = 0.5 * (vc + a.V(i, j + 1));
+    const double vb = 0.5 * (a.V(i, j - 1) + vc);
+    const double et = a.C(eps, i, j);
+    const double eb = a.C(eps, i, j - 1);
+    const double ur = 0.5 * (a.U(i + 1, j - 1) + a.U(i + 1, j));
+    const double ul = 0.5 * (a.U(i, j - 1) + a.U(i, j));
+    const double er = EpsCorner(a, eps, i + 1, j);
+    const double el = EpsCorner(a, eps, i, j);
     const double momentum =
-        (flux(et, vt, vc, Va(i, j + 1)) - flux(eb, vb, Va(i, j - 1), vc)) / dy_ +
-        (flux(er, ur, vc, Va(i + 1, j)) - flux(el, ul, Va(i - 1, j), vc)) / dx_;
+        (flux(et, vt, vc, a.V(i, j + 1)) - flux(eb, vb, a.V(i, j - 1), vc)) / dy_ +
+        (flux(er, ur, vc, a.V(i + 1, j)) - flux(el, ul, a.V(i - 1, j), vc)) / dx_;
     const double mass = (et * vt - eb * vb) / dy_ + (er * ur - el * ul) / dx_;
     const double eps_f = 0.5 * (eb + et);
     const double conv = (momentum - vc * mass) / eps_f;
-    const double visc =
-        (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ + (Ca(tau_yy_, i, j) - Ca(tau_yy_, i, j - 1)) / dy_;
-    const double s = drag ? 0.5 * (Ca(f_.drag_y, i, j - 1) + Ca(f_.drag_y, i, j)) : 0.0;
+    const double visc = (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ +
+                        (a.C(tau_yy_, i, j) - a.C(tau_yy_, i, j - 1)) / dy_;
+    const double s = drag ? 0.5 * (a.C(f_.drag_y, i, j - 1) + a.C(f_.drag_y, i, j)) : 0.0;
     const double damp = damp_v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
     double gp = 0.0;
     if (incremental) {
       // The outlet face: p_gauge = 0 half a cell above the last centre, i.e. the ghost -p.
-      const double pb = Ca(p_old, i, j - 1);
-      const double pt = !periodic_y_ && j == ny_ ? -pb : Ca(p_old, i, j);
+      const double pb = a.C(p_old, i, j - 1);
+      const double pt = !periodic_y_ && j == ny_ ? -pb : a.C(p_old, i, j);
       gp = (pt - pb) / dy_;
     }
     return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy - gp / rho);
   };
+  const int j0 = periodic_y_ ? 0 : 1;
+  const int j1 = periodic_y_ ? ny_ - 1 : ny_;
   // Faces with every stencil point in range: rows 1 .. ny - 1, columns 1 .. nx - 2.
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = j0; j <= j1; ++j) {
     double* out = v_star_.data() + static_cast<std::size_t>(j) * nxc;
     const bool row_in = j >= 1 && j <= ny_ - 1;
-    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
-      if constexpr (decltype(in_range)::value) {
-        out[i] = v_face(i, j, u_in_range, v_in_range, c_in_range);
+    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto plain) RISER_INLINE {
+      if constexpr (decltype(plain)::value) {
+        out[i] = v_face(i, j, in_range);
       } else {
-        out[i] = v_face(i, j, u_any, v_any, c_any);
+        out[i] = v_face(i, j, any);
       }
     });
   }
@@ -581,12 +617,39 @@ void GasSolver::Predict(double dt, double gamma) {
 
 // Projection (Chorin, full pressure): A p = -(rho/dt) [D(eps u*) + (eps^{n+1} - eps^n)/dt] with
 // the face coefficients eps_f d_f (gas_pressure.h), then u^{n+1} = u* - d_f (dt/rho) grad p
-// (d_f = 1 without implicit drag), the outlet face with the half-cell
-// gradient to p_out. The face eps are those of the operator, so the corrected velocity satisfies
-// the discrete continuity to the solver's residual.
+// (d_f = 1 without implicit drag), the outlet face with the half-cell gradient to p_out. The face
+// eps are those of the operator, so the corrected velocity satisfies the discrete continuity to
+// the solver's residual.
 void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool reassembled = pressure_.SetFaceCoefficients(coeff_x_, coeff_y_);
+  const double div_before = ProjectionRhs(dt);
+  // Incremental: the system is solved for the increment dphi (first guess 0) and the correction
+  // applies dphi; otherwise for the pressure itself, from the last one.
+  const bool incremental = opt_.incremental_pressure;
+  Eigen::VectorXd& x = incremental ? dphi_ : phi_;
+  if (incremental) dphi_.setZero();
+  double residual = 0;
+  const PressureSolveStats ps = SolvePressure(dt, x, step, time_s, residual);
+  const auto t1 = std::chrono::steady_clock::now();
+  CorrectVelocity(dt, x);
+  if (incremental) phi_ += dphi_;
+  const double offset = GaugeOffset();
+  for (std::size_t c = 0; c < f_.p.size(); ++c)
+    f_.p[c] = phi_[static_cast<Eigen::Index>(c)] + offset;
+
+  stats_.pressure_iterations = ps.iterations;
+  stats_.pressure_residual = residual;
+  stats_.pressure_relative_residual = ps.relative_residual;
+  stats_.pressure_reassembled = reassembled;
+  stats_.pressure_refactorized = ps.refactorized;
+  stats_.divergence_before = div_before;
+  stats_.pressure_seconds = Seconds(t0, t1);
+}
+
+// rhs_ = -(rho/dt) [D(eps u*) + (eps^{n+1} - eps^n)/dt], shifted to zero mean when the operator
+// is singular; returns the largest |D(eps u*) + d eps/dt| [1/s].
+double GasSolver::ProjectionRhs(double dt) {
   const double rho = p_.rho_g;
   const std::vector<double>& eps = f_.eps_g;
   double div_before = 0;
@@ -607,21 +670,23 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
     });
   }
   if (pressure_.singular()) rhs_.array() -= sum / static_cast<double>(rhs_.size());
+  return div_before;
+}
+
+// Solves A x = rhs_ from the first guess x; residual receives the continuity residual in units of
+// U_ref / h. Throws DivergenceError when that exceeds the pressure tolerance.
+PressureSolveStats GasSolver::SolvePressure(double dt, Eigen::VectorXd& x, std::uint64_t step,
+                                            double time_s, double& residual) {
   // A residual r of the pressure system leaves the continuity residual (dt / rho) r in its cell;
   // the tolerance asks the largest to stay below tol U_ref / h.
   double u_ref = std::abs(p_.superficial_velocity);
-  for (double x : u_star_) u_ref = std::max(u_ref, std::abs(x));
-  for (double x : v_star_) u_ref = std::max(u_ref, std::abs(x));
+  for (double u : u_star_) u_ref = std::max(u_ref, std::abs(u));
+  for (double v : v_star_) u_ref = std::max(u_ref, std::abs(v));
   const double h = std::min(dx_, dy_);
-  const double to_continuity = dt / rho * h / std::max(u_ref, 1e-300);
+  const double to_continuity = dt / p_.rho_g * h / std::max(u_ref, 1e-300);
   const double target = opt_.pressure_tolerance / to_continuity;
-  // Incremental: the system is solved for the increment dphi (first guess 0) and the correction
-  // applies dphi; otherwise for the pressure itself, from the last one.
-  const bool incremental = opt_.incremental_pressure;
-  Eigen::VectorXd& x = incremental ? dphi_ : phi_;
-  if (incremental) dphi_.setZero();
   const PressureSolveStats ps = pressure_.Solve(rhs_, x, target);
-  const double residual = ps.residual_norm * to_continuity;
+  residual = ps.residual_norm * to_continuity;
   if (!(residual <= opt_.pressure_tolerance)) {
     std::ostringstream os;
     os.precision(3);
@@ -630,14 +695,16 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
        << " iterations (tolerance " << opt_.pressure_tolerance << ")";
     throw DivergenceError(os.str(), step, time_s);
   }
-  const auto t1 = std::chrono::steady_clock::now();
+  return ps;
+}
 
+// u^{n+1} = u* - d_f (dt / rho) grad x: the predictor's drag factor applies to the pressure
+// correction too (UpdateDragDamping); the incremental projection corrects by the undamped
+// (dt / rho) grad dphi.
+void GasSolver::CorrectVelocity(double dt, const Eigen::VectorXd& x) {
   auto pc = [&](int i, int j) { return x[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
-  // u^{n+1} = u* - d_f (dt / rho) grad p: the predictor's drag factor applies to the pressure
-  // correction too (UpdateDragDamping); the incremental projection corrects by the undamped
-  // (dt / rho) grad dphi.
-  const double k = dt / rho;
-  const bool damp_correction = !incremental;
+  const double k = dt / p_.rho_g;
+  const bool damp_correction = !opt_.incremental_pressure;
   for (int j = 0; j < ny_; ++j) {
     for (int i = 0; i <= nx_; ++i) {
       const std::size_t fi = f_.u_index(i, j);
@@ -667,18 +734,6 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
       }
     }
   }
-  if (incremental) phi_ += dphi_;
-  const double offset = GaugeOffset();
-  for (std::size_t c = 0; c < f_.p.size(); ++c)
-    f_.p[c] = phi_[static_cast<Eigen::Index>(c)] + offset;
-
-  stats_.pressure_iterations = ps.iterations;
-  stats_.pressure_residual = residual;
-  stats_.pressure_relative_residual = ps.relative_residual;
-  stats_.pressure_reassembled = reassembled;
-  stats_.pressure_refactorized = ps.refactorized;
-  stats_.divergence_before = div_before;
-  stats_.pressure_seconds = Seconds(t0, t1);
 }
 
 std::vector<double> GasSolver::Divergence() const {
@@ -747,13 +802,9 @@ void GasSolver::Check(std::uint64_t step, double time_s) const {
   }
 }
 
-void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
-  const auto t0 = std::chrono::steady_clock::now();
-  stats_ = GasStepStats{};
-  stats_.step = step;
-  stats_.time_s = time_s;
-  stats_.dt_s = dt;
-  if (!p_.models.gas_solve) return;
+// Throws DivergenceError for a non-positive or non-finite dt, eps_g outside (0, 1] or a
+// non-finite interphase source.
+void GasSolver::CheckInputs(double dt, std::uint64_t step, double time_s) const {
   if (!(dt > 0) || !std::isfinite(dt)) {
     std::ostringstream os;
     os << "invalid gas time step dt = " << dt << " s";
@@ -767,22 +818,21 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
       throw DivergenceError(os.str(), step, time_s);
     }
   }
-  if (p_.models.two_way_coupling) {
-    for (std::size_t c = 0; c < f_.drag_x.size(); ++c) {
-      if (!std::isfinite(f_.drag_x[c]) || !std::isfinite(f_.drag_y[c])) {
-        std::ostringstream os;
-        os << "non-finite interphase source S_p-g = (" << f_.drag_x[c] << ", " << f_.drag_y[c]
-           << ") N/m^3 in cell (" << c % static_cast<std::size_t>(nx_) << ", "
-           << c / static_cast<std::size_t>(nx_) << ")";
-        throw DivergenceError(os.str(), step, time_s);
-      }
+  if (!p_.models.two_way_coupling) return;
+  for (std::size_t c = 0; c < f_.drag_x.size(); ++c) {
+    if (!std::isfinite(f_.drag_x[c]) || !std::isfinite(f_.drag_y[c])) {
+      std::ostringstream os;
+      os << "non-finite interphase source S_p-g = (" << f_.drag_x[c] << ", " << f_.drag_y[c]
+         << ") N/m^3 in cell (" << c % static_cast<std::size_t>(nx_) << ", "
+         << c / static_cast<std::size_t>(nx_) << ")";
+      throw DivergenceError(os.str(), step, time_s);
     }
   }
-  eps_before_ = eps_now_;
-  eps_now_ = f_.eps_g;
+}
 
-  ApplyInlet();
-  UpdateEddyViscosity();
+// stats_.cfl and stats_.viscous_number of dt; throws DivergenceError when either exceeds its
+// stability limit (unless the step limits are off).
+void GasSolver::CheckStepLimits(double dt, std::uint64_t step, double time_s) {
   stats_.cfl = dt * MaxConvectiveRate();
   stats_.viscous_number = dt * MaxViscousRate();
   const char* why = p_.adaptive_dt ? "dt_min_s forces it" : "adaptive time stepping is off";
@@ -802,13 +852,32 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
        << "; the largest stable step is " << dt * kViscousLimit / stats_.viscous_number << " s)";
     throw DivergenceError(os.str(), step, time_s);
   }
+}
 
+// The donor-cell blend of the predictor: the largest face Courant number, at most 1.
+double GasSolver::DonorCellGamma(double dt) const {
   double cx = 0;
   double cy = 0;
   for (double x : f_.u) cx = std::max(cx, std::abs(x) * dt / dx_);
   for (double x : f_.v) cy = std::max(cy, std::abs(x) * dt / dy_);
-  stats_.donor_cell_gamma = std::min(1.0, std::max(cx, cy));
+  return std::min(1.0, std::max(cx, cy));
+}
 
+void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  stats_ = GasStepStats{};
+  stats_.step = step;
+  stats_.time_s = time_s;
+  stats_.dt_s = dt;
+  if (!p_.models.gas_solve) return;
+  CheckInputs(dt, step, time_s);
+  eps_before_ = eps_now_;
+  eps_now_ = f_.eps_g;
+
+  ApplyInlet();
+  UpdateEddyViscosity();
+  CheckStepLimits(dt, step, time_s);
+  stats_.donor_cell_gamma = DonorCellGamma(dt);
   ComputeStresses();
   UpdateDragDamping(dt);
   if (opt_.incremental_pressure) phi_old_.assign(phi_.data(), phi_.data() + phi_.size());

@@ -27,7 +27,7 @@
 namespace riser::solver {
 
 struct GasSolverOptions {
-  // Measured fastest (docs/gas.md); periodic in y the system falls back to kCgLaggedLdlt.
+  // The fastest method (docs/gas.md); periodic in y the system falls back to kCgLaggedLdlt.
   PressureMethod pressure_method = PressureMethod::kCgSeparable;
   // Required accuracy of the pressure solve: the largest continuity residual it leaves in a cell,
   // |D(eps u) + d eps/dt| h / U_ref (h = min(dx, dy), U_ref = max(U_g, max |u*|)) [-].
@@ -59,8 +59,8 @@ struct GasSolverOptions {
   //  false: partial elimination, the pressure correction scaled by d_f and the operator's faces by
   //         eps_f d_f: the step is the exact point-implicit step, but the faces of dense cells
   //         (d_f ~ 0.3) make the operator rough and the separable preconditioner needs ~53
-  //         iterations (a coupled step 2x as long). Over 3 seeds of the demo riser (2.5 s) the two
-  //         give the same pressure gradient and solids profile within the seed scatter.
+  //         iterations. Over 3 seeds of the demo riser (2.5 s) the two give the same pressure
+  //         gradient and solids profile within the seed scatter.
   bool incremental_pressure = true;
   // Stop a step whose convective CFL number exceeds kCflLimit or whose viscous number exceeds
   // kViscousLimit before computing it. false only for the stability map (bench/stability_map.cpp),
@@ -170,9 +170,20 @@ class GasSolver {
   void ApplyInlet();
   void ComputeStresses();             // cell divergence, tau_xx, tau_yy, corner tau_xy of Eq. (8)
   void UpdateDragDamping(double dt);  // damp_u_, damp_v_, coeff_x_, coeff_y_ for this step
-  void Predict(double dt, double gamma);
+  struct GhostAccess;                 // the predictor's accessors (gas_solver.cpp)
+  struct PlainAccess;
+  void Predict(double dt, double gamma);  // u_star_, v_star_ (donor-cell blend gamma)
+  void PredictU(double dt, double gamma);
+  void PredictV(double dt, double gamma);
   void Project(double dt, std::uint64_t step, double time_s);
+  double ProjectionRhs(double dt);  // rhs_; returns max |D(eps u*) + d eps/dt| [1/s]
+  PressureSolveStats SolvePressure(double dt, Eigen::VectorXd& x, std::uint64_t step, double time_s,
+                                   double& residual);
+  void CorrectVelocity(double dt, const Eigen::VectorXd& x);  // f_.u, f_.v from u*, v*, grad x
   void Check(std::uint64_t step, double time_s) const;
+  void CheckInputs(double dt, std::uint64_t step, double time_s) const;  // dt, eps_g, S_p-g
+  void CheckStepLimits(double dt, std::uint64_t step, double time_s);    // CFL and viscous number
+  double DonorCellGamma(double dt) const;  // min(1, max face Courant number)
 
   CaseParams p_;
   GasFields& f_;
