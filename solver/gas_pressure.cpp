@@ -85,6 +85,19 @@ bool GasPressureSystem::SetFaceCoefficients(const std::vector<double>& coeff_x,
 }
 
 void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
+  AssembleFaces(coeff);
+  // kCgSeparable works on the face coefficients alone (StencilProduct) and builds no sparse A.
+  if (method_ == PressureMethod::kCgSeparable) {
+    BuildSeparable(coeff);
+    return;
+  }
+  FillMatrix();
+  PrepareSolver();
+}
+
+// face_x_, face_y_ and diag_ from the face coefficients, and (but for kCgSeparable) the
+// off-diagonal triplets of A.
+void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   const int nx = grid_.nx;
   const int ny = grid_.ny;
   const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
@@ -101,7 +114,6 @@ void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
   face_y_.assign(static_cast<std::size_t>(n), 0.0);
   stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
-  // kCgSeparable works on the face coefficients alone (StencilProduct) and builds no sparse A.
   const bool sparse = method_ != PressureMethod::kCgSeparable;
   auto couple = [&](std::size_t a, std::size_t b, double c) {
     if (sparse) {
@@ -136,15 +148,17 @@ void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
   }
   // Pins p_00 = 0 (see header), at the scale of cell 0's own coefficients.
   if (periodic_y_) diag[0] += 0.5 * (kx[0] + ky[0]) * (idx2 + idy2);
-  if (!sparse) {
-    BuildSeparable(coeff);
-    return;
-  }
-  for (Eigen::Index k = 0; k < n; ++k) t.emplace_back(k, k, diag[static_cast<std::size_t>(k)]);
+}
+
+// a_ from the off-diagonal triplets and diag_.
+void GasPressureSystem::FillMatrix() {
+  std::vector<Eigen::Triplet<double>>& t = triplets_;
+  const auto n = static_cast<Eigen::Index>(grid_.cells());
+  for (Eigen::Index k = 0; k < n; ++k) t.emplace_back(k, k, diag_[static_cast<std::size_t>(k)]);
   if (value_slot_.size() == t.size()) {
     // The pattern depends on the grid only: after the first assembly the triplets (the same list
     // in the same order) go straight to their slots in A's value array, summed in triplet order
-    // as setFromTriplets sums duplicates, so A has the same bits without the sort.
+    // as setFromTriplets sums duplicates, so A is bit for bit the matrix setFromTriplets builds.
     double* values = a_.valuePtr();
     for (const std::size_t slot : value_slot_) values[slot] = 0.0;
     for (std::size_t k = 0; k < t.size(); ++k) values[value_slot_[k]] += t[k].value();
@@ -158,7 +172,10 @@ void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
       value_slot_[k] = static_cast<std::size_t>(&a_.coeffRef(t[k].row(), t[k].col()) - values);
     }
   }
+}
 
+// The method's factorisation or preconditioner of the new a_.
+void GasPressureSystem::PrepareSolver() {
   switch (method_) {
     case PressureMethod::kLdlt:
       Factorize();
@@ -166,7 +183,7 @@ void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
     case PressureMethod::kCgLaggedLdlt:
       break;  // refactorised in Solve only when the lagged factor no longer preconditions well
     case PressureMethod::kCgSeparable:
-      break;  // built above
+      break;  // BuildSeparable
     case PressureMethod::kCgIncompleteCholesky:
       cg_ic_.setMaxIterations(max_iterations_);
       cg_ic_.compute(a_);
@@ -504,22 +521,7 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
       s.iterations = static_cast<int>(cg_diag_.iterations());
       break;
     case PressureMethod::kCgLaggedLdlt:
-      if (refactor_next_ || !pattern_analyzed_) {
-        Factorize();
-        refactor_next_ = false;
-      }
-      s.solver_ok = ldlt_.info() == Eigen::Success;
-      if (s.solver_ok) {
-        s.iterations = Pcg(
-            b, p, 0.1 * target_residual,
-            [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { y = a_ * x; },
-            [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) { z = ldlt_.solve(r); });
-        // The amortised rule (header): iterations beyond one are the lagged factor's cost.
-        if (just_factorized_) stale_iterations_ = 0;
-        stale_iterations_ += std::max(0, s.iterations - 1);
-        refactor_next_ = stale_iterations_ >= kFactorizationCostIterations ||
-                         s.iterations > kLaggedRefactorIterations;
-      }
+      SolveLaggedLdlt(b, p, target_residual, s);
       break;
     case PressureMethod::kCgSeparable:
       s.iterations = Pcg(
@@ -530,20 +532,48 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
   }
   s.refactorized = just_factorized_;
   just_factorized_ = false;
+  TrueResidual(b, p, bn, s);
+  return s;
+}
+
+// kCgLaggedLdlt: PCG preconditioned by the lagged factorisation, refactorised first when the
+// amortised rule (header) asked for it after the last solve.
+void GasPressureSystem::SolveLaggedLdlt(const Eigen::VectorXd& b, Eigen::VectorXd& p,
+                                        double target_residual, PressureSolveStats& s) {
+  if (refactor_next_ || !pattern_analyzed_) {
+    Factorize();
+    refactor_next_ = false;
+  }
+  s.solver_ok = ldlt_.info() == Eigen::Success;
+  if (!s.solver_ok) return;
+  s.iterations = Pcg(
+      b, p, 0.1 * target_residual,
+      [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { y = a_ * x; },
+      [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) { z = ldlt_.solve(r); });
+  // The amortised rule (header): iterations beyond one are the lagged factor's cost.
+  if (just_factorized_) stale_iterations_ = 0;
+  stale_iterations_ += std::max(0, s.iterations - 1);
+  refactor_next_ =
+      stale_iterations_ >= kFactorizationCostIterations || s.iterations > kLaggedRefactorIterations;
+}
+
+// s.residual_norm = ||A p - b||_inf and s.relative_residual = ||A p - b||_2 / ||b||_2 (bn),
+// infinite when the solver failed.
+void GasPressureSystem::TrueResidual(const Eigen::VectorXd& b, const Eigen::VectorXd& p, double bn,
+                                     PressureSolveStats& s) const {
   if (!s.solver_ok) {
     s.residual_norm = s.relative_residual = INFINITY;
-  } else {
-    Eigen::VectorXd r(b.size());
-    if (method_ == PressureMethod::kCgSeparable) {
-      StencilProduct(p, r);
-    } else {
-      r = a_ * p;
-    }
-    r -= b;
-    s.residual_norm = r.lpNorm<Eigen::Infinity>();
-    s.relative_residual = bn > 0 ? std::sqrt(Dot(r, r)) / bn : 0.0;
+    return;
   }
-  return s;
+  Eigen::VectorXd r(b.size());
+  if (method_ == PressureMethod::kCgSeparable) {
+    StencilProduct(p, r);
+  } else {
+    r = a_ * p;
+  }
+  r -= b;
+  s.residual_norm = r.lpNorm<Eigen::Infinity>();
+  s.relative_residual = bn > 0 ? std::sqrt(Dot(r, r)) / bn : 0.0;
 }
 
 }  // namespace riser::solver

@@ -134,7 +134,14 @@ class GasPressureSystem {
  private:
   // coeff: coeff_x followed by coeff_y (2 x cells values).
   void Assemble(const std::vector<double>& coeff);
+  void AssembleFaces(const std::vector<double>& coeff);  // face_x_, face_y_, diag_, triplets_
+  void FillMatrix();                                     // a_ from triplets_ and diag_
+  void PrepareSolver();                                  // the method's factor of the new a_
   void Factorize();
+  void SolveLaggedLdlt(const Eigen::VectorXd& b, Eigen::VectorXd& p, double target_residual,
+                       PressureSolveStats& s);
+  void TrueResidual(const Eigen::VectorXd& b, const Eigen::VectorXd& p, double bn,
+                    PressureSolveStats& s) const;
   // Own preconditioned CG with y = product(x) = A x and z = precondition(r); returns the
   // iterations.
   template <class Product, class Precondition>
@@ -172,7 +179,7 @@ class GasPressureSystem {
   bool refactor_next_ = true;     // kCgLaggedLdlt: refactorise before the next solve
   int stale_iterations_ = 0;      // kCgLaggedLdlt: iterations charged since the last factorisation
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt_;
-  // Natural (grid) ordering: with Eigen's default AMD ordering IC needed 450 iterations, not 150.
+  // Natural (grid) ordering: with Eigen's default AMD ordering IC needs three times the iterations.
   using IncompleteCholesky =
       Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>>;
   Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
