@@ -126,7 +126,10 @@ double DiscInRectangle(double cx, double cy, double r, double x0, double x1, dou
 
 }  // namespace
 
-ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
+namespace {
+
+// The window's bounding box (and radius for a disc).
+ProbeWindowGeometry WindowBounds(const Probe& p, const Grid& grid) {
   ProbeWindowGeometry g;
   const double dx = grid.dx(), dy = grid.dy();
   switch (p.window) {
@@ -153,26 +156,12 @@ ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
       g.y1_m = p.y_m + p.radius_m;
       break;
   }
-  const int i0 = std::clamp(static_cast<int>(std::floor(g.x0_m / dx)), 0, grid.nx - 1);
-  const int i1 = std::clamp(static_cast<int>(std::ceil(g.x1_m / dx)) - 1, 0, grid.nx - 1);
-  const int j0 = std::clamp(static_cast<int>(std::floor(g.y0_m / dy)), 0, grid.ny - 1);
-  const int j1 = std::clamp(static_cast<int>(std::ceil(g.y1_m / dy)) - 1, 0, grid.ny - 1);
-  const double cell_area = dx * dy;
-  for (int j = j0; j <= j1; ++j) {
-    for (int i = i0; i <= i1; ++i) {
-      const double cx0 = i * dx, cx1 = (i + 1) * dx, cy0 = j * dy, cy1 = (j + 1) * dy;
-      double a = 0;
-      if (p.window == ProbeWindow::kDisc) {
-        a = DiscInRectangle(p.x_m, p.y_m, p.radius_m, cx0, cx1, cy0, cy1);
-      } else {
-        a = Overlap1D(g.x0_m, g.x1_m, cx0, cx1) * Overlap1D(g.y0_m, g.y1_m, cy0, cy1);
-      }
-      if (!(a > 0)) continue;
-      g.nodes.push_back(grid.cell(i, j));
-      g.overlap.push_back(a / cell_area);
-      g.area_m2 += a;
-    }
-  }
+  return g;
+}
+
+// The search box of the parcels that deposit into the nodes of cells [i0, i1] x [j0, j1], and the
+// padded overlap array over it.
+void SetDepositSearchBox(ProbeWindowGeometry& g, const Grid& grid, int i0, int i1, int j0, int j1) {
   // A parcel deposits into the four cell-centred nodes around it (Eq. 27 reversed), so the
   // window's nodes receive from parcels in their cells and the ring around them; periodic grids
   // wrap (the box scene has no probes, but the search stays correct).
@@ -195,6 +184,34 @@ ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
     const int j = static_cast<int>(g.nodes[q] / static_cast<std::size_t>(grid.nx));
     g.padded_overlap[static_cast<std::size_t>(j - g.cj0 + 1) * pw + (i - g.ci0 + 1)] = g.overlap[q];
   }
+}
+
+}  // namespace
+
+ProbeWindowGeometry WindowOnGrid(const Probe& p, const Grid& grid) {
+  ProbeWindowGeometry g = WindowBounds(p, grid);
+  const double dx = grid.dx(), dy = grid.dy();
+  const int i0 = std::clamp(static_cast<int>(std::floor(g.x0_m / dx)), 0, grid.nx - 1);
+  const int i1 = std::clamp(static_cast<int>(std::ceil(g.x1_m / dx)) - 1, 0, grid.nx - 1);
+  const int j0 = std::clamp(static_cast<int>(std::floor(g.y0_m / dy)), 0, grid.ny - 1);
+  const int j1 = std::clamp(static_cast<int>(std::ceil(g.y1_m / dy)) - 1, 0, grid.ny - 1);
+  const double cell_area = dx * dy;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = i0; i <= i1; ++i) {
+      const double cx0 = i * dx, cx1 = (i + 1) * dx, cy0 = j * dy, cy1 = (j + 1) * dy;
+      double a = 0;
+      if (p.window == ProbeWindow::kDisc) {
+        a = DiscInRectangle(p.x_m, p.y_m, p.radius_m, cx0, cx1, cy0, cy1);
+      } else {
+        a = Overlap1D(g.x0_m, g.x1_m, cx0, cx1) * Overlap1D(g.y0_m, g.y1_m, cy0, cy1);
+      }
+      if (!(a > 0)) continue;
+      g.nodes.push_back(grid.cell(i, j));
+      g.overlap.push_back(a / cell_area);
+      g.area_m2 += a;
+    }
+  }
+  SetDepositSearchBox(g, grid, i0, i1, j0, j1);
   return g;
 }
 
@@ -297,9 +314,42 @@ void RiserSampler::AfterStep(double t_s, double dt_s, const GasFields& fields,
   }
 }
 
+// One probe's window sums of one step: each parcel's weight is the deposit's Eq. (27) weights
+// (StencilAt's, node by node) times the nodes' overlaps; a parcel of weight w adds w real-per-
+// parcel particles to the sums and to its share in the accumulator.
+struct RiserSampler::WindowSums {
+  const ProbeWindowGeometry& g;
+  const Lattice& deposit;
+  const Parcels& parcels;
+  ProbeAccumulator& a;
+  double w_step;             // the step's box-car weight
+  double weight_per_parcel;  // real particles per parcel
+  int pw;                    // row length of g.padded_overlap
+  double solids = 0, su = 0, sv = 0;
+
+  // The overlap of node (i, j), 0 outside the padded search box.
+  double Overlap(int i, int j) const {
+    if (i < g.ci0 - 1 || i > g.ci1 + 1 || j < g.cj0 - 1 || j > g.cj1 + 1) return 0.0;
+    return g.padded_overlap[static_cast<std::size_t>(j - g.cj0 + 1) * pw + (i - g.ci0 + 1)];
+  }
+  void Add(std::size_t p, double w) {
+    const double real = w * weight_per_parcel;
+    solids += real;
+    su += real * parcels.u[p];
+    sv += real * parcels.v[p];
+    a.Add(parcels.id[p], w_step * real);
+  }
+  void Visit(std::size_t p) {
+    const AxisWeights ax = WeightsOnAxis(parcels.x[p], deposit.x);
+    const AxisWeights ay = WeightsOnAxis(parcels.y[p], deposit.y);
+    const double w = ax.w0 * ay.w0 * Overlap(ax.k0, ay.k0) + ax.w1 * ay.w0 * Overlap(ax.k1, ay.k0) +
+                     ax.w0 * ay.w1 * Overlap(ax.k0, ay.k1) + ax.w1 * ay.w1 * Overlap(ax.k1, ay.k1);
+    if (w > 0) Add(p, w);
+  }
+};
+
 void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& parcels,
                                     const DsmcCollisions* dsmc) {
-  const double weight_per_parcel = params_.real_per_parcel;
   // The parcels of cells [c0, c1] of one row: a contiguous range of sorted slots (the sort's keys
   // are row-major cells); without a sort, every parcel.
   const CellSort* sort = dsmc != nullptr ? &dsmc->sort() : nullptr;
@@ -310,89 +360,82 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
     if (pr.averaging == ProbeAveraging::kInstantaneous && !sampling) continue;
     const double w_step = pr.averaging == ProbeAveraging::kInstantaneous ? 1.0 : dt_s;
     const ProbeWindowGeometry& g = pr.geometry;
-    const int pw = g.ci1 - g.ci0 + 3;
-    const double* pad = g.padded_overlap.data();
-    // The overlap of node (i, j), 0 outside the padded search box.
-    const auto overlap = [&](int i, int j) {
-      if (i < g.ci0 - 1 || i > g.ci1 + 1 || j < g.cj0 - 1 || j > g.cj1 + 1) return 0.0;
-      return pad[static_cast<std::size_t>(j - g.cj0 + 1) * pw + (i - g.ci0 + 1)];
-    };
     ProbeAccumulator& a = acc_[k];
-    double solids = 0, su = 0, sv = 0;
-    const auto add = [&](std::size_t p, double w) {
-      const double real = w * weight_per_parcel;
-      solids += real;
-      su += real * parcels.u[p];
-      sv += real * parcels.v[p];
-      a.Add(parcels.id[p], w_step * real);
-    };
-    const auto visit = [&](std::size_t p) {
-      // The deposit's Eq. (27) weights (StencilAt's, node by node) times the nodes' overlaps.
-      const AxisWeights ax = WeightsOnAxis(parcels.x[p], deposit_.x);
-      const AxisWeights ay = WeightsOnAxis(parcels.y[p], deposit_.y);
-      const double w =
-          ax.w0 * ay.w0 * overlap(ax.k0, ay.k0) + ax.w1 * ay.w0 * overlap(ax.k1, ay.k0) +
-          ax.w0 * ay.w1 * overlap(ax.k0, ay.k1) + ax.w1 * ay.w1 * overlap(ax.k1, ay.k1);
-      if (w > 0) add(p, w);
-    };
+    WindowSums sums{g, deposit_, parcels, a, w_step, params_.real_per_parcel, g.ci1 - g.ci0 + 3};
     if (sorted && sort->order_is_identity()) {
-      // Each row's slots in two passes: the weights of the parcels between interior nodes, in a
-      // loop without branches (the padded box holds every node their stencils reach), then the
-      // accumulation, with the scalar rule for the rest (the wall and end half-strips).
-      const double ix = deposit_.x.inv_h, ox = deposit_.x.offset, lx = deposit_.x.n - 1;
-      const double iy = deposit_.y.inv_h, oy = deposit_.y.offset, ly = deposit_.y.n - 1;
-      const double* px = parcels.x.data();
-      const double* py = parcels.y.data();
-      for (int j = g.cj0; j <= g.cj1; ++j) {
-        const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
-        const std::size_t e = sort->cell_end(grid_.cell(g.ci1, j));
-        scratch_w_.resize(e - b);
-        double* wv = scratch_w_.data();
-#pragma omp simd
-        for (std::size_t slot = b; slot < e; ++slot) {
-          double tx = px[slot] * ix - ox, ty = py[slot] * iy - oy;
-          const bool in = (tx >= 0.0) & (tx < lx) & (ty >= 0.0) & (ty < ly);
-          tx = in ? tx : 0.0;
-          ty = in ? ty : 0.0;
-          const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
-          const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
-          const int q = (ky - g.cj0 + 1) * pw + (kx - g.ci0 + 1);
-          const int q0 = in ? q : 0;
-          const double w = gx * gy * pad[q0] + fx * gy * pad[q0 + 1] + gx * fy * pad[q0 + pw] +
-                           fx * fy * pad[q0 + pw + 1];
-          wv[slot - b] = in ? w : -1.0;  // -1: the scalar rule decides
-        }
-        for (std::size_t slot = b; slot < e; ++slot) {
-          const double w = wv[slot - b];
-          if (w < 0.0) {
-            visit(slot);
-          } else if (w > 0.0) {
-            add(slot, w);
-          }
-        }
-      }
+      VisitSortedRows(sums, *sort);
     } else if (sorted) {
       for (int j = g.cj0; j <= g.cj1; ++j) {
         const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
         const std::size_t e = sort->cell_end(grid_.cell(g.ci1, j));
-        for (std::size_t slot = b; slot < e; ++slot) visit(sort->order()[slot]);
+        for (std::size_t slot = b; slot < e; ++slot) sums.Visit(sort->order()[slot]);
       }
     } else {
-      const double x0 = g.ci0 * grid_.dx(), x1 = (g.ci1 + 1) * grid_.dx();
-      const double y0 = g.cj0 * grid_.dy(), y1 = (g.cj1 + 1) * grid_.dy();
-      for (std::size_t p = 0; p < parcels.size(); ++p) {
-        const double x = parcels.x[p], y = parcels.y[p];
-        // Parcels beyond the grid deposit into its edge nodes: keep them when the box touches the
-        // edge.
-        const bool in_x = (x >= x0 || g.ci0 == 0) && (x < x1 || g.ci1 == grid_.nx - 1);
-        const bool in_y = (y >= y0 || g.cj0 == 0) && (y < y1 || g.cj1 == grid_.ny - 1);
-        if (in_x && in_y) visit(p);
-      }
+      VisitAllParcels(sums);
     }
     a.weight += w_step;
-    a.solids += w_step * solids;
-    a.su += w_step * su;
-    a.sv += w_step * sv;
+    a.solids += w_step * sums.solids;
+    a.su += w_step * sums.su;
+    a.sv += w_step * sums.sv;
+  }
+}
+
+// Parcels in slot order (the sort's order is the identity): each row's slots in two passes, the
+// weights of the parcels between interior nodes in a loop without branches (the padded box holds
+// every node their stencils reach; written for the vectoriser, docs/performance.md), then the
+// accumulation, with Visit's scalar rule for the rest (the wall and end half-strips). Both give a
+// parcel the same weight.
+void RiserSampler::VisitSortedRows(WindowSums& sums, const CellSort& sort) {
+  const ProbeWindowGeometry& g = sums.g;
+  const int pw = sums.pw;
+  const double* pad = g.padded_overlap.data();
+  const double ix = deposit_.x.inv_h, ox = deposit_.x.offset, lx = deposit_.x.n - 1;
+  const double iy = deposit_.y.inv_h, oy = deposit_.y.offset, ly = deposit_.y.n - 1;
+  const double* px = sums.parcels.x.data();
+  const double* py = sums.parcels.y.data();
+  for (int j = g.cj0; j <= g.cj1; ++j) {
+    const std::size_t b = sort.cell_begin(grid_.cell(g.ci0, j));
+    const std::size_t e = sort.cell_end(grid_.cell(g.ci1, j));
+    scratch_w_.resize(e - b);
+    double* wv = scratch_w_.data();
+#pragma omp simd
+    for (std::size_t slot = b; slot < e; ++slot) {
+      double tx = px[slot] * ix - ox, ty = py[slot] * iy - oy;
+      const bool in = (tx >= 0.0) & (tx < lx) & (ty >= 0.0) & (ty < ly);
+      tx = in ? tx : 0.0;
+      ty = in ? ty : 0.0;
+      const int kx = static_cast<int>(tx), ky = static_cast<int>(ty);
+      const double fx = tx - kx, fy = ty - ky, gx = 1.0 - fx, gy = 1.0 - fy;
+      const int q = (ky - g.cj0 + 1) * pw + (kx - g.ci0 + 1);
+      const int q0 = in ? q : 0;
+      const double w = gx * gy * pad[q0] + fx * gy * pad[q0 + 1] + gx * fy * pad[q0 + pw] +
+                       fx * fy * pad[q0 + pw + 1];
+      wv[slot - b] = in ? w : -1.0;  // -1: the scalar rule decides
+    }
+    for (std::size_t slot = b; slot < e; ++slot) {
+      const double w = wv[slot - b];
+      if (w < 0.0) {
+        sums.Visit(slot);
+      } else if (w > 0.0) {
+        sums.Add(slot, w);
+      }
+    }
+  }
+}
+
+// Without a sort: every parcel inside the search box, in parcel order.
+void RiserSampler::VisitAllParcels(WindowSums& sums) const {
+  const ProbeWindowGeometry& g = sums.g;
+  const Parcels& parcels = sums.parcels;
+  const double x0 = g.ci0 * grid_.dx(), x1 = (g.ci1 + 1) * grid_.dx();
+  const double y0 = g.cj0 * grid_.dy(), y1 = (g.cj1 + 1) * grid_.dy();
+  for (std::size_t p = 0; p < parcels.size(); ++p) {
+    const double x = parcels.x[p], y = parcels.y[p];
+    // Parcels beyond the grid deposit into its edge nodes: keep them when the box touches the
+    // edge.
+    const bool in_x = (x >= x0 || g.ci0 == 0) && (x < x1 || g.ci1 == grid_.nx - 1);
+    const bool in_y = (y >= y0 || g.cj0 == 0) && (y < y1 || g.cj1 == grid_.ny - 1);
+    if (in_x && in_y) sums.Visit(p);
   }
 }
 
@@ -482,7 +525,29 @@ void RiserSampler::TakeSnapshot(double t_s, const GasFields& fields, const Parce
 void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
                           const DsmcCollisions* dsmc) {
   times_.push_back(t_s);
-  const std::size_t cells = grid_.cells();
+  CountParcels(parcels);
+  std::vector<double> ugx, ugy;
+  CellCentredGasVelocity(fields, ugx, ugy);
+  SampleRows(fields, ugy);
+  for (std::size_t c = 0; c < grid_.cells(); ++c) {
+    const double eps_s = 1.0 - fields.eps_g[c];
+    sum_eps_[c] += eps_s;
+    sum_ug_x_[c] += ugx[c];
+    sum_ug_y_[c] += ugy[c];
+    sum_p_[c] += fields.p[c] - params_.outlet_pressure_pa;
+    sum_drag_y_[c] += fields.drag_y[c];
+    sum_pu_[c] += su_[c];
+    sum_pv_[c] += sv_[c];
+    sum_n_[c] += n_[c];
+    if (n_[c] >= 2) SampleCellTemperature(c, eps_s, dt_s, dsmc);
+  }
+  if (!tracks_chosen_ && params_.tracked_parcels > 0 && parcels.size() > 0) ChooseTracks(parcels);
+  if (!tracks_.empty()) RecordTracks(t_s, parcels);
+}
+
+// n_, su_, sv_, suu_, svv_: the parcel count and velocity moments of every cell; and the velocity
+// histograms.
+void RiserSampler::CountParcels(const Parcels& parcels) {
   std::fill(n_.begin(), n_.end(), 0.0);
   std::fill(su_.begin(), su_.end(), 0.0);
   std::fill(sv_.begin(), sv_.end(), 0.0);
@@ -498,8 +563,11 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
     hist_u_.Add(parcels.u[k]);
     hist_v_.Add(parcels.v[k]);
   }
-  std::vector<double> ugx, ugy;
-  CellCentredGasVelocity(fields, ugx, ugy);
+}
+
+// Per row: the mean gauge pressure (p_axial_series_) and, with walls, the gas shear on the two
+// walls from the cell-centred axial velocity ugy.
+void RiserSampler::SampleRows(const GasFields& fields, const std::vector<double>& ugy) {
   const int nx = grid_.nx;
   const double dx = grid_.dx();
   for (int j = 0; j < grid_.ny; ++j) {
@@ -515,65 +583,60 @@ void RiserSampler::Sample(double t_s, double dt_s, const GasFields& fields, cons
       sum_wall_shear_[static_cast<std::size_t>(j)] += tau;
     }
   }
-  for (std::size_t c = 0; c < cells; ++c) {
-    const double eps_s = 1.0 - fields.eps_g[c];
-    sum_eps_[c] += eps_s;
-    sum_ug_x_[c] += ugx[c];
-    sum_ug_y_[c] += ugy[c];
-    sum_p_[c] += fields.p[c] - params_.outlet_pressure_pa;
-    sum_drag_y_[c] += fields.drag_y[c];
-    sum_pu_[c] += su_[c];
-    sum_pv_[c] += sv_[c];
-    sum_n_[c] += n_[c];
-    if (n_[c] >= 2) {
-      // Eq. (32): theta = sigma_y^2 / 3 + 2 sigma_x^2 / 3 with the (N-1) variances of the cell's
-      // parcels (x lateral, y axial).
-      const double n = n_[c];
-      const double var_x = std::max(0.0, (suu_[c] - su_[c] * su_[c] / n) / (n - 1));
-      const double var_y = std::max(0.0, (svv_[c] - sv_[c] * sv_[c] / n) / (n - 1));
-      const double theta = var_y / 3.0 + 2.0 * var_x / 3.0;
-      theta_.Add(eps_s, theta);
-      if (dsmc != nullptr && dt_s > 0) {
-        const auto& cc = dsmc->cell_counters();
-        const double per_parcel = 1.0 / (n * dt_s);
-        fc_.Add(eps_s, cc.parcel_collisions[c] * per_parcel);
-        fc_g0_one_.Add(eps_s, cc.parcel_collisions_g0_one[c] * per_parcel);
-        // Eq. (33): f_c = 6.77 (eps_s / d) g0 sqrt(theta), per particle.
-        const double g0 = eps_s < params_.eps_s_max
-                              ? RadialDistributionG0(eps_s, params_.eps_s_max)
-                              : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
-        fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
-      }
-    }
+}
+
+// The granular temperature of cell c (at least two parcels) into theta_, and with DSMC its
+// collision frequencies into fc_, fc_g0_one_ and the kinetic theory's fc_ktgf_.
+void RiserSampler::SampleCellTemperature(std::size_t c, double eps_s, double dt_s,
+                                         const DsmcCollisions* dsmc) {
+  // Eq. (32): theta = sigma_y^2 / 3 + 2 sigma_x^2 / 3 with the (N-1) variances of the cell's
+  // parcels (x lateral, y axial).
+  const double n = n_[c];
+  const double var_x = std::max(0.0, (suu_[c] - su_[c] * su_[c] / n) / (n - 1));
+  const double var_y = std::max(0.0, (svv_[c] - sv_[c] * sv_[c] / n) / (n - 1));
+  const double theta = var_y / 3.0 + 2.0 * var_x / 3.0;
+  theta_.Add(eps_s, theta);
+  if (dsmc == nullptr || !(dt_s > 0)) return;
+  const auto& cc = dsmc->cell_counters();
+  const double per_parcel = 1.0 / (n * dt_s);
+  fc_.Add(eps_s, cc.parcel_collisions[c] * per_parcel);
+  fc_g0_one_.Add(eps_s, cc.parcel_collisions_g0_one[c] * per_parcel);
+  // Eq. (33): f_c = 6.77 (eps_s / d) g0 sqrt(theta), per particle.
+  const double g0 = eps_s < params_.eps_s_max
+                        ? RadialDistributionG0(eps_s, params_.eps_s_max)
+                        : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
+  fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
+}
+
+// Tracks: the parcels present at the first sample, chosen evenly over their ids.
+void RiserSampler::ChooseTracks(const Parcels& parcels) {
+  std::vector<std::uint64_t> ids(parcels.id.begin(), parcels.id.end());
+  std::sort(ids.begin(), ids.end());
+  const std::size_t want = std::min<std::size_t>(params_.tracked_parcels, ids.size());
+  for (std::size_t k = 0; k < want; ++k) {
+    Track tr;
+    tr.id = ids[k * ids.size() / want];
+    tracks_.push_back(std::move(tr));
   }
-  // Tracks: the parcels present at the first sample, chosen evenly over their ids.
-  if (!tracks_chosen_ && params_.tracked_parcels > 0 && parcels.size() > 0) {
-    std::vector<std::uint64_t> ids(parcels.id.begin(), parcels.id.end());
-    std::sort(ids.begin(), ids.end());
-    const std::size_t want = std::min<std::size_t>(params_.tracked_parcels, ids.size());
-    for (std::size_t k = 0; k < want; ++k) {
-      Track tr;
-      tr.id = ids[k * ids.size() / want];
-      tracks_.push_back(std::move(tr));
-    }
-    tracks_chosen_ = true;
-  }
-  if (!tracks_.empty()) {
-    // Map id -> slot for the tracked ids only (sorted ids, binary search).
-    std::vector<std::pair<std::uint64_t, std::size_t>> want;
-    for (std::size_t t = 0; t < tracks_.size(); ++t) want.push_back({tracks_[t].id, t});
-    std::sort(want.begin(), want.end());
-    for (std::size_t k = 0; k < parcels.size(); ++k) {
-      const auto it =
-          std::lower_bound(want.begin(), want.end(), std::make_pair(parcels.id[k], std::size_t{0}));
-      if (it != want.end() && it->first == parcels.id[k]) {
-        Track& tr = tracks_[it->second];
-        tr.t.push_back(t_s);
-        tr.x.push_back(parcels.x[k]);
-        tr.y.push_back(parcels.y[k]);
-        tr.vx.push_back(parcels.u[k]);
-        tr.vy.push_back(parcels.v[k]);
-      }
+  tracks_chosen_ = true;
+}
+
+// Appends the position and velocity of every tracked parcel still present.
+void RiserSampler::RecordTracks(double t_s, const Parcels& parcels) {
+  // Map id -> slot for the tracked ids only (sorted ids, binary search).
+  std::vector<std::pair<std::uint64_t, std::size_t>> want;
+  for (std::size_t t = 0; t < tracks_.size(); ++t) want.push_back({tracks_[t].id, t});
+  std::sort(want.begin(), want.end());
+  for (std::size_t k = 0; k < parcels.size(); ++k) {
+    const auto it =
+        std::lower_bound(want.begin(), want.end(), std::make_pair(parcels.id[k], std::size_t{0}));
+    if (it != want.end() && it->first == parcels.id[k]) {
+      Track& tr = tracks_[it->second];
+      tr.t.push_back(t_s);
+      tr.x.push_back(parcels.x[k]);
+      tr.y.push_back(parcels.y[k]);
+      tr.vx.push_back(parcels.u[k]);
+      tr.vy.push_back(parcels.v[k]);
     }
   }
 }
@@ -668,41 +731,11 @@ void RiserSampler::Save(StateWriter& w) const {
   const std::string s = "sampler/";
   w.PutDoubles(s + "next", {next_sample_, next_snapshot_});
   w.PutDoubles(s + "times", times_);
-  for (std::size_t k = 0; k < probes_.size(); ++k) {
-    const std::string p = s + "probe/" + std::to_string(k) + "/";
-    w.PutDoubles(p + "eps_s", probes_[k].eps_s);
-    w.PutDoubles(p + "vp_x", probes_[k].vp_x);
-    w.PutDoubles(p + "vp_y", probes_[k].vp_y);
-    w.PutDoubles(p + "parcels", probes_[k].parcels);
-    w.PutDoubles(p + "parcels_poisson_var", probes_[k].parcels_poisson_var);
-    const ProbeAccumulator& a = acc_[k];
-    w.PutDoubles(p + "acc", {a.weight, a.solids, a.su, a.sv});
-    w.PutU64s(p + "acc_id", a.id);
-    w.PutDoubles(p + "acc_share", a.share);
-  }
+  SaveProbes(w, s);
   w.PutInt(s + "probes_accumulating", accumulating_ ? 1 : 0);
   w.PutInt(s + "tracks_chosen", tracks_chosen_ ? 1 : 0);
-  std::vector<std::uint64_t> ids;
-  for (const auto& t : tracks_) ids.push_back(t.id);
-  w.PutU64s(s + "track_ids", ids);
-  for (std::size_t k = 0; k < tracks_.size(); ++k) {
-    const std::string p = s + "track/" + std::to_string(k) + "/";
-    w.PutDoubles(p + "t", tracks_[k].t);
-    w.PutDoubles(p + "x", tracks_[k].x);
-    w.PutDoubles(p + "y", tracks_[k].y);
-    w.PutDoubles(p + "vx", tracks_[k].vx);
-    w.PutDoubles(p + "vy", tracks_[k].vy);
-  }
-  w.PutInt(s + "snapshots", static_cast<std::int64_t>(snapshots_.size()));
-  for (std::size_t k = 0; k < snapshots_.size(); ++k) {
-    const std::string p = s + "snapshot/" + std::to_string(k) + "/";
-    w.PutDouble(p + "time", snapshots_[k].time_s);
-    w.PutDoubles(p + "eps_s", snapshots_[k].eps_s);
-    w.PutDoubles(p + "ug_x", snapshots_[k].ug_x);
-    w.PutDoubles(p + "ug_y", snapshots_[k].ug_y);
-    w.PutDoubles(p + "vp_x", snapshots_[k].vp_x);
-    w.PutDoubles(p + "vp_y", snapshots_[k].vp_y);
-  }
+  SaveTracks(w, s);
+  SaveSnapshots(w, s);
   w.PutDoubles(s + "sum_eps", sum_eps_);
   w.PutDoubles(s + "sum_ug_x", sum_ug_x_);
   w.PutDoubles(s + "sum_ug_y", sum_ug_y_);
@@ -724,12 +757,81 @@ void RiserSampler::Save(StateWriter& w) const {
   SaveBins(w, s + "fc_ktgf", fc_ktgf_);
 }
 
+void RiserSampler::SaveProbes(StateWriter& w, const std::string& s) const {
+  for (std::size_t k = 0; k < probes_.size(); ++k) {
+    const std::string p = s + "probe/" + std::to_string(k) + "/";
+    w.PutDoubles(p + "eps_s", probes_[k].eps_s);
+    w.PutDoubles(p + "vp_x", probes_[k].vp_x);
+    w.PutDoubles(p + "vp_y", probes_[k].vp_y);
+    w.PutDoubles(p + "parcels", probes_[k].parcels);
+    w.PutDoubles(p + "parcels_poisson_var", probes_[k].parcels_poisson_var);
+    const ProbeAccumulator& a = acc_[k];
+    w.PutDoubles(p + "acc", {a.weight, a.solids, a.su, a.sv});
+    w.PutU64s(p + "acc_id", a.id);
+    w.PutDoubles(p + "acc_share", a.share);
+  }
+}
+
+void RiserSampler::SaveTracks(StateWriter& w, const std::string& s) const {
+  std::vector<std::uint64_t> ids;
+  for (const auto& t : tracks_) ids.push_back(t.id);
+  w.PutU64s(s + "track_ids", ids);
+  for (std::size_t k = 0; k < tracks_.size(); ++k) {
+    const std::string p = s + "track/" + std::to_string(k) + "/";
+    w.PutDoubles(p + "t", tracks_[k].t);
+    w.PutDoubles(p + "x", tracks_[k].x);
+    w.PutDoubles(p + "y", tracks_[k].y);
+    w.PutDoubles(p + "vx", tracks_[k].vx);
+    w.PutDoubles(p + "vy", tracks_[k].vy);
+  }
+}
+
+void RiserSampler::SaveSnapshots(StateWriter& w, const std::string& s) const {
+  w.PutInt(s + "snapshots", static_cast<std::int64_t>(snapshots_.size()));
+  for (std::size_t k = 0; k < snapshots_.size(); ++k) {
+    const std::string p = s + "snapshot/" + std::to_string(k) + "/";
+    w.PutDouble(p + "time", snapshots_[k].time_s);
+    w.PutDoubles(p + "eps_s", snapshots_[k].eps_s);
+    w.PutDoubles(p + "ug_x", snapshots_[k].ug_x);
+    w.PutDoubles(p + "ug_y", snapshots_[k].ug_y);
+    w.PutDoubles(p + "vp_x", snapshots_[k].vp_x);
+    w.PutDoubles(p + "vp_y", snapshots_[k].vp_y);
+  }
+}
+
 void RiserSampler::Load(const StateReader& r) {
   const std::string s = "sampler/";
   const auto next = r.GetDoubles(s + "next");
   next_sample_ = next.at(0);
   next_snapshot_ = next.at(1);
   times_ = r.GetDoubles(s + "times");
+  LoadProbes(r, s);
+  accumulating_ = r.GetInt(s + "probes_accumulating") != 0;
+  tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;
+  LoadTracks(r, s);
+  LoadSnapshots(r, s);
+  sum_eps_ = r.GetDoubles(s + "sum_eps");
+  sum_ug_x_ = r.GetDoubles(s + "sum_ug_x");
+  sum_ug_y_ = r.GetDoubles(s + "sum_ug_y");
+  sum_p_ = r.GetDoubles(s + "sum_p");
+  sum_drag_y_ = r.GetDoubles(s + "sum_drag_y");
+  sum_wall_shear_ = r.GetDoubles(s + "sum_wall_shear");
+  p_axial_series_ = r.GetDoubles(s + "p_axial_series");
+  wall_impulse_first_ = r.GetDoubles(s + "wall_impulse_first");
+  wall_impulse_last_ = r.GetDoubles(s + "wall_impulse_last");
+  wall_impulse_samples_ = static_cast<std::size_t>(r.GetInt(s + "wall_impulse_samples"));
+  sum_pu_ = r.GetDoubles(s + "sum_pu");
+  sum_pv_ = r.GetDoubles(s + "sum_pv");
+  sum_n_ = r.GetDoubles(s + "sum_n");
+  LoadHist(r, s + "hist_u", hist_u_);
+  LoadHist(r, s + "hist_v", hist_v_);
+  LoadBins(r, s + "theta", theta_);
+  LoadBins(r, s + "fc", fc_);
+  LoadBins(r, s + "fc_g0_one", fc_g0_one_);
+  LoadBins(r, s + "fc_ktgf", fc_ktgf_);
+}
+
+void RiserSampler::LoadProbes(const StateReader& r, const std::string& s) {
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     const std::string p = s + "probe/" + std::to_string(k) + "/";
     probes_[k].eps_s = r.GetDoubles(p + "eps_s");
@@ -750,8 +852,9 @@ void RiserSampler::Load(const StateReader& r) {
     std::fill(a.table.begin(), a.table.end(), 0u);
     for (std::size_t q = 0; q < ids.size(); ++q) a.Add(ids[q], shares.at(q));
   }
-  accumulating_ = r.GetInt(s + "probes_accumulating") != 0;
-  tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;
+}
+
+void RiserSampler::LoadTracks(const StateReader& r, const std::string& s) {
   const auto ids = r.GetU64s(s + "track_ids");
   tracks_.assign(ids.size(), Track{});
   for (std::size_t k = 0; k < ids.size(); ++k) {
@@ -763,6 +866,9 @@ void RiserSampler::Load(const StateReader& r) {
     tracks_[k].vx = r.GetDoubles(p + "vx");
     tracks_[k].vy = r.GetDoubles(p + "vy");
   }
+}
+
+void RiserSampler::LoadSnapshots(const StateReader& r, const std::string& s) {
   snapshots_.assign(static_cast<std::size_t>(r.GetInt(s + "snapshots")), Snapshot{});
   for (std::size_t k = 0; k < snapshots_.size(); ++k) {
     const std::string p = s + "snapshot/" + std::to_string(k) + "/";
@@ -773,25 +879,6 @@ void RiserSampler::Load(const StateReader& r) {
     snapshots_[k].vp_x = r.GetDoubles(p + "vp_x");
     snapshots_[k].vp_y = r.GetDoubles(p + "vp_y");
   }
-  sum_eps_ = r.GetDoubles(s + "sum_eps");
-  sum_ug_x_ = r.GetDoubles(s + "sum_ug_x");
-  sum_ug_y_ = r.GetDoubles(s + "sum_ug_y");
-  sum_p_ = r.GetDoubles(s + "sum_p");
-  sum_drag_y_ = r.GetDoubles(s + "sum_drag_y");
-  sum_wall_shear_ = r.GetDoubles(s + "sum_wall_shear");
-  p_axial_series_ = r.GetDoubles(s + "p_axial_series");
-  wall_impulse_first_ = r.GetDoubles(s + "wall_impulse_first");
-  wall_impulse_last_ = r.GetDoubles(s + "wall_impulse_last");
-  wall_impulse_samples_ = static_cast<std::size_t>(r.GetInt(s + "wall_impulse_samples"));
-  sum_pu_ = r.GetDoubles(s + "sum_pu");
-  sum_pv_ = r.GetDoubles(s + "sum_pv");
-  sum_n_ = r.GetDoubles(s + "sum_n");
-  LoadHist(r, s + "hist_u", hist_u_);
-  LoadHist(r, s + "hist_v", hist_v_);
-  LoadBins(r, s + "theta", theta_);
-  LoadBins(r, s + "fc", fc_);
-  LoadBins(r, s + "fc_g0_one", fc_g0_one_);
-  LoadBins(r, s + "fc_ktgf", fc_ktgf_);
 }
 
 }  // namespace riser::solver

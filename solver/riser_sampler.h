@@ -154,6 +154,11 @@ class RiserSampler {
  private:
   void Sample(double t_s, double dt_s, const GasFields& fields, const Parcels& parcels,
               const DsmcCollisions* dsmc);
+  void CountParcels(const Parcels& parcels);  // n_, su_, sv_, suu_, svv_ and the histograms
+  void SampleRows(const GasFields& fields, const std::vector<double>& ugy);
+  void SampleCellTemperature(std::size_t c, double eps_s, double dt_s, const DsmcCollisions* dsmc);
+  void ChooseTracks(const Parcels& parcels);
+  void RecordTracks(double t_s, const Parcels& parcels);
   void TakeSnapshot(double t_s, const GasFields& fields, const Parcels& parcels);
   std::size_t CellOf(double x, double y) const;
   // Adds this step's window solids of every probe to its accumulator (weight: dt for
@@ -162,6 +167,17 @@ class RiserSampler {
                         const DsmcCollisions* dsmc);
   // Closes every probe's accumulator into one sample.
   void SampleProbes();
+  struct WindowSums;  // one probe's window sums of one step (riser_sampler.cpp)
+  void VisitSortedRows(WindowSums& sums, const CellSort& sort);
+  void VisitAllParcels(WindowSums& sums) const;
+
+  // Save and Load's parts under the prefix s.
+  void SaveProbes(StateWriter& w, const std::string& s) const;
+  void SaveTracks(StateWriter& w, const std::string& s) const;
+  void SaveSnapshots(StateWriter& w, const std::string& s) const;
+  void LoadProbes(const StateReader& r, const std::string& s);
+  void LoadTracks(const StateReader& r, const std::string& s);
+  void LoadSnapshots(const StateReader& r, const std::string& s);
 
   // A probe's running box-car: sums of weight x (window solids, solids-weighted velocities), and
   // per parcel seen since the last sample its sum of weight x window real particles. The parcels
