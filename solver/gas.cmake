@@ -1,4 +1,4 @@
-# Sources of the gas module of riser_solver (merged into solver/CMakeLists.txt when stable).
+# Sources of the gas module of riser_solver.
 target_sources(riser_solver PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/gas_pressure.cpp
   ${CMAKE_CURRENT_LIST_DIR}/gas_solver.cpp

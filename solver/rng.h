@@ -15,7 +15,7 @@ namespace riser::solver {
 // Distinct streams so that no two sub-models ever share random numbers.
 enum class RngPurpose : std::uint64_t {
   kInflow = 1,            // inflow positions of new parcels
-  kCollisionPartner = 2,  // retired: the Nanbu partner draws have their own PartnerRng (below)
+  kCollisionPartner = 2,  // reserved, unused: the Nanbu partner draws have their own PartnerRng
   kCollisionNormal = 3,   // impact parameter of a collision
   kInitialState = 4,      // initial positions and Maxwellian velocities (box scene)
   kNtcSelection = 5,      // NTC candidate pairs per sub-cell
