@@ -7,10 +7,10 @@
 // vectors that start aligned, as Eigen's own are): two accumulators of four lanes over blocks of
 // eight, the two added, one more packet of four if there is one, the four lanes added as
 // (l0 + l2) + (l1 + l3), then the elements past the last packet one by one. So an AVX2 build
-// gets the bits of Eigen's own dot(), and every other build the same bits (docs/determinism.md). The packets are GCC vector
-// types: their operations are the IEEE operations lane by lane on any -march (split into SSE2
-// halves on the x86-64 baseline, one 256-bit operation or half of a 512-bit register otherwise),
-// and without -ffp-contract nothing is fused.
+// gets the bits of Eigen's own dot(), and every other build the same bits (docs/determinism.md).
+// The packets are GCC vector types: their operations are the IEEE operations lane by lane on any
+// -march (split into SSE2 halves on the x86-64 baseline, one 256-bit operation or half of a 512-bit
+// register otherwise), and without -ffp-contract nothing is fused.
 #pragma once
 
 #include <cstddef>

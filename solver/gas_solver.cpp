@@ -606,6 +606,12 @@ void GasSolver::PredictV(double dt, double gamma) {
       }
     });
   }
+  SetVStarEndRows();
+}
+
+// The v* faces PredictV leaves out: periodic in y the top row repeats the bottom one; with an
+// inlet the bottom row keeps its prescribed v.
+void GasSolver::SetVStarEndRows() {
   for (int i = 0; i < nx_; ++i) {
     if (periodic_y_) {
       v_star_[f_.v_index(i, ny_)] = v_star_[f_.v_index(i, 0)];

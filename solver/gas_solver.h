@@ -175,6 +175,7 @@ class GasSolver {
   void Predict(double dt, double gamma);  // u_star_, v_star_ (donor-cell blend gamma)
   void PredictU(double dt, double gamma);
   void PredictV(double dt, double gamma);
+  void SetVStarEndRows();
   void Project(double dt, std::uint64_t step, double time_s);
   double ProjectionRhs(double dt);  // rhs_; returns max |D(eps u*) + d eps/dt| [1/s]
   PressureSolveStats SolvePressure(double dt, Eigen::VectorXd& x, std::uint64_t step, double time_s,

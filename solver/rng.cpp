@@ -11,7 +11,7 @@ bool PartnerRng::UniformBatch(std::uint64_t step, std::uint32_t substep, const s
   std::uint64_t high = step >> 48;  // any bit at or above 2^48 of the step or of an id
   std::size_t i = 0;
 #if defined(__AVX2__)
-  // Four counters per pass, one per 64-bit lane, each word of the counter in the low 32 bits of
+  // Four counters at a time, one per 64-bit lane, each word of the counter in the low 32 bits of
   // its lane. vpmuludq multiplies the low 32 bits of each lane into the full 64-bit product, so a
   // round is Random123's _philox4x32round lane by lane:
   //   (x0, x1, x2, x3) <- (hi(M1 x2) ^ x1 ^ k0, lo(M1 x2), hi(M0 x0) ^ x3 ^ k1, lo(M0 x0)).
