@@ -10,6 +10,7 @@
 
 #include "solver/errors.h"
 #include "solver/sgs_yoshizawa.h"
+#include "solver/stopwatch.h"
 
 // Forces a lambda of the predictor inline (GCC and Clang), so that its interior loops vectorise
 // instead of calling a clone per face.
@@ -41,10 +42,6 @@ inline int Wrap(int k, int n) {
   if (k < 0 && k >= -n) return k + n;
   if (k >= n && k < 2 * n) return k - n;
   return ((k % n) + n) % n;
-}
-
-double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
 }
 
 bool Periodic(const CaseParams& p, bool grid_flag) {

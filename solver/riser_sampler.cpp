@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "solver/parcel_push.h"
@@ -716,20 +718,35 @@ void LoadBins(const StateReader& r, const std::string& name, EpsBinned& b) {
 }
 void SaveHist(StateWriter& w, const std::string& name, const Histogram& h) {
   w.PutDoubles(name + "/counts", h.counts);
-  w.PutDoubles(name + "/moments", {h.sum, h.sum2, h.n});
+  w.PutDouble(name + "/sum", h.sum);
+  w.PutDouble(name + "/sum2", h.sum2);
+  w.PutDouble(name + "/n", h.n);
 }
-void LoadHist(const StateReader& r, const std::string& name, Histogram& h) {
+void LoadHist(const StateReader& r, const std::string& name, int layout, Histogram& h) {
   h.counts = r.GetDoubles(name + "/counts");
-  const auto m = r.GetDoubles(name + "/moments");
-  h.sum = m.at(0);
-  h.sum2 = m.at(1);
-  h.n = m.at(2);
+  if (layout == 1) {  // the moments packed as (sum, sum2, n)
+    const auto m = r.GetDoubles(name + "/moments");
+    h.sum = m.at(0);
+    h.sum2 = m.at(1);
+    h.n = m.at(2);
+    return;
+  }
+  h.sum = r.GetDouble(name + "/sum");
+  h.sum2 = r.GetDouble(name + "/sum2");
+  h.n = r.GetDouble(name + "/n");
 }
 }  // namespace
 
+// The sampler's state lives under "sampler/" as named entries. Layout 2 (the one written) stores
+// each scalar under its own name; layout 1 packed the next sample and snapshot times, each
+// probe's accumulator sums and each histogram's moments into arrays by position, and is still
+// read, so a checkpoint of either layout resumes with the same bits.
+
 void RiserSampler::Save(StateWriter& w) const {
   const std::string s = "sampler/";
-  w.PutDoubles(s + "next", {next_sample_, next_snapshot_});
+  w.PutInt(s + "layout", kStateLayout);
+  w.PutDouble(s + "next_sample_s", next_sample_);
+  w.PutDouble(s + "next_snapshot_s", next_snapshot_);
   w.PutDoubles(s + "times", times_);
   SaveProbes(w, s);
   w.PutInt(s + "probes_accumulating", accumulating_ ? 1 : 0);
@@ -766,7 +783,10 @@ void RiserSampler::SaveProbes(StateWriter& w, const std::string& s) const {
     w.PutDoubles(p + "parcels", probes_[k].parcels);
     w.PutDoubles(p + "parcels_poisson_var", probes_[k].parcels_poisson_var);
     const ProbeAccumulator& a = acc_[k];
-    w.PutDoubles(p + "acc", {a.weight, a.solids, a.su, a.sv});
+    w.PutDouble(p + "acc_weight", a.weight);
+    w.PutDouble(p + "acc_solids", a.solids);
+    w.PutDouble(p + "acc_su", a.su);
+    w.PutDouble(p + "acc_sv", a.sv);
     w.PutU64s(p + "acc_id", a.id);
     w.PutDoubles(p + "acc_share", a.share);
   }
@@ -801,11 +821,22 @@ void RiserSampler::SaveSnapshots(StateWriter& w, const std::string& s) const {
 
 void RiserSampler::Load(const StateReader& r) {
   const std::string s = "sampler/";
-  const auto next = r.GetDoubles(s + "next");
-  next_sample_ = next.at(0);
-  next_snapshot_ = next.at(1);
+  const int layout = r.Has(s + "layout") ? static_cast<int>(r.GetInt(s + "layout")) : 1;
+  if (layout < 1 || layout > kStateLayout) {
+    throw std::runtime_error("checkpoint: sampler/layout = " + std::to_string(layout) +
+                             ": this build reads layouts 1 to " + std::to_string(kStateLayout) +
+                             " (a checkpoint of a newer riser?)");
+  }
+  if (layout == 1) {
+    const auto next = r.GetDoubles(s + "next");
+    next_sample_ = next.at(0);
+    next_snapshot_ = next.at(1);
+  } else {
+    next_sample_ = r.GetDouble(s + "next_sample_s");
+    next_snapshot_ = r.GetDouble(s + "next_snapshot_s");
+  }
   times_ = r.GetDoubles(s + "times");
-  LoadProbes(r, s);
+  LoadProbes(r, s, layout);
   accumulating_ = r.GetInt(s + "probes_accumulating") != 0;
   tracks_chosen_ = r.GetInt(s + "tracks_chosen") != 0;
   LoadTracks(r, s);
@@ -823,15 +854,15 @@ void RiserSampler::Load(const StateReader& r) {
   sum_pu_ = r.GetDoubles(s + "sum_pu");
   sum_pv_ = r.GetDoubles(s + "sum_pv");
   sum_n_ = r.GetDoubles(s + "sum_n");
-  LoadHist(r, s + "hist_u", hist_u_);
-  LoadHist(r, s + "hist_v", hist_v_);
+  LoadHist(r, s + "hist_u", layout, hist_u_);
+  LoadHist(r, s + "hist_v", layout, hist_v_);
   LoadBins(r, s + "theta", theta_);
   LoadBins(r, s + "fc", fc_);
   LoadBins(r, s + "fc_g0_one", fc_g0_one_);
   LoadBins(r, s + "fc_ktgf", fc_ktgf_);
 }
 
-void RiserSampler::LoadProbes(const StateReader& r, const std::string& s) {
+void RiserSampler::LoadProbes(const StateReader& r, const std::string& s, int layout) {
   for (std::size_t k = 0; k < probes_.size(); ++k) {
     const std::string p = s + "probe/" + std::to_string(k) + "/";
     probes_[k].eps_s = r.GetDoubles(p + "eps_s");
@@ -839,12 +870,19 @@ void RiserSampler::LoadProbes(const StateReader& r, const std::string& s) {
     probes_[k].vp_y = r.GetDoubles(p + "vp_y");
     probes_[k].parcels = r.GetDoubles(p + "parcels");
     probes_[k].parcels_poisson_var = r.GetDoubles(p + "parcels_poisson_var");
-    const auto acc = r.GetDoubles(p + "acc");
     ProbeAccumulator& a = acc_[k];
-    a.weight = acc.at(0);
-    a.solids = acc.at(1);
-    a.su = acc.at(2);
-    a.sv = acc.at(3);
+    if (layout == 1) {  // (weight, solids, su, sv)
+      const auto acc = r.GetDoubles(p + "acc");
+      a.weight = acc.at(0);
+      a.solids = acc.at(1);
+      a.su = acc.at(2);
+      a.sv = acc.at(3);
+    } else {
+      a.weight = r.GetDouble(p + "acc_weight");
+      a.solids = r.GetDouble(p + "acc_solids");
+      a.su = r.GetDouble(p + "acc_su");
+      a.sv = r.GetDouble(p + "acc_sv");
+    }
     const auto ids = r.GetU64s(p + "acc_id");
     const auto shares = r.GetDoubles(p + "acc_share");
     a.id.clear();

@@ -147,7 +147,9 @@ class RiserSampler {
   const EpsBinned& collision_frequency_g0_one() const { return fc_g0_one_; }  // g0 = 1 [1/s]
   const EpsBinned& collision_frequency_ktgf() const { return fc_ktgf_; }      // Eq. (33) [1/s]
 
-  // Restartable state under the name prefix "sampler/" (everything above, bit for bit).
+  // Restartable state under the name prefix "sampler/" (everything above, bit for bit), in named
+  // entries of layout kStateLayout; Load also reads layout 1 (riser_sampler.cpp).
+  static constexpr int kStateLayout = 2;
   void Save(StateWriter& w) const;
   void Load(const StateReader& r);
 
@@ -175,7 +177,7 @@ class RiserSampler {
   void SaveProbes(StateWriter& w, const std::string& s) const;
   void SaveTracks(StateWriter& w, const std::string& s) const;
   void SaveSnapshots(StateWriter& w, const std::string& s) const;
-  void LoadProbes(const StateReader& r, const std::string& s);
+  void LoadProbes(const StateReader& r, const std::string& s, int layout);
   void LoadTracks(const StateReader& r, const std::string& s);
   void LoadSnapshots(const StateReader& r, const std::string& s);
 

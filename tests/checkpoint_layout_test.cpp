@@ -1,8 +1,8 @@
-// The solver's restartable state (RiserSimulation::Save / Load, solver/state_archive.h): every
-// scalar is stored under its own name (layout 2), and checkpoints of the positional layout 1 are
-// still read. The contract checked here is exact: a run saved and loaded continues with the bits of
-// the run that was never interrupted, and a layout-1 checkpoint loads to the same state as the
-// layout-2 checkpoint of the same moment.
+// The solver's and the sampler's restartable state (RiserSimulation and RiserSampler Save / Load,
+// solver/state_archive.h): every scalar is stored under its own name (layout 2), and checkpoints
+// of the positional layout 1 are still read. The contract checked here is exact: a run saved and
+// loaded continues with the bits of the run that was never interrupted, and a layout-1 checkpoint
+// loads to the same state as the layout-2 checkpoint of the same moment.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -15,6 +15,7 @@
 #include "bits_hash.h"
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
+#include "solver/riser_sampler.h"
 #include "solver/riser_simulation.h"
 #include "solver/state_archive.h"
 
@@ -68,6 +69,40 @@ std::uint64_t StateHash(const sv::RiserSimulation& sim) {
 
 void Advance(sv::RiserSimulation& sim, int steps) {
   for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
+}
+
+void AdvanceSampled(sv::RiserSimulation& sim, sv::RiserSampler& sampler, int steps) {
+  for (int s = 0; s < steps; ++s) {
+    const double dt = sim.NextDt();
+    sim.Step(dt);
+    sampler.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(), &sim.dsmc());
+    sampler.RecordWallImpulse(sim.push().state().wall_impulse_y);
+  }
+}
+
+// The sampler's layout-1 entries of the same moment: the next times, each probe's accumulator
+// sums and each histogram's moments packed by position.
+void PackSamplerLayout(MapState& old) {
+  const std::string s = "sampler/";
+  old.ints.erase(s + "layout");
+  old.doubles[s + "next"] = {old.GetDouble(s + "next_sample_s"),
+                             old.GetDouble(s + "next_snapshot_s")};
+  old.doubles.erase(s + "next_sample_s");
+  old.doubles.erase(s + "next_snapshot_s");
+  for (const char* h : {"hist_u", "hist_v"}) {
+    const std::string p = s + h + "/";
+    old.doubles[p + "moments"] = {old.GetDouble(p + "sum"), old.GetDouble(p + "sum2"),
+                                  old.GetDouble(p + "n")};
+    for (const char* k : {"sum", "sum2", "n"}) old.doubles.erase(p + k);
+  }
+  for (int k = 0; old.Has(s + "probe/" + std::to_string(k) + "/eps_s"); ++k) {
+    const std::string p = s + "probe/" + std::to_string(k) + "/";
+    old.doubles[p + "acc"] = {old.GetDouble(p + "acc_weight"), old.GetDouble(p + "acc_solids"),
+                              old.GetDouble(p + "acc_su"), old.GetDouble(p + "acc_sv")};
+    for (const char* a : {"acc_weight", "acc_solids", "acc_su", "acc_sv"}) {
+      old.doubles.erase(p + a);
+    }
+  }
 }
 
 // The layout-1 archive of the same moment, packed as the earlier writer packed it.
@@ -133,18 +168,27 @@ TEST(CheckpointLayout, SavedAndLoadedRunContinuesWithTheBitsOfTheUninterruptedRu
 }
 
 TEST(CheckpointLayout, PackedLayoutOfEarlierCheckpointsLoadsToTheSameState) {
-  sv::RiserSimulation sim(Demo());
-  Advance(sim, 20);
+  const sv::CaseParams params = Demo();
+  sv::RiserSimulation sim(params);
+  sv::RiserSampler sampler(params, sim.fields().grid);
+  AdvanceSampled(sim, sampler, 20);
   MapState named;
   sim.Save(named);
+  sampler.Save(named);
   ASSERT_GT(named.GetInts("sim/dsmc/parcel_collisions").at(0), 0) << "no collisions to check";
+  ASSERT_TRUE(named.Has("sampler/probe/0/acc_weight"));
 
-  const MapState packed = PackedLayoutOf(named);
+  MapState packed = PackedLayoutOf(named);
+  PackSamplerLayout(packed);
   ASSERT_FALSE(packed.Has("sim/layout"));
-  sv::RiserSimulation from_packed(Demo());
+  ASSERT_FALSE(packed.Has("sampler/layout"));
+  sv::RiserSimulation from_packed(params);
+  sv::RiserSampler sampler_from_packed(params, from_packed.fields().grid);
   from_packed.Load(packed);
+  sampler_from_packed.Load(packed);
   MapState again;
   from_packed.Save(again);
+  sampler_from_packed.Save(again);
   // Every entry, bit for bit (the demo runs guarded, so unguarded_cell_steps is 0 in both).
   EXPECT_EQ(again.doubles, named.doubles);
   EXPECT_EQ(again.ints, named.ints);
