@@ -219,6 +219,34 @@ void ParcelPush::Move(Parcels& P, const GasFields& f, double dt, std::uint64_t s
   FinishMove(impacts, bad, mc.deposit, step, time_s);
 }
 
+inline int ParcelPush::StoreParcel(Parcels& P, const MoveContext& mc, std::size_t c, std::size_t k,
+                                   const ParcelBlock& b, int q, std::uint64_t& bad) {
+  double x = b.new_x[q], y = b.new_y[q], u = b.new_u[q], v = b.new_v[q], w = b.new_omega[q];
+  int hits = 0;
+  if (mc.periodic) {
+    x = WrapPeriodic(x, mc.width);
+    y = WrapPeriodic(y, mc.height);
+  } else {
+    const double v_before = v;
+    hits = ReflectAtSideWalls(x, u, v, mc.width, cfg_.wall);
+    if (hits > 0) {
+      w = 0.0;  // Sec. 3.6: spin set to zero at the wall
+      const double row = std::floor(y * mc.inv_dy_rows);
+      const auto j = static_cast<std::uint32_t>(std::clamp(row, 0.0, mc.max_row));
+      chunk_wall_[c].emplace_back(j, v_before - v);
+    }
+  }
+  // One test for the five components: a NaN or infinity in any makes the sum non-finite (it
+  // also flags a state whose components reach 1e308, which has diverged too).
+  if (!std::isfinite(x + y + u + v + w)) ++bad;
+  P.x[k] = x;
+  P.y[k] = y;
+  P.u[k] = u;
+  P.v[k] = v;
+  P.omega[k] = w;
+  return hits;
+}
+
 void ParcelPush::MoveChunk(Parcels& P, const MoveContext& mc, std::size_t c, std::uint64_t& impacts,
                            std::uint64_t& bad) {
   const std::size_t c0 = c * kDepositChunk;
@@ -234,59 +262,26 @@ void ParcelPush::MoveChunk(Parcels& P, const MoveContext& mc, std::size_t c, std
   ParcelBlock b;
   double sum_jx = 0, sum_jy = 0;
   // Blocks of kDragBlock parcels: the gathers, the drag law and the step for the whole block,
-  // then per parcel its boundaries, state and drag deposit, in parcel order.
+  // then, in one pass in parcel order, each parcel's boundaries, state and drag deposit (one pass
+  // rather than one per part: the block's arrays are read once).
   for (std::size_t first = c0; first < c1; first += kDragBlock) {
     const int nb = static_cast<int>(std::min<std::size_t>(kDragBlock, c1 - first));
     GatherBlock(gather_backend_, mc.gather, start, first, nb, b);
     DragCoefficientsOfBlock(mc.step, nb, b);
     StepBlock(mc.step, start, first, nb, b);
-    impacts += StoreBlock(P, mc, c, first, nb, b, bad);
     for (int q = 0; q < nb; ++q) {
+      impacts += static_cast<std::uint64_t>(StoreParcel(P, mc, c, first + q, b, q, bad));
       sum_jx += b.impulse_x[q];
       sum_jy += b.impulse_y[q];
-    }
-    if (!mc.deposit) continue;
-    for (int q = 0; q < nb; ++q) {
-      const double values[3] = {b.impulse_x[q] * mc.j_scale, b.impulse_y[q] * mc.j_scale,
-                                b.drag_rate[q] * mc.step.m * mc.k_scale};
-      ScatterSlot(b, q, values, 3, band, shift, stride);
+      if (mc.deposit) {
+        const double values[3] = {b.impulse_x[q] * mc.j_scale, b.impulse_y[q] * mc.j_scale,
+                                  b.drag_rate[q] * mc.step.m * mc.k_scale};
+        ScatterSlot(b, q, values, 3, band, shift, stride);
+      }
     }
   }
   chunk_jx_[c] = sum_jx;
   chunk_jy_[c] = sum_jy;
-}
-
-std::uint64_t ParcelPush::StoreBlock(Parcels& P, const MoveContext& mc, std::size_t c,
-                                     std::size_t first, int nb, ParcelBlock& b,
-                                     std::uint64_t& bad) {
-  std::uint64_t impacts = 0;
-  for (int q = 0; q < nb; ++q) {
-    double x = b.new_x[q], y = b.new_y[q], u = b.new_u[q], v = b.new_v[q], w = b.new_omega[q];
-    if (mc.periodic) {
-      x = WrapPeriodic(x, mc.width);
-      y = WrapPeriodic(y, mc.height);
-    } else {
-      const double v_before = v;
-      const int hits = ReflectAtSideWalls(x, u, v, mc.width, cfg_.wall);
-      if (hits > 0) {
-        w = 0.0;  // Sec. 3.6: spin set to zero at the wall
-        const double row = std::floor(y * mc.inv_dy_rows);
-        const auto j = static_cast<std::uint32_t>(std::clamp(row, 0.0, mc.max_row));
-        chunk_wall_[c].emplace_back(j, v_before - v);
-      }
-      impacts += static_cast<std::uint64_t>(hits);
-    }
-    // One test for the five components: a NaN or infinity in any makes the sum non-finite (it
-    // also flags a state whose components reach 1e308, which has diverged too).
-    if (!std::isfinite(x + y + u + v + w)) ++bad;
-    const std::size_t k = first + q;
-    P.x[k] = x;
-    P.y[k] = y;
-    P.u[k] = u;
-    P.v[k] = v;
-    P.omega[k] = w;
-  }
-  return impacts;
 }
 
 void ParcelPush::FinishMove(std::uint64_t impacts, std::uint64_t bad, bool deposited,

@@ -172,10 +172,10 @@ class ParcelPush {
   // Move for the parcels of deposit chunk c; adds its rebounds and non-finite parcels.
   void MoveChunk(Parcels& parcels, const MoveContext& mc, std::size_t c, std::uint64_t& impacts,
                  std::uint64_t& bad);
-  // Walls or wrap for block b of parcels [first, first + nb), then their new state into parcels;
-  // returns the wall rebounds and adds the non-finite parcels to bad.
-  std::uint64_t StoreBlock(Parcels& parcels, const MoveContext& mc, std::size_t c,
-                           std::size_t first, int nb, ParcelBlock& b, std::uint64_t& bad);
+  // Walls or wrap for slot q of block b, then its new state into parcel k; returns the wall
+  // rebounds and adds a non-finite parcel to bad.
+  int StoreParcel(Parcels& parcels, const MoveContext& mc, std::size_t c, std::size_t k,
+                  const ParcelBlock& b, int q, std::uint64_t& bad);
   // After the chunks: the wall impulses and drag totals in chunk order, the divergence check.
   void FinishMove(std::uint64_t impacts, std::uint64_t bad, bool deposited, std::uint64_t step,
                   double time_s);
