@@ -9,6 +9,16 @@ namespace riser::solver {
 
 namespace {
 
+// The step of slot q into the block: its new state and its impulse.
+inline void StoreStep(const TranslationStep& s, int q, ParcelBlock& b) {
+  b.new_x[q] = s.x;
+  b.new_y[q] = s.y;
+  b.new_u[q] = s.u;
+  b.new_v[q] = s.v;
+  b.impulse_x[q] = s.jx;
+  b.impulse_y[q] = s.jy;
+}
+
 // The series branch of the exponential step for every slot of the block, in packets (slots that
 // it does not cover are overwritten by FinishParcel).
 void SeriesStep(const StepConstants& c, const ParcelState& p, std::size_t first, int nb,
@@ -22,12 +32,7 @@ void SeriesStep(const StepConstants& c, const ParcelState& p, std::size_t first,
     const TranslationStep s =
         TranslateExponential(p.x[k], p.y[k], p.u[k], p.v[k], b.gas_u[q], b.gas_v[q], b.accel_x[q],
                              b.accel_y[q], h, phi1, phi2, c.m, c.dt);
-    b.new_x[q] = s.x;
-    b.new_y[q] = s.y;
-    b.new_u[q] = s.u;
-    b.new_v[q] = s.v;
-    b.impulse_x[q] = s.jx;
-    b.impulse_y[q] = s.jy;
+    StoreStep(s, q, b);
   }
 }
 
@@ -49,12 +54,7 @@ void FinishParcel(const StepConstants& c, const ParcelState& p, std::size_t k, i
       s = Translate(x, y, u, v, ug, vg, ax, ay, inv_tau, c.m, c.dt, c.integration);
     }
   }
-  b.new_x[q] = s.x;
-  b.new_y[q] = s.y;
-  b.new_u[q] = s.u;
-  b.new_v[q] = s.v;
-  b.impulse_x[q] = s.jx;
-  b.impulse_y[q] = s.jy;
+  StoreStep(s, q, b);
   b.drag_rate[q] = inv_tau;
 }
 

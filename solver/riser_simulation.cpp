@@ -166,25 +166,47 @@ constexpr NamedField<DsmcTotals, double> kDsmcValues[] = {
     {"max_guard_probability", &DsmcTotals::max_guard_probability},
 };
 
-template <class S, std::size_t N>
+constexpr NamedField<Parcels, std::vector<double>> kParcelArrays[] = {
+    {"x", &Parcels::x}, {"y", &Parcels::y},         {"u", &Parcels::u},
+    {"v", &Parcels::v}, {"omega", &Parcels::omega},
+};
+constexpr NamedField<Parcels, std::vector<std::uint64_t>> kParcelIds[] = {{"id", &Parcels::id}};
+constexpr NamedField<GasFields, std::vector<double>> kFieldArrays[] = {
+    {"u", &GasFields::u},           {"v", &GasFields::v},
+    {"p", &GasFields::p},           {"eps_g", &GasFields::eps_g},
+    {"mu_t", &GasFields::mu_t},     {"drag_x", &GasFields::drag_x},
+    {"drag_y", &GasFields::drag_y}, {"drag_coeff", &GasFields::drag_coeff},
+};
+
+// One entry of each stored type.
+void PutValue(StateWriter& w, const std::string& name, std::uint64_t v) { w.PutU64s(name, {v}); }
+void PutValue(StateWriter& w, const std::string& name, double v) { w.PutDouble(name, v); }
+void PutValue(StateWriter& w, const std::string& name, const std::vector<double>& v) {
+  w.PutDoubles(name, v);
+}
+void PutValue(StateWriter& w, const std::string& name, const std::vector<std::uint64_t>& v) {
+  w.PutU64s(name, v);
+}
+void GetValue(const StateReader& r, const std::string& name, std::uint64_t& v) {
+  v = r.GetU64s(name).at(0);
+}
+void GetValue(const StateReader& r, const std::string& name, double& v) { v = r.GetDouble(name); }
+void GetValue(const StateReader& r, const std::string& name, std::vector<double>& v) {
+  v = r.GetDoubles(name);
+}
+void GetValue(const StateReader& r, const std::string& name, std::vector<std::uint64_t>& v) {
+  v = r.GetU64s(name);
+}
+
+template <class S, class T, std::size_t N>
 void PutFields(StateWriter& w, const std::string& prefix, const S& s,
-               const NamedField<S, std::uint64_t> (&fields)[N]) {
-  for (const auto& f : fields) w.PutU64s(prefix + f.name, {s.*f.member});
+               const NamedField<S, T> (&fields)[N]) {
+  for (const auto& f : fields) PutValue(w, prefix + f.name, s.*f.member);
 }
-template <class S, std::size_t N>
-void PutFields(StateWriter& w, const std::string& prefix, const S& s,
-               const NamedField<S, double> (&fields)[N]) {
-  for (const auto& f : fields) w.PutDouble(prefix + f.name, s.*f.member);
-}
-template <class S, std::size_t N>
+template <class S, class T, std::size_t N>
 void GetFields(const StateReader& r, const std::string& prefix, S& s,
-               const NamedField<S, std::uint64_t> (&fields)[N]) {
-  for (const auto& f : fields) s.*f.member = r.GetU64s(prefix + f.name).at(0);
-}
-template <class S, std::size_t N>
-void GetFields(const StateReader& r, const std::string& prefix, S& s,
-               const NamedField<S, double> (&fields)[N]) {
-  for (const auto& f : fields) s.*f.member = r.GetDouble(prefix + f.name);
+               const NamedField<S, T> (&fields)[N]) {
+  for (const auto& f : fields) GetValue(r, prefix + f.name, s.*f.member);
 }
 
 // Layout 1: the positional arrays. Its "dsmc/counts" lacks unguarded_cell_steps (left at 0).
@@ -238,20 +260,9 @@ void RiserSimulation::Save(StateWriter& w) const {
   w.PutDouble(s + "time_s", time_s_);
   w.PutDouble(s + "last_dt_s", last_dt_);
   w.PutU64s(s + "step", {step_});
-  w.PutDoubles(s + "parcels/x", parcels_.x);
-  w.PutDoubles(s + "parcels/y", parcels_.y);
-  w.PutDoubles(s + "parcels/u", parcels_.u);
-  w.PutDoubles(s + "parcels/v", parcels_.v);
-  w.PutDoubles(s + "parcels/omega", parcels_.omega);
-  w.PutU64s(s + "parcels/id", parcels_.id);
-  w.PutDoubles(s + "fields/u", fields_.u);
-  w.PutDoubles(s + "fields/v", fields_.v);
-  w.PutDoubles(s + "fields/p", fields_.p);
-  w.PutDoubles(s + "fields/eps_g", fields_.eps_g);
-  w.PutDoubles(s + "fields/mu_t", fields_.mu_t);
-  w.PutDoubles(s + "fields/drag_x", fields_.drag_x);
-  w.PutDoubles(s + "fields/drag_y", fields_.drag_y);
-  w.PutDoubles(s + "fields/drag_coeff", fields_.drag_coeff);
+  PutFields(w, s + "parcels/", parcels_, kParcelArrays);
+  PutFields(w, s + "parcels/", parcels_, kParcelIds);
+  PutFields(w, s + "fields/", fields_, kFieldArrays);
   const GasSolverState g = gas_.State();
   w.PutDoubles(s + "gas/eps_now", g.eps_now);
   w.PutDoubles(s + "gas/eps_before", g.eps_before);
@@ -281,20 +292,9 @@ void RiserSimulation::Load(const StateReader& r) {
                              " (a checkpoint of a newer riser?)");
   }
   step_ = r.GetU64s(s + "step").at(0);
-  parcels_.x = r.GetDoubles(s + "parcels/x");
-  parcels_.y = r.GetDoubles(s + "parcels/y");
-  parcels_.u = r.GetDoubles(s + "parcels/u");
-  parcels_.v = r.GetDoubles(s + "parcels/v");
-  parcels_.omega = r.GetDoubles(s + "parcels/omega");
-  parcels_.id = r.GetU64s(s + "parcels/id");
-  fields_.u = r.GetDoubles(s + "fields/u");
-  fields_.v = r.GetDoubles(s + "fields/v");
-  fields_.p = r.GetDoubles(s + "fields/p");
-  fields_.eps_g = r.GetDoubles(s + "fields/eps_g");
-  fields_.mu_t = r.GetDoubles(s + "fields/mu_t");
-  fields_.drag_x = r.GetDoubles(s + "fields/drag_x");
-  fields_.drag_y = r.GetDoubles(s + "fields/drag_y");
-  fields_.drag_coeff = r.GetDoubles(s + "fields/drag_coeff");
+  GetFields(r, s + "parcels/", parcels_, kParcelArrays);
+  GetFields(r, s + "parcels/", parcels_, kParcelIds);
+  GetFields(r, s + "fields/", fields_, kFieldArrays);
   GasSolverState g;
   g.eps_now = r.GetDoubles(s + "gas/eps_now");
   g.eps_before = r.GetDoubles(s + "gas/eps_before");

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "bits_hash.h"
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
+#include "riser_state_hash.h"
 #include "solver/riser_sampler.h"
 #include "solver/riser_simulation.h"
 #include "solver/state_archive.h"
@@ -51,21 +51,6 @@ class MapState : public sv::StateWriter, public sv::StateReader {
 };
 
 sv::CaseParams Demo() { return ToSolverParams(testing::LoadExample("riser_demo")); }
-
-std::uint64_t StateHash(const sv::RiserSimulation& sim) {
-  std::uint64_t h = riser::testing::kFnvOffset;
-  const auto& p = sim.parcels();
-  for (const auto* v : {&p.x, &p.y, &p.u, &p.v, &p.omega}) {
-    riser::testing::MixBits(h, v->data(), v->size());
-  }
-  const auto& f = sim.fields();
-  for (const auto* v : {&f.u, &f.v, &f.p, &f.eps_g, &f.mu_t}) {
-    riser::testing::MixBits(h, v->data(), v->size());
-  }
-  const double t = sim.time_s();
-  riser::testing::MixBits(h, &t, 1);
-  return h;
-}
 
 void Advance(sv::RiserSimulation& sim, int steps) {
   for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
@@ -161,7 +146,7 @@ TEST(CheckpointLayout, SavedAndLoadedRunContinuesWithTheBitsOfTheUninterruptedRu
   EXPECT_EQ(resumed.step(), 20u);
   Advance(resumed, 20);
 
-  EXPECT_EQ(StateHash(resumed), StateHash(straight));
+  EXPECT_EQ(riser::testing::RiserStateHash(resumed), riser::testing::RiserStateHash(straight));
   EXPECT_EQ(resumed.dsmc().totals().parcel_collisions, straight.dsmc().totals().parcel_collisions);
   EXPECT_EQ(resumed.push().state().counters.parcels_in,
             straight.push().state().counters.parcels_in);

@@ -21,16 +21,13 @@
 #include "bits_hash.h"
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
+#include "riser_state_hash.h"
 #include "solver/riser_simulation.h"
 
 namespace riser::casespec {
 namespace {
 
 namespace sv = riser::solver;
-
-void Mix(std::uint64_t& h, const std::vector<double>& x) {
-  riser::testing::MixBits(h, x.data(), x.size());
-}
 
 // FNV-1a of the parcels' state and the gas fields after `steps` steps of the demo riser.
 std::uint64_t DemoRunHash(int steps, int threads, std::size_t& parcels, std::uint64_t& collisions) {
@@ -41,15 +38,9 @@ std::uint64_t DemoRunHash(int steps, int threads, std::size_t& parcels, std::uin
 #endif
   sv::RiserSimulation sim(ToSolverParams(testing::LoadExample("riser_demo")));
   for (int s = 0; s < steps; ++s) sim.Step(sim.NextDt());
-  std::uint64_t h = riser::testing::kFnvOffset;
-  const auto& p = sim.parcels();
-  for (const auto* v : {&p.x, &p.y, &p.u, &p.v, &p.omega}) Mix(h, *v);
-  const auto& f = sim.fields();
-  for (const auto* v : {&f.u, &f.v, &f.p, &f.eps_g, &f.mu_t}) Mix(h, *v);
-  Mix(h, {sim.time_s()});
-  parcels = p.x.size();
+  parcels = sim.parcels().size();
   collisions = sim.dsmc().totals().parcel_collisions;
-  return h;
+  return riser::testing::RiserStateHash(sim);
 }
 
 TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
