@@ -2,6 +2,7 @@
 add_library(riser_solver
   # gas: LES on the MAC grid and its pressure projection (docs/gas.md)
   gas_pressure.cpp
+  pressure_multigrid.cpp
   gas_solver.cpp
   scene_gas_channel.cpp
   # parcels: drag, rotation, walls, inflow, the gather and the deposits (docs/parcels.md)

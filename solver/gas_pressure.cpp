@@ -6,6 +6,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include "solver/fixed_order_dot.h"
 
@@ -19,6 +20,20 @@ double Dot(const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
   return FixedOrderDot(x.data(), y.data(), static_cast<std::size_t>(x.size()));
 }
 
+// The separable preconditioner needs the outlet's Dirichlet face, the multigrid one walls in x as
+// well (gas_pressure.h).
+PressureMethod EffectiveMethod(PressureMethod method, int nx, bool periodic_x, bool periodic_y) {
+  if (method == PressureMethod::kAuto) {
+    method = nx >= GasPressureSystem::kMultigridMinColumns ? PressureMethod::kCgMultigrid
+                                                            : PressureMethod::kCgSeparable;
+  }
+  const bool matrixless =
+      method == PressureMethod::kCgSeparable || method == PressureMethod::kCgMultigrid;
+  if (matrixless && periodic_y) return PressureMethod::kCgLaggedLdlt;
+  if (method == PressureMethod::kCgMultigrid && periodic_x) return PressureMethod::kCgSeparable;
+  return method;
+}
+
 }  // namespace
 
 GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool periodic_y,
@@ -26,9 +41,7 @@ GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool per
     : grid_(grid),
       periodic_x_(periodic_x),
       periodic_y_(periodic_y),
-      // M needs the outlet's Dirichlet face (gas_pressure.h).
-      method_(method == PressureMethod::kCgSeparable && periodic_y ? PressureMethod::kCgLaggedLdlt
-                                                                   : method),
+      method_(EffectiveMethod(method, grid.nx, periodic_x, periodic_y)),
       max_iterations_(max_iterations) {
   if (method_ == PressureMethod::kCgSeparable) BuildSeparableBasis();
 }
@@ -86,16 +99,21 @@ bool GasPressureSystem::SetFaceCoefficients(const std::vector<double>& coeff_x,
 
 void GasPressureSystem::Assemble(const std::vector<double>& coeff) {
   AssembleFaces(coeff);
-  // kCgSeparable works on the face coefficients alone (StencilProduct) and builds no sparse A.
+  // kCgSeparable and kCgMultigrid work on the face coefficients alone (StencilProduct) and build
+  // no sparse A.
   if (method_ == PressureMethod::kCgSeparable) {
     BuildSeparable(coeff);
+    return;
+  }
+  if (method_ == PressureMethod::kCgMultigrid) {
+    multigrid_.Build(grid_.nx, grid_.ny, face_x_.data(), face_y_.data(), diag_.data());
     return;
   }
   FillMatrix();
   PrepareSolver();
 }
 
-// face_x_, face_y_ and diag_ from the face coefficients, and (but for kCgSeparable) the
+// face_x_, face_y_ and diag_ from the face coefficients, and (but for the matrix-free methods) the
 // off-diagonal triplets of A.
 void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   const int nx = grid_.nx;
@@ -114,7 +132,7 @@ void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   face_y_.assign(static_cast<std::size_t>(n), 0.0);
   stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
-  const bool sparse = method_ != PressureMethod::kCgSeparable;
+  const bool sparse = !Matrixless();
   auto couple = [&](std::size_t a, std::size_t b, double c) {
     if (sparse) {
       t.emplace_back(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b), -c);
@@ -183,7 +201,10 @@ void GasPressureSystem::PrepareSolver() {
     case PressureMethod::kCgLaggedLdlt:
       break;  // refactorised in Solve only when the lagged factor no longer preconditions well
     case PressureMethod::kCgSeparable:
-      break;  // BuildSeparable
+    case PressureMethod::kCgMultigrid:
+      break;  // built in Assemble
+    case PressureMethod::kAuto:
+      break;  // resolved in the constructor
     case PressureMethod::kCgIncompleteCholesky:
       cg_ic_.setMaxIterations(max_iterations_);
       cg_ic_.compute(a_);
@@ -406,54 +427,66 @@ namespace {
 // out[j * np + k] = sum over i < n of in[j * in_stride + i] * mat[i * np + k], for all rows j <
 // rows and k < np (np a multiple of kSeparableBlock): columns in blocks of kSeparableBlock held in
 // registers, each summed in the order of i, so the bits do not depend on how the loop vectorises.
-void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
-                     std::size_t np, std::size_t rows, double* out) {
-  // GCC's vector extension: packed IEEE operations, one rounding each as in scalar code (on any
-  // -march). One V8 is a whole block of eight columns: a single 512-bit register on AVX-512, two
-  // 256-bit halves on AVX2, four SSE2 quarters on the baseline; the lanes, hence the bits, are the
-  // same. Its automatic vectorisation of the same loop over an 8-element array shuffled more than
-  // it computed.
-  using V8 = double __attribute__((vector_size(64)));
-  static_assert(GasPressureSystem::kSeparableBlock == 8);
-  // Accumulators go by reference: 64-byte vectors passed by value change the ABI (-Wpsabi).
-  const auto store = [out, np](std::size_t row, std::size_t kb, const V8& a) {
-    std::memcpy(out + row * np + kb, &a, sizeof a);
-  };
+//
+// The packets are GCC vector types of the build's register width V (eight doubles on AVX-512,
+// four on AVX2, two on SSE2), kParts of them per block of eight columns: packed IEEE operations
+// lane by lane, one rounding each as in scalar code, so every width gives the same bits. A single
+// vector wider than the registers (a 64-byte type on AVX2) is lowered through the stack, at a third
+// of the speed. kRows rows at a time share the loads of the matrix block, as many as the register
+// file holds with the accumulators of kParts packets each.
+template <class V, int kParts, int kRows>
+void RowsTimesMatrixOf(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
+                       std::size_t np, std::size_t rows, double* out) {
+  static_assert(GasPressureSystem::kSeparableBlock == 8 && kParts * sizeof(V) == 64);
+  constexpr std::size_t kWidth = sizeof(V) / sizeof(double);
   for (std::size_t kb = 0; kb < np; kb += 8) {
     const double* block = mat + kb;
-    // Four rows at a time share the loads of the matrix block (four independent add chains);
-    // each output is still summed alone, from zero, in the order of i.
+    // Independent add chains, one per row and part; each output is summed alone, from zero, in the
+    // order of i.
+    const auto rows_at = [&](std::size_t j, auto row_count) {
+      constexpr int kR = decltype(row_count)::value;
+      V acc[kR][kParts] = {};
+      for (std::size_t i = 0; i < n; ++i) {
+        V m[kParts];
+#pragma GCC unroll 4
+        for (int q = 0; q < kParts; ++q) {
+          std::memcpy(&m[q], block + i * np + static_cast<std::size_t>(q) * kWidth, sizeof(V));
+        }
+#pragma GCC unroll 4
+        for (int r = 0; r < kR; ++r) {
+          const double x = in[(j + static_cast<std::size_t>(r)) * in_stride + i];
+#pragma GCC unroll 4
+          for (int q = 0; q < kParts; ++q) acc[r][q] += x * m[q];
+        }
+      }
+#pragma GCC unroll 4
+      for (int r = 0; r < kR; ++r) {
+#pragma GCC unroll 4
+        for (int q = 0; q < kParts; ++q) {
+          std::memcpy(out + (j + static_cast<std::size_t>(r)) * np + kb +
+                          static_cast<std::size_t>(q) * kWidth,
+                      &acc[r][q], sizeof(V));
+        }
+      }
+    };
     std::size_t j = 0;
-    for (; j + 3 < rows; j += 4) {
-      const double* r0 = in + j * in_stride;
-      const double* r1 = r0 + in_stride;
-      const double* r2 = r1 + in_stride;
-      const double* r3 = r2 + in_stride;
-      V8 a0 = {}, a1 = {}, a2 = {}, a3 = {};
-      for (std::size_t i = 0; i < n; ++i) {
-        V8 m;
-        std::memcpy(&m, block + i * np, sizeof m);
-        a0 += r0[i] * m;
-        a1 += r1[i] * m;
-        a2 += r2[i] * m;
-        a3 += r3[i] * m;
-      }
-      store(j, kb, a0);
-      store(j + 1, kb, a1);
-      store(j + 2, kb, a2);
-      store(j + 3, kb, a3);
-    }
-    for (; j < rows; ++j) {
-      const double* rj = in + j * in_stride;
-      V8 a = {};
-      for (std::size_t i = 0; i < n; ++i) {
-        V8 m;
-        std::memcpy(&m, block + i * np, sizeof m);
-        a += rj[i] * m;
-      }
-      store(j, kb, a);
-    }
+    for (; j + kRows <= rows; j += kRows) rows_at(j, std::integral_constant<int, kRows>{});
+    for (; j < rows; ++j) rows_at(j, std::integral_constant<int, 1>{});
   }
+}
+
+void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
+                     std::size_t np, std::size_t rows, double* out) {
+#if defined(__AVX512F__)
+  using V = double __attribute__((vector_size(64)));
+  RowsTimesMatrixOf<V, 1, 4>(in, in_stride, mat, n, np, rows, out);
+#elif defined(__AVX__)
+  using V = double __attribute__((vector_size(32)));
+  RowsTimesMatrixOf<V, 2, 4>(in, in_stride, mat, n, np, rows, out);
+#else
+  using V = double __attribute__((vector_size(16)));
+  RowsTimesMatrixOf<V, 4, 2>(in, in_stride, mat, n, np, rows, out);
+#endif
 }
 
 }  // namespace
@@ -529,6 +562,16 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
           [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { StencilProduct(x, y); },
           [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) { ApplySeparable(r, z); });
       break;
+    case PressureMethod::kCgMultigrid:
+      s.iterations = Pcg(
+          b, p, 0.1 * target_residual,
+          [this](const Eigen::VectorXd& x, Eigen::VectorXd& y) { StencilProduct(x, y); },
+          [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+            multigrid_.Apply(r.data(), z.data());
+          });
+      break;
+    case PressureMethod::kAuto:
+      break;  // resolved in the constructor
   }
   s.refactorized = just_factorized_;
   just_factorized_ = false;
@@ -566,7 +609,7 @@ void GasPressureSystem::TrueResidual(const Eigen::VectorXd& b, const Eigen::Vect
     return;
   }
   Eigen::VectorXd r(b.size());
-  if (method_ == PressureMethod::kCgSeparable) {
+  if (Matrixless()) {
     StencilProduct(p, r);
   } else {
     r = a_ * p;

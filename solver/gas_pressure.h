@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "solver/grid.h"
+#include "solver/pressure_multigrid.h"
 
 namespace riser::solver {
 
@@ -51,12 +52,24 @@ namespace riser::solver {
 //                    no refactorisation schedule. Needs a Dirichlet face (a pressure outlet):
 //                    periodic in y the system is built with kCgLaggedLdlt instead
 //                    (GasPressureSystem::method() tells which).
+//  kCgMultigrid:     conjugate gradients preconditioned by one geometric multigrid V-cycle on the
+//                    MAC grid with the eps-weighted face coefficients (pressure_multigrid.h): 2 x
+//                    2 aggregation, x-line Gauss-Seidel smoothing, a dense solve on the coarsest
+//                    level. Cost linear in the cell count; rebuilt from the coefficients in
+//                    O(cells) when they change. Needs walls in x and a pressure outlet: periodic in
+//                    x it falls back to kCgSeparable, periodic in y to kCgLaggedLdlt.
 enum class PressureMethod {
   kLdlt,
   kCgIncompleteCholesky,
   kCgDiagonal,
   kCgLaggedLdlt,
-  kCgSeparable
+  kCgSeparable,
+  kCgMultigrid,
+  //  kAuto:          kCgSeparable on grids of at most GasPressureSystem::kMultigridMinColumns - 1
+  //                  columns, kCgMultigrid from there on: the faster of the two by bench_gas (the
+  //                  separable preconditioner's dense products cost O(nx) per cell, the V-cycle
+  //                  O(1); they tie near 80 columns, docs/gas.md).
+  kAuto
 };
 
 struct PressureSolveStats {
@@ -94,6 +107,8 @@ class GasPressureSystem {
   // kCgSeparable: modes and columns are padded to a multiple of this (one AVX-512 register, two
   // AVX2 ones), so the dense products run in whole register blocks.
   static constexpr std::size_t kSeparableBlock = 8;
+  // kAuto: the column count from which kCgMultigrid is used.
+  static constexpr int kMultigridMinColumns = 112;
   static constexpr std::size_t SeparableWidth(std::size_t nx) {
     return (nx + kSeparableBlock - 1) / kSeparableBlock * kSeparableBlock;
   }
@@ -127,7 +142,8 @@ class GasPressureSystem {
   PressureSystemState State() const;
   // Rebuilds the operator and the factorisation exactly as they were when State() was taken.
   void Restore(const PressureSystemState& s);
-  // The sparse operator A (empty for kCgSeparable, which works on the face coefficients).
+  // The sparse operator A (empty for kCgSeparable and kCgMultigrid, which work on the face
+  // coefficients).
   const Eigen::SparseMatrix<double>& matrix() const { return a_; }
   PressureMethod method() const { return method_; }
 
@@ -155,6 +171,10 @@ class GasPressureSystem {
   void BuildSeparableBasis();
   void BuildSeparable(const std::vector<double>& coeff);
   void ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
+  // The methods that build no sparse A and multiply with StencilProduct.
+  bool Matrixless() const {
+    return method_ == PressureMethod::kCgSeparable || method_ == PressureMethod::kCgMultigrid;
+  }
 
   Grid grid_;
   bool periodic_x_;
@@ -193,6 +213,7 @@ class GasPressureSystem {
   std::vector<double> q_, qt_, lambda_;
   std::vector<double> sep_m_, sep_inv_w_, sep_off_;
   mutable std::vector<double> sep_hat_, sep_out_;
+  PressureMultigrid multigrid_;  // kCgMultigrid
 };
 
 }  // namespace riser::solver

@@ -19,6 +19,7 @@ riser_add_test(rng_test SOURCES rng_test.cpp LIBS riser_solver)
 riser_add_test(isa_bits_test SOURCES isa_bits_test.cpp LIBS riser_solver)
 riser_add_test(gas_test
   SOURCES gas_channel_test.cpp gas_drag_coupling_test.cpp gas_les_test.cpp gas_solver_test.cpp
+    pressure_multigrid_test.cpp
   LIBS riser_solver)
 riser_add_test(parcel_test
   SOURCES

@@ -330,13 +330,13 @@ TEST(Gas, PressureNonConvergenceStopsRunWithResidual) {
 }
 
 TEST(Gas, PressureSolversAgree) {
-  // The five methods solve the same system: after one step from the same state the velocities
+  // The six methods solve the same system: after one step from the same state the velocities
   // agree to the CG tolerance (1e-10 relative residual, condition number ~ (ny)^2).
   CaseParams p = BalanceCase();
   std::vector<std::vector<double>> v;
   for (PressureMethod m :
        {PressureMethod::kLdlt, PressureMethod::kCgIncompleteCholesky, PressureMethod::kCgDiagonal,
-        PressureMethod::kCgLaggedLdlt, PressureMethod::kCgSeparable}) {
+        PressureMethod::kCgLaggedLdlt, PressureMethod::kCgSeparable, PressureMethod::kCgMultigrid}) {
     GasFields f(MakeGrid(p.nx, p.ny, p.width_m, p.height_m, false, false));
     FillBalanceSources(f, 1.0);
     GasSolverOptions o;
@@ -351,6 +351,7 @@ TEST(Gas, PressureSolversAgree) {
     EXPECT_NEAR(v[2][k], v[0][k], 1e-7);
     EXPECT_NEAR(v[3][k], v[0][k], 1e-7);
     EXPECT_NEAR(v[4][k], v[0][k], 1e-7);
+    EXPECT_NEAR(v[5][k], v[0][k], 1e-7);
   }
 }
 
