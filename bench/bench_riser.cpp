@@ -2,6 +2,8 @@
 // and sampling, in parcel-steps per second and simulated seconds per wall-clock second. The riser
 // is first run to a loaded state (parcels through the whole height) so the step measured is a
 // typical one; the sampler samples at the case's rate, as in a run after the averaging start.
+// Besides the speed (in all and per core), each case reports the heap and resident bytes the
+// simulation holds per parcel, and the heap bytes of its grid part per cell (bench_context.h).
 #include <benchmark/benchmark.h>
 
 #ifdef _OPENMP
@@ -9,9 +11,11 @@
 #endif
 
 #include <chrono>
+#include <cstddef>
 #include <memory>
 #include <string>
 
+#include "bench/bench_context.h"
 #include "casespec/case_file.h"
 #include "casespec/translate.h"
 #include "solver/riser_sampler.h"
@@ -33,20 +37,33 @@ riser::solver::CaseParams DemoParams(double real_per_parcel_scale) {
   return p;
 }
 
-std::unique_ptr<RiserSimulation> LoadedDemo(const riser::solver::CaseParams& p) {
-  auto sim = std::make_unique<RiserSimulation>(p);
-  while (sim->time_s() < 0.3) sim->Step(sim->NextDt());
-  return sim;
+// Heap bytes of the grid's part of a simulation of p: a twin without inflow (no parcels, nothing
+// reserved for them) after one step, when the gas solver has built its state. The deposits'
+// per-chunk bands are not in it (no parcels, no chunks).
+double GridHeapBytes(riser::solver::CaseParams p) {
+  p.inflow_parcels_per_s = 0;
+  const auto m0 = riser::bench::MemoryMark::Now();
+  RiserSimulation twin(p);
+  twin.Step(twin.NextDt());
+  return static_cast<double>(riser::bench::HeapBytes()) - static_cast<double>(m0.heap);
 }
 
 // range(0): parcel scale (1 = the demo's 100 real particles per parcel, Table 1's weight; 100 =
 // every real particle a parcel), range(1): threads.
 void BM_RiserCoupledStep(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
 #ifdef _OPENMP
-  omp_set_num_threads(static_cast<int>(state.range(1)));
+  omp_set_num_threads(threads);
 #endif
   const auto p = DemoParams(static_cast<double>(state.range(0)));
-  auto sim = LoadedDemo(p);
+  // Memory: the grid's part, then before the simulation, loaded, and after the timing loop with
+  // the sampler.
+  const double grid_bytes = GridHeapBytes(p);
+  const auto m0 = riser::bench::MemoryMark::Now();
+  auto sim = std::make_unique<RiserSimulation>(p);
+  while (sim->time_s() < 0.3) sim->Step(sim->NextDt());
+  const auto m1 = riser::bench::MemoryMark::Now();
+  const double loaded_parcels = static_cast<double>(sim->parcels().size());
   riser::solver::RiserSampler sampler(p, sim->fields().grid);
   const auto before = sim->timings();
   const double t0 = sim->time_s();
@@ -65,14 +82,18 @@ void BM_RiserCoupledStep(benchmark::State& state) {
     sampler.AfterStep(sim->time_s(), dt, sim->fields(), sim->parcels(), &sim->dsmc());
     sampling += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
   }
+  const std::size_t end_heap = riser::bench::HeapBytes();
   const auto& t = sim->timings();
   const double gas = t.gas_s - before.gas_s, push = t.push_s - before.push_s;
   const double sort = t.sort_s - before.sort_s, collide = t.collide_s - before.collide_s;
   const double deposit = t.deposit_s - before.deposit_s;
   const double total = gas + push + sort + collide + deposit + sampling;
-  state.counters["parcels"] = static_cast<double>(sim->parcels().size());
+  const double parcels = static_cast<double>(sim->parcels().size());
+  state.counters["parcels"] = parcels;
   state.counters["parcel_steps_per_s"] =
       benchmark::Counter(static_cast<double>(parcel_steps), benchmark::Counter::kIsRate);
+  state.counters["parcel_steps_per_s_per_core"] =
+      benchmark::Counter(static_cast<double>(parcel_steps) / threads, benchmark::Counter::kIsRate);
   state.counters["share_gas"] = gas / total;
   state.counters["share_push"] = push / total;
   state.counters["share_sort"] = sort / total;
@@ -86,6 +107,16 @@ void BM_RiserCoupledStep(benchmark::State& state) {
   state.counters["gas_cg_iterations"] = pressure_iterations / steps;
   state.counters["gas_refactorizations"] = refactorizations / steps;
   state.counters["gas_pressure_share"] = gas > 0 ? pressure_s / gas : 0.0;
+  // Memory of the loaded simulation per parcel: heap in all, heap net of the grid's part, and
+  // resident; the grid's part per cell; and the heap per parcel after the loop, the sampler's
+  // per-cell sums and its samples included.
+  const double loaded_heap = static_cast<double>(m1.heap) - static_cast<double>(m0.heap);
+  state.counters["heap_bytes_per_parcel"] = loaded_heap / loaded_parcels;
+  state.counters["heap_bytes_per_parcel_net"] = (loaded_heap - grid_bytes) / loaded_parcels;
+  state.counters["rss_bytes_per_parcel"] = riser::bench::BytesPer(m1.rss, m0.rss, loaded_parcels);
+  state.counters["heap_bytes_per_cell"] =
+      grid_bytes / static_cast<double>(sim->fields().grid.cells());
+  state.counters["heap_bytes_per_parcel_end"] = riser::bench::BytesPer(end_heap, m0.heap, parcels);
 }
 
 // The demo's weight (100 real particles per parcel, ~2.5e3 parcels), and 10x, 40x (~1e5 parcels,
@@ -111,4 +142,4 @@ BENCHMARK(BM_RiserCoupledStep)
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return riser::bench::RunBenchmarks(argc, argv); }
