@@ -24,3 +24,18 @@ if(RISER_WITH_SERVICE)
   target_link_libraries(stability_map PRIVATE riser_coupled riser_casespec riser_warnings)
   target_compile_definitions(stability_map PRIVATE RISER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# bench_pressure: riser's pressure methods against HYPRE's Struct solvers on the same systems.
+# Needs HYPRE (Debian's libhypre-dev) and the MPI it is built with (Debian's OpenMPI).
+find_package(MPI COMPONENTS C)
+find_path(HYPRE_INCLUDE_DIR HYPRE_struct_ls.h PATH_SUFFIXES hypre)
+find_library(HYPRE_LIBRARY NAMES HYPRE)
+if(MPI_C_FOUND AND HYPRE_INCLUDE_DIR AND HYPRE_LIBRARY)
+  riser_add_bench(bench_pressure SOURCES bench_pressure.cpp LIBS riser_solver)
+  target_include_directories(bench_pressure SYSTEM PRIVATE ${HYPRE_INCLUDE_DIR})
+  target_link_libraries(bench_pressure PRIVATE ${HYPRE_LIBRARY} MPI::MPI_C)
+  # Only MPI's C interface: OpenMPI's and MPICH's mpi.h would otherwise pull in their C++ bindings.
+  target_compile_definitions(bench_pressure PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
+else()
+  message(STATUS "bench_pressure not built: needs MPI (C) and HYPRE (libhypre-dev)")
+endif()

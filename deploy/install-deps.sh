@@ -12,6 +12,7 @@ PKGS=(
   libhdf5-dev hdf5-tools
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev librandom123-dev libboost-dev libfftw3-dev libspdlog-dev libfmt-dev
+  libhypre-dev
   python3-numpy python3-h5py python3-pywt python3-matplotlib
 )
 
