@@ -1,7 +1,7 @@
 // Time per gas step (Sec. 3.1, Eq. 6-11) on the Table 1 riser (0.08 m x 1 m, U_g = 4.9 m/s, LES
-// on) at 40 x 150, 80 x 300 and 160 x 600 cells, and its share in the pressure solve, for each
-// pressure method, with eps_g fixed (the factorisation / preconditioner is reused) or changing every step
-// (as with moving parcels: the operator is rebuilt every step).
+// on) at 40 x 150, 80 x 300, 160 x 600 and 320 x 1200 cells, and its share in the pressure solve,
+// for each pressure method, with eps_g fixed (the factorisation / preconditioner is reused) or
+// changing every step (as with moving parcels: the operator is rebuilt every step).
 //
 // Run: OMP_NUM_THREADS=1 build-gas/bench/bench_gas --benchmark_counters_tabular=true
 // (riser_solver links OpenMP; Eigen's CG would otherwise spin two threads on a loaded machine).
@@ -90,16 +90,16 @@ void BM_GasStep(benchmark::State& state) {
   state.counters["dt_us"] = 1e6 * gas.StableDt();
   state.counters["refactor_share"] = refactors / steps;
   state.counters["rel_residual"] = rel_residual;
-  static const char* const kNames[] = {"ldlt", "cg_ic", "cg_diag", "cg_lagged_ldlt",
-                                       "cg_separable", "cg_multigrid"};
+  static const char* const kNames[] = {"ldlt",           "cg_ic",        "cg_diag",
+                                       "cg_lagged_ldlt", "cg_separable", "cg_multigrid"};
   state.SetLabel(std::string(kNames[static_cast<int>(method)]) +
                  (varying ? "/eps_varying" : "/eps_fixed"));
 }
 
 // The plain CG variants are 10-60x slower than the factorisations (docs/gas.md); they run on the
-// Table 1 grid only. 160 x 600 runs the two fastest methods only.
+// Table 1 grid only. 160 x 600 and 320 x 1200 run the two fastest methods only.
 void Args(benchmark::internal::Benchmark* b) {
-  for (int nx : {40, 80, 160}) {
+  for (int nx : {40, 80, 160, 320}) {
     for (int m : {0, 3, 4, 5, 1, 2}) {
       if (nx > 40 && (m == 1 || m == 2)) continue;
       if (nx > 80 && m != 4 && m != 5) continue;

@@ -83,6 +83,7 @@ struct RiserMethod {
 };
 constexpr RiserMethod kRiserMethods[] = {
     {PressureMethod::kCgSeparable, "cg_separable"},
+    {PressureMethod::kCgMultigrid, "cg_multigrid"},
     {PressureMethod::kCgLaggedLdlt, "cg_lagged_ldlt"},
 };
 

@@ -22,11 +22,7 @@ double Dot(const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
 
 // The separable preconditioner needs the outlet's Dirichlet face, the multigrid one walls in x as
 // well (gas_pressure.h).
-PressureMethod EffectiveMethod(PressureMethod method, int nx, bool periodic_x, bool periodic_y) {
-  if (method == PressureMethod::kAuto) {
-    method = nx >= GasPressureSystem::kMultigridMinColumns ? PressureMethod::kCgMultigrid
-                                                            : PressureMethod::kCgSeparable;
-  }
+PressureMethod EffectiveMethod(PressureMethod method, bool periodic_x, bool periodic_y) {
   const bool matrixless =
       method == PressureMethod::kCgSeparable || method == PressureMethod::kCgMultigrid;
   if (matrixless && periodic_y) return PressureMethod::kCgLaggedLdlt;
@@ -41,7 +37,7 @@ GasPressureSystem::GasPressureSystem(const Grid& grid, bool periodic_x, bool per
     : grid_(grid),
       periodic_x_(periodic_x),
       periodic_y_(periodic_y),
-      method_(EffectiveMethod(method, grid.nx, periodic_x, periodic_y)),
+      method_(EffectiveMethod(method, periodic_x, periodic_y)),
       max_iterations_(max_iterations) {
   if (method_ == PressureMethod::kCgSeparable) BuildSeparableBasis();
 }
@@ -203,8 +199,6 @@ void GasPressureSystem::PrepareSolver() {
     case PressureMethod::kCgSeparable:
     case PressureMethod::kCgMultigrid:
       break;  // built in Assemble
-    case PressureMethod::kAuto:
-      break;  // resolved in the constructor
     case PressureMethod::kCgIncompleteCholesky:
       cg_ic_.setMaxIterations(max_iterations_);
       cg_ic_.compute(a_);
@@ -570,8 +564,6 @@ PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::Vec
             multigrid_.Apply(r.data(), z.data());
           });
       break;
-    case PressureMethod::kAuto:
-      break;  // resolved in the constructor
   }
   s.refactorized = just_factorized_;
   just_factorized_ = false;

@@ -64,12 +64,7 @@ enum class PressureMethod {
   kCgDiagonal,
   kCgLaggedLdlt,
   kCgSeparable,
-  kCgMultigrid,
-  //  kAuto:          kCgSeparable on grids of at most GasPressureSystem::kMultigridMinColumns - 1
-  //                  columns, kCgMultigrid from there on: the faster of the two by bench_gas (the
-  //                  separable preconditioner's dense products cost O(nx) per cell, the V-cycle
-  //                  O(1); they tie near 80 columns, docs/gas.md).
-  kAuto
+  kCgMultigrid
 };
 
 struct PressureSolveStats {
@@ -107,8 +102,6 @@ class GasPressureSystem {
   // kCgSeparable: modes and columns are padded to a multiple of this (one AVX-512 register, two
   // AVX2 ones), so the dense products run in whole register blocks.
   static constexpr std::size_t kSeparableBlock = 8;
-  // kAuto: the column count from which kCgMultigrid is used.
-  static constexpr int kMultigridMinColumns = 112;
   static constexpr std::size_t SeparableWidth(std::size_t nx) {
     return (nx + kSeparableBlock - 1) / kSeparableBlock * kSeparableBlock;
   }

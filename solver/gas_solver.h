@@ -27,9 +27,9 @@
 namespace riser::solver {
 
 struct GasSolverOptions {
-  // The fastest method for the grid (docs/gas.md): the separable preconditioner up to 111 columns,
-  // multigrid from 112; periodic in y the system falls back to kCgLaggedLdlt.
-  PressureMethod pressure_method = PressureMethod::kAuto;
+  // The fastest method (docs/gas.md: against multigrid and HYPRE up to 320 x 1200 cells); periodic
+  // in y the system falls back to kCgLaggedLdlt.
+  PressureMethod pressure_method = PressureMethod::kCgSeparable;
   // Required accuracy of the pressure solve: the largest continuity residual it leaves in a cell,
   // |D(eps u) + d eps/dt| h / U_ref (h = min(dx, dy), U_ref = max(U_g, max |u*|)) [-].
   double pressure_tolerance = 1e-10;

@@ -9,7 +9,9 @@ namespace riser::solver {
 
 namespace {
 
-std::size_t Cells(int nx, int ny) { return static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny); }
+std::size_t Cells(int nx, int ny) {
+  return static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
+}
 
 }  // namespace
 
@@ -98,7 +100,8 @@ void PressureMultigrid::Coarsen(const Level& f, Level& c) {
     for (int i = 0; i < f.nx; ++i) {
       const bool right_of_aggregate = i % 2 == 1 || i + 1 == f.nx;
       const std::size_t fc = static_cast<std::size_t>(j) * fnx + static_cast<std::size_t>(i);
-      const std::size_t cc = static_cast<std::size_t>(j / 2) * cnx + static_cast<std::size_t>(i / 2);
+      const std::size_t cc =
+          static_cast<std::size_t>(j / 2) * cnx + static_cast<std::size_t>(i / 2);
       double d = f.d[fc];
       if (right_of_aggregate) {
         c.fx[cc] += f.fx[fc];  // 0 at the east wall
@@ -175,8 +178,9 @@ void PressureMultigrid::FactorCoarsest() {
     double s = a[k * n + k];
     for (std::size_t p = 0; p < k; ++p) s -= a[k * n + p] * a[k * n + p];
     if (!(s > 0)) {
-      throw std::runtime_error("PressureMultigrid: coarsest operator not positive definite (pivot " +
-                               std::to_string(s) + " at " + std::to_string(k) + ")");
+      throw std::runtime_error(
+          "PressureMultigrid: coarsest operator not positive definite (pivot " + std::to_string(s) +
+          " at " + std::to_string(k) + ")");
     }
     const double lkk = std::sqrt(s);
     a[k * n + k] = lkk;
@@ -376,8 +380,8 @@ void PressureMultigrid::Prolong(const Level& c, const Level& l) {
 // weight 0 where a fine cell does not interpolate from a) with P's weights.
 void PressureMultigrid::RestrictionTaps(int n, const std::vector<int>& c0,
                                         const std::vector<int>& c1, const std::vector<double>& w0,
-                                        const std::vector<double>& w1, std::vector<std::size_t>& idx,
-                                        std::vector<double>& w) {
+                                        const std::vector<double>& w1,
+                                        std::vector<std::size_t>& idx, std::vector<double>& w) {
   const int nc = (n + 1) / 2;
   idx.assign(4 * static_cast<std::size_t>(nc), 0);
   w.assign(4 * static_cast<std::size_t>(nc), 0.0);

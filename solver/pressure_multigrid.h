@@ -88,13 +88,13 @@ class PressureMultigrid {
   void BuildLineFactors(Level& l) const;
   static void Coarsen(const Level& f, Level& c);  // c's operator from f's (c.nx, c.ny set)
   void FactorCoarsest();
-  void Cycle(std::size_t level) const;               // levels_[level].x = B levels_[level].b
+  void Cycle(std::size_t level) const;                      // levels_[level].x = B levels_[level].b
   void SmoothRows(const Level& l, int first_parity) const;  // one zebra line sweep
   void SolveCoarsest(const Level& l) const;
   void Residual(const Level& l) const;  // l.r = l.b - A l.x
 
   std::vector<Level> levels_;
-  std::vector<double> chol_;  // the coarsest A = L L^T, L row-major (lower triangle)
+  std::vector<double> chol_;   // the coarsest A = L L^T, L row-major (lower triangle)
   std::vector<double> zeros_;  // nx zeros: Residual's absent neighbour row
 };
 

@@ -179,21 +179,5 @@ TEST(PressureMultigrid, PeriodicBoundariesFallBackToMethodsThatSupportThem) {
             PressureMethod::kCgMultigrid);
 }
 
-// kAuto takes the separable preconditioner below kMultigridMinColumns columns and multigrid from
-// there on, each with its own fallbacks.
-TEST(PressureMultigrid, AutoChoosesByColumnCount) {
-  const int wide = GasPressureSystem::kMultigridMinColumns;
-  const Grid narrow_grid = testing::MakeGrid(wide - 1, 16, 0.1, 0.1, false, false);
-  const Grid wide_grid = testing::MakeGrid(wide, 16, 0.1, 0.1, false, false);
-  EXPECT_EQ(GasPressureSystem(narrow_grid, false, false, PressureMethod::kAuto, 10).method(),
-            PressureMethod::kCgSeparable);
-  EXPECT_EQ(GasPressureSystem(wide_grid, false, false, PressureMethod::kAuto, 10).method(),
-            PressureMethod::kCgMultigrid);
-  EXPECT_EQ(GasPressureSystem(wide_grid, true, false, PressureMethod::kAuto, 10).method(),
-            PressureMethod::kCgSeparable);
-  EXPECT_EQ(GasPressureSystem(wide_grid, false, true, PressureMethod::kAuto, 10).method(),
-            PressureMethod::kCgLaggedLdlt);
-}
-
 }  // namespace
 }  // namespace riser::solver
