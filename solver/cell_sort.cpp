@@ -87,8 +87,13 @@ KeyMap MakeKeyMap(const Grid& g, int sx, int sy) {
 std::uint32_t CellSort::Key(double x, double y) const { return MakeKeyMap(grid_, sx_, sy_)(x, y); }
 
 void CellSort::Sort(const double* x, const double* y, std::size_t n) {
-  key_.resize(n);
-  order_.resize(n);
+  if (n > std::numeric_limits<std::uint32_t>::max()) {
+    throw std::length_error("CellSort: " + std::to_string(n) +
+                            " parcels is more than the sort's 32-bit parcel indices hold "
+                            "(at most 2^32 - 1 parcels)");
+  }
+  ResizeParcelArray(key_, n);
+  ResizeParcelArray(order_, n);
   identity_ = false;
   // Below kParallelSortMinParcels a parallel region costs more than the sort it shares out (and
   // far more on oversubscribed cores, where OpenMP's barriers spin; docs/performance.md): one
@@ -101,7 +106,7 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
   hist_.assign(static_cast<std::size_t>(threads) * keys_, 0);
   const KeyMap key_map = MakeKeyMap(grid_, sx_, sy_);
   std::uint32_t* const keys = key_.data();
-  std::size_t* const order = order_.data();
+  std::uint32_t* const order = order_.data();
   // Thread t owns parcels [t n / T, (t + 1) n / T); counting per chunk and scattering chunk by
   // chunk in thread order reproduces the serial stable counting sort exactly.
 #pragma omp parallel num_threads(threads)
@@ -134,41 +139,58 @@ void CellSort::Sort(const double* x, const double* y, std::size_t n) {
       }
       offsets_[keys_] = running;
     }
-    for (std::size_t k = b; k < e; ++k) order[h[keys[k]]++] = k;
+    for (std::size_t k = b; k < e; ++k) order[h[keys[k]]++] = static_cast<std::uint32_t>(k);
   }
 }
 
-void CellSort::ApplyToParcels(Parcels& p, Parcels& scratch) {
-  if (identity_) return;
-  // Slot s takes parcel order_[s], into the scratch arrays, which then swap in. Every slot is
-  // written once from the old arrays, so the threads (from kParallelSortMinParcels on) change
-  // nothing in the result.
-  const std::size_t n = p.size();
-  scratch.x.resize(n);
-  scratch.y.resize(n);
-  scratch.u.resize(n);
-  scratch.v.resize(n);
-  scratch.omega.resize(n);
-  scratch.id.resize(n);
-  const std::size_t* perm = order_.data();
-  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
-#pragma omp parallel for schedule(static) if (n >= kParallelSortMinParcels)
+namespace {
+
+// Two arrays of ApplyToParcels, inside its parallel region: buffer slot s takes the array's
+// parcel perm[s] (the threads share the slots out), then each buffer and its array swap storage.
+// Every slot is written once from the old arrays, so the thread count changes nothing in the
+// result. The loop's barrier and the single's keep the next pair's loop from writing a buffer
+// (now an old array's storage) before every thread has read the old arrays and the swaps are done.
+// Two arrays a pass rather than one: a pass reads perm once, and two streams of gathers keep the
+// memory busier than one (the pass of all six would need a buffer for each).
+template <class A, class B>
+void PermutePair(const std::uint32_t* perm, std::ptrdiff_t count, std::vector<A>& a,
+                 std::vector<A>& buffer_a, std::vector<B>& b, std::vector<B>& buffer_b) {
+  const A* const from_a = a.data();
+  const B* const from_b = b.data();
+  A* const to_a = buffer_a.data();
+  B* const to_b = buffer_b.data();
+#pragma omp for schedule(static)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
-    const std::size_t k = perm[s];
-    scratch.x[s] = p.x[k];
-    scratch.y[s] = p.y[k];
-    scratch.u[s] = p.u[k];
-    scratch.v[s] = p.v[k];
-    scratch.omega[s] = p.omega[k];
-    scratch.id[s] = p.id[k];
+    const std::uint32_t k = perm[s];
+    to_a[s] = from_a[k];
+    to_b[s] = from_b[k];
   }
-  std::swap(p.x, scratch.x);
-  std::swap(p.y, scratch.y);
-  std::swap(p.u, scratch.u);
-  std::swap(p.v, scratch.v);
-  std::swap(p.omega, scratch.omega);
-  std::swap(p.id, scratch.id);
-  std::iota(order_.begin(), order_.end(), std::size_t{0});
+#pragma omp single
+  {
+    std::swap(a, buffer_a);
+    std::swap(b, buffer_b);
+  }
+}
+
+}  // namespace
+
+void CellSort::ApplyToParcels(Parcels& p, PermuteBuffers& buffers) {
+  if (identity_) return;
+  // A buffer that has swapped with an array holds that array's old storage, of n elements, so
+  // only the sizing here can allocate, not the passes.
+  const std::size_t n = p.size();
+  ResizeParcelArray(buffers.first, n);
+  ResizeParcelArray(buffers.second, n);
+  ResizeParcelArray(buffers.ids, n);
+  const std::uint32_t* const perm = order_.data();
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel if (n >= kParallelSortMinParcels)
+  {
+    PermutePair(perm, count, p.x, buffers.first, p.y, buffers.second);
+    PermutePair(perm, count, p.u, buffers.first, p.v, buffers.second);
+    PermutePair(perm, count, p.omega, buffers.first, p.id, buffers.ids);
+  }
+  std::iota(order_.begin(), order_.end(), std::uint32_t{0});
   identity_ = true;
 }
 

@@ -16,6 +16,17 @@
 
 namespace riser::solver {
 
+// The buffers through which CellSort::ApplyToParcels permutes the parcel arrays two at a time
+// (x and y, u and v, omega and id): two arrays' worth of doubles and one of ids, rather than a
+// second copy of every array. Each buffer swaps storage with the array permuted into it, so it
+// then holds that array's old values, which nothing reads: between two ApplyToParcels the buffers
+// are free scratch of the parcel count for their owner.
+struct PermuteBuffers {
+  std::vector<double> first;       // x, u, omega
+  std::vector<double> second;      // y, v
+  std::vector<std::uint64_t> ids;  // id
+};
+
 class CellSort {
  public:
   // Parcel count from which Sort runs its histogram pass on all OpenMP threads.
@@ -25,15 +36,17 @@ class CellSort {
   CellSort(const Grid& grid, int subcells_x, int subcells_y);
 
   // Sorts n parcels at (x, y) by key; positions outside the domain go to the nearest edge cell.
+  // Throws std::length_error for n of 2^32 or more (order() holds 32-bit parcel indices).
   void Sort(const double* x, const double* y, std::size_t n);
   void Sort(const Parcels& p) { Sort(p.x.data(), p.y.data(), p.size()); }
 
   // Applies the permutation to the parcel arrays (slot s takes parcel order()[s]) and resets
-  // order() to the identity, so that afterwards sorted slot s is parcel s.
-  void ApplyToParcels(Parcels& p, Parcels& scratch);
+  // order() to the identity, so that afterwards sorted slot s is parcel s. The arrays are
+  // permuted into the buffers (PermuteBuffers), which then swap storage with them.
+  void ApplyToParcels(Parcels& p, PermuteBuffers& buffers);
 
   // Sorted slot -> parcel index (identity after ApplyToParcels).
-  const std::vector<std::size_t>& order() const { return order_; }
+  const std::vector<std::uint32_t>& order() const { return order_; }
   bool order_is_identity() const { return identity_; }
 
   int subcells_per_cell() const { return subcells_per_cell_; }
@@ -57,7 +70,7 @@ class CellSort {
   std::vector<std::uint32_t> key_;    // per parcel (storage order): its sort key
   std::vector<std::size_t> offsets_;  // keys + 1 prefix offsets into the sorted order
   std::vector<std::size_t> hist_;     // threads x keys counts, then running write positions
-  std::vector<std::size_t> order_;    // sorted slot -> parcel index
+  std::vector<std::uint32_t> order_;  // sorted slot -> parcel index
   bool identity_ = false;             // order_ is the identity
 };
 

@@ -52,7 +52,7 @@ void DsmcCollisions::Step(Parcels& parcels, double dt_s, std::uint64_t step) {
 
 void DsmcCollisions::Sort(Parcels& parcels) {
   sort_.Sort(parcels);
-  if (settings_.sort_mode == SortMode::kPermuteParcels) sort_.ApplyToParcels(parcels, scratch_);
+  if (settings_.sort_mode == SortMode::kPermuteParcels) sort_.ApplyToParcels(parcels, permute_);
 }
 
 namespace {
@@ -61,7 +61,7 @@ namespace {
 // place when the parcels are stored sorted (order null), else copied through the order array
 // (ScatterCell writes them back). all_first_draws (Nanbu, else null) holds the partner draws of
 // sub-step 0 in parcel order; cell.first_draws gets them in slot order.
-void GatherCell(Parcels& p, const std::size_t* order, std::size_t begin, std::size_t count,
+void GatherCell(Parcels& p, const std::uint32_t* order, std::size_t begin, std::size_t count,
                 const double* all_first_draws, CellParcels& cell) {
   cell.n = count;
   cell.first_draws = nullptr;
@@ -98,7 +98,8 @@ void GatherCell(Parcels& p, const std::size_t* order, std::size_t begin, std::si
 }
 
 // Writes a gathered cell's velocities and spins back through the order array (GatherCell).
-void ScatterCell(const CellParcels& cell, const std::size_t* order, std::size_t begin, Parcels& p) {
+void ScatterCell(const CellParcels& cell, const std::uint32_t* order, std::size_t begin,
+                 Parcels& p) {
   for (std::size_t l = 0; l < cell.n; ++l) {
     const std::size_t k = order[begin + l];
     p.u[k] = cell.u[l];
@@ -199,8 +200,8 @@ DsmcCollisions::CellTally DsmcCollisions::CollideCell(std::size_t c, Parcels& p,
   // Nanbu's partner draws of sub-step 0 were drawn for all parcels by DrawFirstPartnerDraws
   // (CollideSorted runs this only when collisions are active).
   const bool nanbu = params_.models.collisions == CollisionScheme::kModifiedNanbu;
-  const std::size_t* order = sort_.order_is_identity() ? nullptr : sort_.order().data();
-  GatherCell(p, order, begin, count, nanbu ? first_draws_.data() : nullptr, cell);
+  const std::uint32_t* order = sort_.order_is_identity() ? nullptr : sort_.order().data();
+  GatherCell(p, order, begin, count, nanbu ? first_draws().data() : nullptr, cell);
   BuildCollisionGroups(sort_, c, begin, cell);
   const CountState& cs = by_count_[count];  // Eq. (2)-(3) of the cell (ExtendCountTable)
   tally.clamped = cs.clamped;
@@ -303,7 +304,9 @@ void DsmcCollisions::CollideSorted(Parcels& parcels, double dt_s, std::uint64_t 
 void DsmcCollisions::DrawFirstPartnerDraws(const Parcels& parcels, std::uint64_t step,
                                            int threads) {
   const std::size_t n = parcels.size();
-  first_draws_.resize(n);  // not cleared between steps: a resize to the same size writes nothing
+  // Every draw is written below: a resize to the same size writes nothing.
+  std::vector<double>& draws = first_draws();
+  ResizeParcelArray(draws, n);
   const PartnerRng partner(params_.seed);
   constexpr std::size_t kChunk = 4096;
   const std::ptrdiff_t chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
@@ -314,8 +317,7 @@ void DsmcCollisions::DrawFirstPartnerDraws(const Parcels& parcels, std::uint64_t
     const std::size_t b = static_cast<std::size_t>(k) * kChunk;
     const std::size_t e = std::min(n, b + kChunk);
     in_range =
-        partner.UniformBatch(step, 0, parcels.id.data() + b, e - b, first_draws_.data() + b) &&
-        in_range;
+        partner.UniformBatch(step, 0, parcels.id.data() + b, e - b, draws.data() + b) && in_range;
   }
   if (!in_range) {
     std::ostringstream os;

@@ -130,7 +130,7 @@ class DsmcCollisions {
     bool clamped = false;
   };
 
-  // Nanbu: fills first_draws_ with every parcel's partner draw of sub-step 0.
+  // Nanbu: fills first_draws() with every parcel's partner draw of sub-step 0.
   void DrawFirstPartnerDraws(const Parcels& parcels, std::uint64_t step, int threads);
   // CollideCell on every cell (OpenMP over cells), into tally_.
   void CollideCells(Parcels& parcels, double dt_s, std::uint64_t step, bool active, int threads);
@@ -154,15 +154,19 @@ class DsmcCollisions {
   DsmcSettings settings_;
   HardSphereModel model_;
   CellSort sort_;
-  Parcels scratch_;
+  // ApplyToParcels' buffers (kPermuteParcels), free between two sorts (PermuteBuffers).
+  PermuteBuffers permute_;
   DsmcCellCounters cells_;
   DsmcTotals totals_;
   std::vector<CellTally> tally_;
   std::vector<CellParcels> work_;  // per-thread scratch of one cell
   // Nanbu: the partner draw of every parcel (in parcel order) for sub-step 0 of this step, drawn
   // in one pass before the cells by DrawFirstPartnerDraws (PartnerRng::UniformBatch on long
-  // batches), which also checks every id and the step against the generator's counter.
-  std::vector<double> first_draws_;
+  // batches), which also checks every id and the step against the generator's counter. They
+  // live in a permutation buffer, which is free then: the draws are live from
+  // DrawFirstPartnerDraws to the end of CollideSorted, the buffers only within ApplyToParcels.
+  std::vector<double>& first_draws() { return permute_.second; }
+  const std::vector<double>& first_draws() const { return permute_.second; }
   double eps_clamp_ = 0;              // eps_s_max (1 - 1 / g0_max)^3
   std::vector<CountState> by_count_;  // CountState of a cell of N_c parcels, index N_c
 };

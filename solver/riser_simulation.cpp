@@ -47,7 +47,11 @@ RiserSimulation::RiserSimulation(const CaseParams& params)
       dsmc_(params_, grid_),
       clear_gas_(grid_.cells(), 1.0) {
   // Initially gas and particles are at rest and the riser is empty (Sec. 3.6); the hydrostatic
-  // pressure of the gas column is the gas solver's to build in its first steps.
+  // pressure of the gas column is the gas solver's to build in its first steps. The parcel arrays
+  // are reserved for the parcels that the inflow would hold in the riser if they rose with the
+  // superficial gas velocity. Parcels that rise slower (those of the demo do) are more; beyond the
+  // reservation the arrays grow by a quarter at a time (GrownParcelCapacity), so a loaded riser
+  // holds at most about a quarter more capacity than parcels.
   const auto expected =
       static_cast<std::size_t>(std::min(5e7, params_.inflow_parcels_per_s * params_.height_m /
                                                  std::max(0.1, params_.superficial_velocity)));

@@ -90,13 +90,60 @@ TEST(Dsmc, PermutingParcelsMatchesTheOrder) {
   const Parcels orig = p;
   CellSort s(g, 2, 2);
   s.Sort(p);
-  const std::vector<std::size_t> ord = s.order();
-  Parcels scratch;
+  const std::vector<std::uint32_t> ord = s.order();
+  PermuteBuffers scratch;
   s.ApplyToParcels(p, scratch);
   EXPECT_TRUE(s.order_is_identity());
   for (std::size_t k = 0; k < p.size(); ++k) {
-    EXPECT_EQ(p.id[k], orig.id[ord[k]]);
+    EXPECT_EQ(p.x[k], orig.x[ord[k]]);
+    EXPECT_EQ(p.y[k], orig.y[ord[k]]);
     EXPECT_EQ(p.u[k], orig.u[ord[k]]);
+    EXPECT_EQ(p.v[k], orig.v[ord[k]]);
+    EXPECT_EQ(p.omega[k], orig.omega[ord[k]]);
+    EXPECT_EQ(p.id[k], orig.id[ord[k]]);
+  }
+}
+
+TEST(Dsmc, ParcelArraysGrowByAQuarterAtATime) {
+  // A riser's parcels arrive a few per step: each array, grown by push_back, by the permutation's
+  // storage swaps and by the sort, holds at most GrownParcelCapacity(size) = size + max(size / 4,
+  // 64), where std::vector's doubling would allow twice the size.
+  const Grid g = TestGrid();
+  CellSort s(g, 2, 2);
+  PermuteBuffers buffers;
+  Parcels p;
+  const auto check = [&](const auto& a, const char* name) {
+    EXPECT_LE(a.capacity(), GrownParcelCapacity(p.size())) << name << " at " << p.size();
+  };
+  for (std::size_t k = 0; k < 20000; ++k) {
+    const double r = static_cast<double>(k % 97) / 97.0;
+    p.push_back(r * g.width_m, (1.0 - r) * g.height_m, 0.0, 1.0, 0.0, k);
+    if (k % 101 != 0) continue;
+    s.Sort(p);
+    s.ApplyToParcels(p, buffers);
+    check(p.x, "x");
+    check(p.y, "y");
+    check(p.u, "u");
+    check(p.v, "v");
+    check(p.omega, "omega");
+    check(p.id, "id");
+    check(buffers.first, "buffers.first");
+    check(buffers.second, "buffers.second");
+    check(buffers.ids, "buffers.ids");
+    check(s.order(), "order");
+  }
+}
+
+TEST(Dsmc, CellSortRefusesMoreParcelsThanItsThirtyTwoBitIndices) {
+  // order() holds 32-bit parcel indices: 2^32 parcels are refused before anything is read or
+  // allocated (hence the null arrays).
+  CellSort s(TestGrid(), 1, 1);
+  const std::size_t n = std::size_t{1} << 32;
+  try {
+    s.Sort(nullptr, nullptr, n);
+    FAIL() << "no error";
+  } catch (const std::length_error& e) {
+    EXPECT_NE(std::string(e.what()).find("2^32 - 1 parcels"), std::string::npos) << e.what();
   }
 }
 
@@ -114,7 +161,7 @@ TEST(Dsmc, CellSortIsTheStableCountingSortForAnyCountAndForSortedInput) {
       while (p.size() > n) p.swap_remove(p.size() - 1);
       CellSort s(g, 2, 3);
       if (sorted_input) {
-        Parcels scratch;
+        PermuteBuffers scratch;
         s.Sort(p);
         s.ApplyToParcels(p, scratch);
       }
