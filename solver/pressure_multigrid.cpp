@@ -84,7 +84,7 @@ void PressureMultigrid::BuildLineFactors(Level& l) const {
   }
 }
 
-// A_c = (1/2) P^T A P (header): a coarse face's coefficient is half the sum of the fine faces it
+// A_c = (1/2) Pc^T A Pc (header): a coarse face's coefficient is half the sum of the fine faces it
 // spans; a coarse cell's diagonal is half the sum of its fine cells' diagonals less twice the
 // coefficients of the faces inside the aggregate (each such face adds k to the two diagonals and
 // -k to the two couplings of the summed rows).

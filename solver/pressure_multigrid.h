@@ -23,7 +23,7 @@
 // restriction R = P^T. Piecewise constant transfers with this coarse operator give a V-cycle whose
 // convergence degrades with every level (their orders sum to 2, the order of the operator), 19
 // CG iterations at 40 x 150 growing to 28 at 160 x 600 in the test case of
-// tests/pressure_multigrid_test.cpp; linear prolongation gives 11 to 14.
+// tests/pressure_multigrid_test.cpp; linear prolongation gives 11 to 13.
 //
 // Smoothing. Zebra line Gauss-Seidel along x: each row's tridiagonal system in x (the strong
 // coupling: the riser's cells are 3.3 times taller than wide, so the x-faces couple 11 times more

@@ -427,7 +427,8 @@ TEST_F(E2E, KilledWorkerRunCompletesOnTheOtherAfterLeaseExpiry) {
   ASSERT_NO_FATAL_FAILURE(StartServer(0, 3));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w1"));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w2"));
-  const auto sub = Submit(1, 2.0);
+  // Long enough for a heartbeat after the first (about 3 s of wall clock; see test (c)).
+  const auto sub = Submit(1, 6.0);
   const std::string id = sub.run_ids(0);
   const v1::Run running = WaitRun(
       id, [](const v1::Run& r) { return r.state() == v1::RUNNING && r.progress().step() > 50; }, 60,
@@ -505,9 +506,11 @@ TEST_F(E2E, KilledServerRestartsAndTheEnsembleCompletes) {
 TEST_F(E2E, SigtermedWorkerReleasesWithCheckpointAndTheResultIsUnchanged) {
   ASSERT_NO_FATAL_FAILURE(StartServer(0, 3));
   ASSERT_NO_FATAL_FAILURE(StartWorker("w1"));
-  // 2 s of simulated time: several heartbeats (one a second with --lease-seconds 3) must report
-  // progress before the run ends, even on an idle machine (0.6 s once ended before the first).
-  const auto sub = Submit(1, 2.0);
+  // 6 s of simulated time: several heartbeats (one a second with --lease-seconds 3) must report
+  // progress before the run ends, even on an idle machine. The small case runs about 10,000 steps
+  // per wall-clock second, 5,000 per simulated second: 2 s once ended between the first heartbeat
+  // and the second.
+  const auto sub = Submit(1, 6.0);
   const std::string id = sub.run_ids(0);
   WaitRun(
       id, [](const v1::Run& r) { return r.state() == v1::RUNNING && r.progress().step() > 300; },
@@ -531,7 +534,7 @@ TEST_F(E2E, SigtermedWorkerReleasesWithCheckpointAndTheResultIsUnchanged) {
   const v1::Run done = GetRun(id);
   const std::string got = (dir_ / "resumed.h5").string();
   RiserOk({"download", id, "-o", got});
-  const std::string local = LocalRun(done.seed(), 2.0, "uninterrupted.h5");
+  const std::string local = LocalRun(done.seed(), 6.0, "uninterrupted.h5");
   EXPECT_EQ(CompareH5(got, local), 0) << "the resumed run differs from an uninterrupted one";
 }
 
