@@ -9,7 +9,6 @@
 //   bench_dsmc --benchmark_filter=Threads2    full steps, 2 threads (real time)
 #include <benchmark/benchmark.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
@@ -68,59 +67,36 @@ void SetThreads(int t) {
 #endif
 }
 
-// The phases of BoxCooling::Step, timed one by one [s].
-struct PhaseSeconds {
-  double sort = 0, move = 0, collide = 0;
-};
-
 void RunSteps(benchmark::State& state, CollisionScheme scheme, SortMode mode, int threads) {
   SetThreads(threads);
   const CaseParams p = BenchCase(state.range(0), scheme);
   DsmcSettings set;
   set.sort_mode = mode;
-  const double dt = BenchDt(p);
-  // The box scene's parts, driven as BoxCooling::Step drives them (free flight, then
-  // DsmcCollisions::Step's sort and collisions, the step number keying the random numbers), so
-  // that each phase is timed on its own: BoxCooling keeps its DsmcCollisions read-only.
   const auto m0 = riser::bench::MemoryMark::Now();
-  const Grid grid = BoxGrid(p);
-  Parcels parcels = InitBoxParcels(p);
-  DsmcCollisions dsmc(p, grid, set);
-  std::uint64_t step = 0;
-  PhaseSeconds phase;
-  const auto step_once = [&] {
-    using clock = std::chrono::steady_clock;
-    const auto t0 = clock::now();
-    FreeFlightPeriodic(parcels, grid, dt);
-    const auto t1 = clock::now();
-    dsmc.Sort(parcels);
-    const auto t2 = clock::now();
-    dsmc.CollideSorted(parcels, dt, step);
-    const auto t3 = clock::now();
-    ++step;
-    phase.move += std::chrono::duration<double>(t1 - t0).count();
-    phase.sort += std::chrono::duration<double>(t2 - t1).count();
-    phase.collide += std::chrono::duration<double>(t3 - t2).count();
-  };
-  for (int s = 0; s < 3; ++s) step_once();  // warm up: arrays sorted, buffers sized
+  BoxCooling box(p, set);
+  const double dt = BenchDt(p);
+  for (int s = 0; s < 3; ++s) box.Step(dt);  // warm up: arrays sorted, buffers sized
   const auto m1 = riser::bench::MemoryMark::Now();
-  const auto c0 = dsmc.totals().parcel_collisions;
-  const auto s0 = step;
-  phase = PhaseSeconds{};
-  for (auto _ : state) step_once();
+  const auto c0 = box.dsmc().totals().parcel_collisions;
+  const auto s0 = box.step();
+  const BoxTimings before = box.timings();
+  for (auto _ : state) box.Step(dt);
   const std::size_t end_heap = riser::bench::HeapBytes();
-  const double steps = static_cast<double>(step - s0);
-  const double m = static_cast<double>(parcels.size());
+  const double steps = static_cast<double>(box.step() - s0);
+  const double m = static_cast<double>(box.parcels().size());
   state.SetItemsProcessed(static_cast<std::int64_t>(steps * m));
   state.counters["parcel_steps_per_s_per_core"] =
       benchmark::Counter(steps * m / threads, benchmark::Counter::kIsRate);
   state.counters["coll_per_parcel_step"] =
-      static_cast<double>(dsmc.totals().parcel_collisions - c0) / (steps * m);
+      static_cast<double>(box.dsmc().totals().parcel_collisions - c0) / (steps * m);
   state.counters["parcels"] = m;
-  const double total = phase.sort + phase.move + phase.collide;
-  state.counters["share_sort"] = total > 0 ? phase.sort / total : 0.0;
-  state.counters["share_move"] = total > 0 ? phase.move / total : 0.0;
-  state.counters["share_collide"] = total > 0 ? phase.collide / total : 0.0;
+  const BoxTimings& t = box.timings();
+  const double sort = t.sort_s - before.sort_s, move = t.move_s - before.move_s;
+  const double collide = t.collide_s - before.collide_s;
+  const double total = sort + move + collide;
+  state.counters["share_sort"] = total > 0 ? sort / total : 0.0;
+  state.counters["share_move"] = total > 0 ? move / total : 0.0;
+  state.counters["share_collide"] = total > 0 ? collide / total : 0.0;
   // Everything the box holds (parcels, sort, DSMC scratch, the per-cell counters at 16 parcels
   // per cell) per parcel, after the warm-up and after the loop.
   state.counters["heap_bytes_per_parcel"] = riser::bench::BytesPer(m1.heap, m0.heap, m);

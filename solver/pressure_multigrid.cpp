@@ -50,13 +50,13 @@ void PressureMultigrid::Build(int nx, int ny, const double* face_x, const double
       l.x.assign(cells, 0.0);
       l.r.assign(cells, 0.0);
     }
+    zeros_.assign(static_cast<std::size_t>(nx), 0.0);
   }
   Level& fine = levels_.front();
   fine.fx.assign(face_x, face_x + n);
   fine.fy.assign(face_y, face_y + n);
   fine.d.assign(diag, diag + n);
   for (std::size_t k = 1; k < levels_.size(); ++k) Coarsen(levels_[k - 1], levels_[k]);
-  zeros_.assign(static_cast<std::size_t>(nx), 0.0);
   for (std::size_t k = 0; k + 1 < levels_.size(); ++k) BuildLineFactors(levels_[k]);
   FactorCoarsest();
 }
@@ -66,9 +66,11 @@ void PressureMultigrid::Build(int nx, int ny, const double* face_x, const double
 // the x-faces' coefficients plus positive y-face and outlet terms), so every pivot is positive.
 void PressureMultigrid::BuildLineFactors(Level& l) const {
   const std::size_t n = Cells(l.nx, l.ny);
-  l.m.assign(n, 0.0);
-  l.inv_w.assign(n, 0.0);
-  l.u.assign(n, 0.0);
+  // Every entry read is written below (m_0 and the last u of a row are never read): resizing to
+  // the same size on a rebuild writes nothing.
+  l.m.resize(n);
+  l.inv_w.resize(n);
+  l.u.resize(n);
   const auto nx = static_cast<std::size_t>(l.nx);
   for (std::size_t row = 0; row < n; row += nx) {
     double w = l.d[row];

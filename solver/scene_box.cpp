@@ -1,10 +1,12 @@
 #include "solver/scene_box.h"
 
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
 #include "solver/porosity.h"
 #include "solver/rng.h"
+#include "solver/stopwatch.h"
 
 namespace riser::solver {
 
@@ -130,8 +132,17 @@ BoxCooling::BoxCooling(const CaseParams& params, DsmcSettings settings)
       dsmc_(params, grid_, settings) {}
 
 void BoxCooling::Step(double dt_s) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
   FreeFlightPeriodic(parcels_, grid_, dt_s);
-  dsmc_.Step(parcels_, dt_s, step_);
+  const auto t1 = Clock::now();
+  dsmc_.Sort(parcels_);
+  const auto t2 = Clock::now();
+  dsmc_.CollideSorted(parcels_, dt_s, step_);
+  const auto t3 = Clock::now();
+  timings_.move_s += Seconds(t0, t1);
+  timings_.sort_s += Seconds(t1, t2);
+  timings_.collide_s += Seconds(t2, t3);
   ++step_;
   time_s_ += dt_s;
 }

@@ -52,6 +52,13 @@ struct BoxCoolingSample {
 };
 
 // The box scene as a stepper (the bench and the tests drive it step by step).
+// Wall time spent in each part of BoxCooling::Step, summed over steps [s].
+struct BoxTimings {
+  double move_s = 0;     // free flight with the periodic wrap
+  double sort_s = 0;     // DSMC counting sort (and permutation) of the parcels
+  double collide_s = 0;  // DSMC collisions
+};
+
 class BoxCooling {
  public:
   explicit BoxCooling(const CaseParams& params, DsmcSettings settings = {});
@@ -66,6 +73,7 @@ class BoxCooling {
   const DsmcCollisions& dsmc() const { return dsmc_; }
   double time_s() const { return time_s_; }
   std::uint64_t step() const { return step_; }
+  const BoxTimings& timings() const { return timings_; }
 
  private:
   CaseParams params_;
@@ -75,6 +83,7 @@ class BoxCooling {
   DsmcCollisions dsmc_;
   double time_s_ = 0;
   std::uint64_t step_ = 0;
+  BoxTimings timings_;
 };
 
 // Runs steps of dt_s and returns the samples at t = 0 and after every sample_every steps.

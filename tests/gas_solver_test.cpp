@@ -17,6 +17,7 @@
 namespace riser::solver {
 namespace {
 
+using testing::DirectPressure;
 using testing::MakeGrid;
 
 // ---------------------------------------------------------------------------------------------
@@ -334,9 +335,9 @@ TEST(Gas, PressureSolversAgree) {
   // agree to the CG tolerance (1e-10 relative residual, condition number ~ (ny)^2).
   CaseParams p = BalanceCase();
   std::vector<std::vector<double>> v;
-  for (PressureMethod m :
-       {PressureMethod::kLdlt, PressureMethod::kCgIncompleteCholesky, PressureMethod::kCgDiagonal,
-        PressureMethod::kCgLaggedLdlt, PressureMethod::kCgSeparable, PressureMethod::kCgMultigrid}) {
+  for (PressureMethod m : {PressureMethod::kLdlt, PressureMethod::kCgIncompleteCholesky,
+                           PressureMethod::kCgDiagonal, PressureMethod::kCgLaggedLdlt,
+                           PressureMethod::kCgSeparable, PressureMethod::kCgMultigrid}) {
     GasFields f(MakeGrid(p.nx, p.ny, p.width_m, p.height_m, false, false));
     FillBalanceSources(f, 1.0);
     GasSolverOptions o;
@@ -553,16 +554,6 @@ TEST(GasPressure, LaggedFactorIsRenewedOnceStaleIterationsPayForAFactorization) 
   second_half.Restore(first_half.State());
   run(second_half, x, 31, 60, split);
   EXPECT_TRUE(split == whole);
-}
-
-// The direct (LDLT) solution of the pressure system with an outlet, walls or periodic in x.
-Eigen::VectorXd DirectPressure(const Grid& g, bool periodic_x, const std::vector<double>& eps,
-                               const Eigen::VectorXd& b) {
-  GasPressureSystem direct(g, periodic_x, false, PressureMethod::kLdlt, 1);
-  direct.SetVoidFraction(eps);
-  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
-  direct.Solve(b, p, 0.0);
-  return p;
 }
 
 // The separable preconditioner of kCgSeparable is the exact inverse of A when eps_g varies along y

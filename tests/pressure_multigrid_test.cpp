@@ -44,15 +44,6 @@ Eigen::VectorXd RightHandSide(const Grid& g) {
   return b;
 }
 
-Eigen::VectorXd DirectPressure(const Grid& g, const std::vector<double>& eps,
-                               const Eigen::VectorXd& b) {
-  GasPressureSystem direct(g, false, false, PressureMethod::kLdlt, 1);
-  direct.SetVoidFraction(eps);
-  Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
-  direct.Solve(b, p, 0.0);
-  return p;
-}
-
 // CG converges only if its preconditioner B is symmetric and positive definite. The V-cycle is
 // symmetric by construction (the post-smoother is the pre-smoother's adjoint, P = R^T, the coarsest
 // solve exact): <B r1, r2> = <r1, B r2> up to round-off, ~1e-16 times the terms summed (about
@@ -108,7 +99,7 @@ TEST(PressureMultigrid, CoarsestLevelAloneIsTheExactInverse) {
   ASSERT_LE(g.cells(), PressureMultigrid::kCoarsestCells);
   const std::vector<double> eps = ClusteredVoidFraction(g);
   const Eigen::VectorXd b = RightHandSide(g);
-  const Eigen::VectorXd p_direct = DirectPressure(g, eps, b);
+  const Eigen::VectorXd p_direct = testing::DirectPressure(g, false, eps, b);
   GasPressureSystem mg(g, false, false, PressureMethod::kCgMultigrid, 50);
   mg.SetVoidFraction(eps);
   Eigen::VectorXd p = Eigen::VectorXd::Zero(b.size());
@@ -129,7 +120,7 @@ TEST(PressureMultigrid, CgWithVCycleMatchesDirectSolveOnClusteredVoidFraction) {
   const std::vector<double> eps = ClusteredVoidFraction(g);
   const Eigen::VectorXd b = RightHandSide(g);
   const double target = 1e-9 * b.lpNorm<Eigen::Infinity>();
-  const Eigen::VectorXd p_direct = DirectPressure(g, eps, b);
+  const Eigen::VectorXd p_direct = testing::DirectPressure(g, false, eps, b);
   GasPressureSystem mg(g, false, false, PressureMethod::kCgMultigrid, 200);
   ASSERT_EQ(mg.method(), PressureMethod::kCgMultigrid);
   mg.SetVoidFraction(eps);
