@@ -36,6 +36,23 @@ inline void SplitRange(int first, int last, int lo, int hi, const Body& body) {
   for (int i = hi + 1; i < last; ++i) body(i, std::false_type{});
 }
 
+// SplitRange with the in-range points as one `omp simd` loop, for bodies that write only their own
+// point i (no reduction, no carried dependence). Vector lanes round each operation as the scalar
+// code does (-ffp-contract=off), so the bits are those of SplitRange.
+template <class Body>
+inline void SplitRangeSimd(int first, int last, int lo, int hi, const Body& body) {
+  lo = std::max(lo, first);
+  hi = std::min(hi, last - 1);
+  if (lo > hi) {
+    for (int i = first; i < last; ++i) body(i, std::false_type{});
+    return;
+  }
+  for (int i = first; i < lo; ++i) body(i, std::false_type{});
+#pragma omp simd
+  for (int i = lo; i <= hi; ++i) body(i, std::true_type{});
+  for (int i = hi + 1; i < last; ++i) body(i, std::false_type{});
+}
+
 // k mod n in [0, n); the accessors ask for at most one period outside, which needs no division.
 inline int Wrap(int k, int n) {
   if (k >= 0 && k < n) return k;
@@ -172,10 +189,14 @@ inline double GasSolver::V(int i, int j) const {
   return sign < 0.0 ? -v : v;
 }
 
-inline double GasSolver::C(const std::vector<double>& a, int i, int j) const {
+inline double GasSolver::C(const double* a, int i, int j) const {
   i = periodic_x_ ? Wrap(i, nx_) : std::clamp(i, 0, nx_ - 1);
   j = periodic_y_ ? Wrap(j, ny_) : std::clamp(j, 0, ny_ - 1);
   return a[f_.grid.cell(i, j)];
+}
+
+inline double GasSolver::C(const std::vector<double>& a, int i, int j) const {
+  return C(a.data(), i, j);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -189,7 +210,7 @@ struct GasSolver::GhostAccess {
   const GasSolver* s;
   RISER_INLINE double U(int i, int j) const { return s->U(i, j); }
   RISER_INLINE double V(int i, int j) const { return s->V(i, j); }
-  RISER_INLINE double C(const std::vector<double>& a, int i, int j) const { return s->C(a, i, j); }
+  RISER_INLINE double C(const double* a, int i, int j) const { return s->C(a, i, j); }
 };
 
 struct GasSolver::PlainAccess {
@@ -202,7 +223,7 @@ struct GasSolver::PlainAccess {
   RISER_INLINE double V(int i, int j) const {
     return v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
   }
-  RISER_INLINE double C(const std::vector<double>& a, int i, int j) const {
+  RISER_INLINE double C(const double* a, int i, int j) const {
     return a[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
   }
 };
@@ -211,7 +232,7 @@ namespace {
 
 // eps_g at the cell corner (ic, jc), the mean of its four cells, through the accessor a.
 template <class Access>
-RISER_INLINE inline double EpsCorner(const Access& a, const std::vector<double>& eps, int ic,
+RISER_INLINE inline double EpsCorner(const Access& a, const double* eps, int ic,
                                      int jc) {
   return 0.25 * (a.C(eps, ic - 1, jc - 1) + a.C(eps, ic, jc - 1) + a.C(eps, ic - 1, jc) +
                  a.C(eps, ic, jc));
@@ -226,13 +247,34 @@ struct DonorCellFlux {
   }
 };
 
+// The largest |a[k]|, at least 0, as a vectorised max reduction. The maximum of finite values is
+// exact and does not depend on the order, so the result has the bits of the sequential loop; the
+// gas arrays it scans are finite (Check stops a run at the step that leaves a non-finite value).
+inline double MaxAbs(const std::vector<double>& a) {
+  const double* x = a.data();
+  const std::size_t n = a.size();
+  double m = 0;
+#pragma omp simd reduction(max : m)
+  for (std::size_t k = 0; k < n; ++k) m = std::max(m, std::abs(x[k]));
+  return m;
+}
+
+// True when some a[k] fails keep(a[k]) (a vectorised scan; the caller then looks for it).
+template <class Keep>
+inline bool AnyFails(const std::vector<double>& a, const Keep& keep) {
+  const double* x = a.data();
+  const std::size_t n = a.size();
+  int bad = 0;
+#pragma omp simd reduction(| : bad)
+  for (std::size_t k = 0; k < n; ++k) bad |= keep(x[k]) ? 0 : 1;
+  return bad != 0;
+}
+
 }  // namespace
 
 double GasSolver::MaxConvectiveRate() const {
-  double umax = 0;
-  double vmax = 0;
-  for (double x : f_.u) umax = std::max(umax, std::abs(x));
-  for (double x : f_.v) vmax = std::max(vmax, std::abs(x));
+  const double umax = MaxAbs(f_.u);
+  double vmax = MaxAbs(f_.v);
   if (!periodic_y_) {
     double eps_min = 1.0;
     for (int i = 0; i < nx_; ++i) eps_min = std::min(eps_min, f_.eps_g[f_.grid.cell(i, 0)]);
@@ -242,10 +284,23 @@ double GasSolver::MaxConvectiveRate() const {
 }
 
 double GasSolver::MaxViscousRate() const {
+  // A vectorised max reduction: exact and order-free on these finite values (see MaxAbs).
   double nu = 0;
-  for (std::size_t c = 0; c < f_.eps_g.size(); ++c) {
-    const double mu = p_.mu_g + (p_.models.les ? f_.mu_t[c] : 0.0);
-    nu = std::max(nu, mu / (p_.rho_g * std::max(f_.eps_g[c], 1e-12)));
+  const double* eps = f_.eps_g.data();
+  const double* mu_t = f_.mu_t.data();
+  const double mu_g = p_.mu_g;
+  const double rho = p_.rho_g;
+  const std::size_t n = f_.eps_g.size();
+  if (p_.models.les) {
+#pragma omp simd reduction(max : nu)
+    for (std::size_t c = 0; c < n; ++c) {
+      nu = std::max(nu, (mu_g + mu_t[c]) / (rho * std::max(eps[c], 1e-12)));
+    }
+  } else {
+#pragma omp simd reduction(max : nu)
+    for (std::size_t c = 0; c < n; ++c) {
+      nu = std::max(nu, (mu_g + 0.0) / (rho * std::max(eps[c], 1e-12)));
+    }
   }
   return nu * (1.0 / (dx_ * dx_) + 1.0 / (dy_ * dy_));
 }
@@ -435,19 +490,52 @@ void GasSolver::UpdateDragDamping(double dt) {
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
   const auto nxc = static_cast<std::size_t>(nx_);
   if (implicit) {
+    const double* e = eps.data();
+    const double* b = beta.data();
+    // u-face (i, j) between cells (i - 1, j) and (i, j): both in range for i in [1, nx - 1].
     for (int j = 0; j < ny_; ++j) {
-      for (int i = 0; i <= nx_; ++i) {
-        const double eps_f = 0.5 * (C(eps, i - 1, j) + C(eps, i, j));
-        damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)] =
-            1.0 / (1.0 + dt * 0.5 * (C(beta, i - 1, j) + C(beta, i, j)) / (eps_f * rho));
-      }
+      const std::size_t row = static_cast<std::size_t>(j) * nxc;
+      double* out = damp_u_.data() + static_cast<std::size_t>(j) * nxu;
+      SplitRangeSimd(0, nx_ + 1, 1, nx_ - 1, [&](int i, auto in_range) RISER_INLINE {
+        double el, er, bl, br;
+        if constexpr (decltype(in_range)::value) {
+          const std::size_t c = row + static_cast<std::size_t>(i);
+          el = e[c - 1];
+          er = e[c];
+          bl = b[c - 1];
+          br = b[c];
+        } else {
+          el = C(e, i - 1, j);
+          er = C(e, i, j);
+          bl = C(b, i - 1, j);
+          br = C(b, i, j);
+        }
+        const double eps_f = 0.5 * (el + er);
+        out[i] = 1.0 / (1.0 + dt * 0.5 * (bl + br) / (eps_f * rho));
+      });
     }
+    // v-face (i, j) between cells (i, j - 1) and (i, j): both in range for j in [1, ny - 1].
     for (int j = 0; j <= ny_; ++j) {
-      for (int i = 0; i < nx_; ++i) {
-        const double eps_f = 0.5 * (C(eps, i, j - 1) + C(eps, i, j));
-        damp_v_[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)] =
-            1.0 / (1.0 + dt * 0.5 * (C(beta, i, j - 1) + C(beta, i, j)) / (eps_f * rho));
-      }
+      double* out = damp_v_.data() + static_cast<std::size_t>(j) * nxc;
+      const bool row_in = j >= 1 && j <= ny_ - 1;
+      const std::size_t row = static_cast<std::size_t>(j) * nxc;
+      SplitRangeSimd(0, nx_, 0, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+        double eb, et, bb, bt;
+        if constexpr (decltype(in_range)::value) {
+          const std::size_t c = row + static_cast<std::size_t>(i);
+          eb = e[c - nxc];
+          et = e[c];
+          bb = b[c - nxc];
+          bt = b[c];
+        } else {
+          eb = C(e, i, j - 1);
+          et = C(e, i, j);
+          bb = C(b, i, j - 1);
+          bt = C(b, i, j);
+        }
+        const double eps_f = 0.5 * (eb + et);
+        out[i] = 1.0 / (1.0 + dt * 0.5 * (bb + bt) / (eps_f * rho));
+      });
     }
   }
   // k_f = eps_f, times d_f for partial elimination: the x-face right of cell (i, j) is u-face
@@ -456,13 +544,17 @@ void GasSolver::UpdateDragDamping(double dt) {
   pressure_.VoidFractionFaceCoefficients(eps, coeff_x_, coeff_y_);
   if (!implicit || opt_.incremental_pressure) return;
   for (int j = 0; j < ny_; ++j) {
-    for (int i = 0; i < nx_; ++i) {
-      const std::size_t c = f_.grid.cell(i, j);
-      const int iu = i + 1 == nx_ && periodic_x_ ? 0 : i + 1;
-      const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
-      coeff_x_[c] *= damp_u_[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(iu)];
-      coeff_y_[c] *= damp_v_[static_cast<std::size_t>(jv) * nxc + static_cast<std::size_t>(i)];
-    }
+    const int jv = j + 1 == ny_ && periodic_y_ ? 0 : j + 1;
+    double* cx = coeff_x_.data() + static_cast<std::size_t>(j) * nxc;
+    double* cy = coeff_y_.data() + static_cast<std::size_t>(j) * nxc;
+    const double* du = damp_u_.data() + static_cast<std::size_t>(j) * nxu;
+    const double* dv = damp_v_.data() + static_cast<std::size_t>(jv) * nxc;
+    const int last = periodic_x_ ? nx_ - 1 : nx_;  // periodic: the last cell's right face is 0
+#pragma omp simd
+    for (int i = 0; i < last; ++i) cx[i] *= du[i + 1];
+    if (periodic_x_) cx[nx_ - 1] *= du[0];
+#pragma omp simd
+    for (int i = 0; i < nx_; ++i) cy[i] *= dv[i];
   }
 }
 
@@ -484,20 +576,38 @@ void GasSolver::Predict(double dt, double gamma) {
 
 // x-momentum on the u faces; face (i, j) sits between cells (i-1, j) and (i, j).
 void GasSolver::PredictU(double dt, double gamma) {
-  const double rho = p_.rho_g;
   const bool drag = p_.models.two_way_coupling;
-  const std::vector<double>& eps = f_.eps_g;
+  const bool incremental = opt_.incremental_pressure;
+  if (drag) {
+    incremental ? PredictUWith<true, true>(dt, gamma) : PredictUWith<true, false>(dt, gamma);
+  } else {
+    incremental ? PredictUWith<false, true>(dt, gamma) : PredictUWith<false, false>(dt, gamma);
+  }
+}
+
+template <bool kDrag, bool kIncremental>
+void GasSolver::PredictUWith(double dt, double gamma) {
+  const double rho = p_.rho_g;
+  constexpr bool drag = kDrag;
+  // Raw pointers and local copies of the members: the interior loop is an `omp simd` loop, and
+  // nothing it reads may look to the compiler as if the store to u* could change it.
+  const double dx = dx_;
+  const double dy = dy_;
+  const double* eps = f_.eps_g.data();
+  const double* tau_xx = tau_xx_.data();
+  const double* tau_xy_p = tau_xy_.data();
+  const double* drag_x = f_.drag_x.data();
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
   const double* damp_u = damp_u_.data();
   // Incremental projection: the predictor carries the pressure gradient of the last step.
-  const bool incremental = opt_.incremental_pressure;
-  const std::vector<double>& p_old = phi_old_;
-  auto tau_xy = [&](int i, int j)
-                    RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
+  constexpr bool incremental = kIncremental;
+  const double* p_old = phi_old_.data();
+  auto tau_xy = [=](int i, int j)
+                    RISER_INLINE { return tau_xy_p[static_cast<std::size_t>(j) * nxu + i]; };
   const DonorCellFlux flux{gamma};
   const GhostAccess any{this};
   const PlainAccess in_range{f_.u.data(), f_.v.data(), nxu, static_cast<std::size_t>(nx_)};
-  const auto u_face = [&](int i, int j, const auto& a) RISER_INLINE {
+  const auto u_face = [=, this](int i, int j, const auto& a) RISER_INLINE {
     const double uc = a.U(i, j);
     const double ur = 0.5 * (uc + a.U(i + 1, j));
     const double ul = 0.5 * (a.U(i - 1, j) + uc);
@@ -508,16 +618,16 @@ void GasSolver::PredictU(double dt, double gamma) {
     const double et = EpsCorner(a, eps, i, j + 1);
     const double eb = EpsCorner(a, eps, i, j);
     const double momentum =
-        (flux(er, ur, uc, a.U(i + 1, j)) - flux(el, ul, a.U(i - 1, j), uc)) / dx_ +
-        (flux(et, vt, uc, a.U(i, j + 1)) - flux(eb, vb, a.U(i, j - 1), uc)) / dy_;
-    const double mass = (er * ur - el * ul) / dx_ + (et * vt - eb * vb) / dy_;
+        (flux(er, ur, uc, a.U(i + 1, j)) - flux(el, ul, a.U(i - 1, j), uc)) / dx +
+        (flux(et, vt, uc, a.U(i, j + 1)) - flux(eb, vb, a.U(i, j - 1), uc)) / dy;
+    const double mass = (er * ur - el * ul) / dx + (et * vt - eb * vb) / dy;
     const double eps_f = 0.5 * (el + er);
     const double conv = (momentum - uc * mass) / eps_f;
-    const double visc = (a.C(tau_xx_, i, j) - a.C(tau_xx_, i - 1, j)) / dx_ +
-                        (tau_xy(i, j + 1) - tau_xy(i, j)) / dy_;
-    const double s = drag ? 0.5 * (a.C(f_.drag_x, i - 1, j) + a.C(f_.drag_x, i, j)) : 0.0;
+    const double visc = (a.C(tau_xx, i, j) - a.C(tau_xx, i - 1, j)) / dx +
+                        (tau_xy(i, j + 1) - tau_xy(i, j)) / dy;
+    const double s = drag ? 0.5 * (a.C(drag_x, i - 1, j) + a.C(drag_x, i, j)) : 0.0;
     const double damp = damp_u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
-    const double gp = incremental ? (a.C(p_old, i, j) - a.C(p_old, i - 1, j)) / dx_ : 0.0;
+    const double gp = incremental ? (a.C(p_old, i, j) - a.C(p_old, i - 1, j)) / dx : 0.0;
     return uc + damp * dt * (-conv + (visc - s) / (eps_f * rho) - gp / rho);
   };
   const int i0 = periodic_x_ ? 0 : 1;
@@ -526,9 +636,11 @@ void GasSolver::PredictU(double dt, double gamma) {
   for (int j = 0; j < ny_; ++j) {
     double* out = u_star_.data() + static_cast<std::size_t>(j) * nxu;
     const bool row_in = j >= 1 && j <= ny_ - 2;
-    SplitRange(i0, nx_, 1, row_in ? nx_ - 1 : -1, [&](int i, auto plain) RISER_INLINE {
+    const auto face = u_face;
+    const PlainAccess plain_access = in_range;
+    SplitRangeSimd(i0, nx_, 1, row_in ? nx_ - 1 : -1, [&](int i, auto plain) RISER_INLINE {
       if constexpr (decltype(plain)::value) {
-        out[i] = u_face(i, j, in_range);
+        out[i] = face(i, j, plain_access);
       } else {
         out[i] = u_face(i, j, any);
       }
@@ -545,21 +657,40 @@ void GasSolver::PredictU(double dt, double gamma) {
 // y-momentum on the v faces; face (i, j) sits between cells (i, j-1) and (i, j). With an outlet
 // the top face j = ny is predicted too (its missing upper cell takes zero-gradient values).
 void GasSolver::PredictV(double dt, double gamma) {
-  const double rho = p_.rho_g;
   const bool drag = p_.models.two_way_coupling;
-  const std::vector<double>& eps = f_.eps_g;
+  const bool incremental = opt_.incremental_pressure;
+  if (drag) {
+    incremental ? PredictVWith<true, true>(dt, gamma) : PredictVWith<true, false>(dt, gamma);
+  } else {
+    incremental ? PredictVWith<false, true>(dt, gamma) : PredictVWith<false, false>(dt, gamma);
+  }
+}
+
+template <bool kDrag, bool kIncremental>
+void GasSolver::PredictVWith(double dt, double gamma) {
+  const double rho = p_.rho_g;
+  constexpr bool drag = kDrag;
+  // Raw pointers and local copies of the members, as in PredictU.
+  const double dx = dx_;
+  const double dy = dy_;
+  const int ny = ny_;
+  const bool periodic_y = periodic_y_;
+  const double* eps = f_.eps_g.data();
+  const double* tau_yy = tau_yy_.data();
+  const double* tau_xy_p = tau_xy_.data();
+  const double* drag_y = f_.drag_y.data();
   const auto nxu = static_cast<std::size_t>(nx_ + 1);
   const auto nxc = static_cast<std::size_t>(nx_);
   const double* damp_v = damp_v_.data();
-  const bool incremental = opt_.incremental_pressure;
-  const std::vector<double>& p_old = phi_old_;
-  auto tau_xy = [&](int i, int j)
-                    RISER_INLINE { return tau_xy_[static_cast<std::size_t>(j) * nxu + i]; };
+  constexpr bool incremental = kIncremental;
+  const double* p_old = phi_old_.data();
+  auto tau_xy = [=](int i, int j)
+                    RISER_INLINE { return tau_xy_p[static_cast<std::size_t>(j) * nxu + i]; };
   const DonorCellFlux flux{gamma};
   const GhostAccess any{this};
   const PlainAccess in_range{f_.u.data(), f_.v.data(), nxu, nxc};
   const double gy = periodic_y_ ? 0.0 : -p_.gravity;
-  const auto v_face = [&](int i, int j, const auto& a) RISER_INLINE {
+  const auto v_face = [=, this](int i, int j, const auto& a) RISER_INLINE {
     const double vc = a.V(i, j);
     const double vt = 0.5 * (vc + a.V(i, j + 1));
     const double vb = 0.5 * (a.V(i, j - 1) + vc);
@@ -570,21 +701,23 @@ void GasSolver::PredictV(double dt, double gamma) {
     const double er = EpsCorner(a, eps, i + 1, j);
     const double el = EpsCorner(a, eps, i, j);
     const double momentum =
-        (flux(et, vt, vc, a.V(i, j + 1)) - flux(eb, vb, a.V(i, j - 1), vc)) / dy_ +
-        (flux(er, ur, vc, a.V(i + 1, j)) - flux(el, ul, a.V(i - 1, j), vc)) / dx_;
-    const double mass = (et * vt - eb * vb) / dy_ + (er * ur - el * ul) / dx_;
+        (flux(et, vt, vc, a.V(i, j + 1)) - flux(eb, vb, a.V(i, j - 1), vc)) / dy +
+        (flux(er, ur, vc, a.V(i + 1, j)) - flux(el, ul, a.V(i - 1, j), vc)) / dx;
+    const double mass = (et * vt - eb * vb) / dy + (er * ur - el * ul) / dx;
     const double eps_f = 0.5 * (eb + et);
     const double conv = (momentum - vc * mass) / eps_f;
-    const double visc = (tau_xy(i + 1, j) - tau_xy(i, j)) / dx_ +
-                        (a.C(tau_yy_, i, j) - a.C(tau_yy_, i, j - 1)) / dy_;
-    const double s = drag ? 0.5 * (a.C(f_.drag_y, i, j - 1) + a.C(f_.drag_y, i, j)) : 0.0;
+    const double visc = (tau_xy(i + 1, j) - tau_xy(i, j)) / dx +
+                        (a.C(tau_yy, i, j) - a.C(tau_yy, i, j - 1)) / dy;
+    const double s = drag ? 0.5 * (a.C(drag_y, i, j - 1) + a.C(drag_y, i, j)) : 0.0;
     const double damp = damp_v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
     double gp = 0.0;
     if (incremental) {
-      // The outlet face: p_gauge = 0 half a cell above the last centre, i.e. the ghost -p.
+      // The outlet face: p_gauge = 0 half a cell above the last centre, i.e. the ghost -p. It is
+      // never an interior face (a constant false there, which keeps a select out of that loop).
+      constexpr bool kInterior = std::is_same_v<std::decay_t<decltype(a)>, PlainAccess>;
       const double pb = a.C(p_old, i, j - 1);
-      const double pt = !periodic_y_ && j == ny_ ? -pb : a.C(p_old, i, j);
-      gp = (pt - pb) / dy_;
+      const double pt = !kInterior && !periodic_y && j == ny ? -pb : a.C(p_old, i, j);
+      gp = (pt - pb) / dy;
     }
     return vc + damp * dt * (-conv + (visc - s) / (eps_f * rho) + gy - gp / rho);
   };
@@ -595,7 +728,7 @@ void GasSolver::PredictV(double dt, double gamma) {
   for (int j = j0; j <= j1; ++j) {
     double* out = v_star_.data() + static_cast<std::size_t>(j) * nxc;
     const bool row_in = j >= 1 && j <= ny_ - 1;
-    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto plain) RISER_INLINE {
+    SplitRangeSimd(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto plain) RISER_INLINE {
       if constexpr (decltype(plain)::value) {
         out[i] = v_face(i, j, in_range);
       } else {
@@ -655,24 +788,45 @@ void GasSolver::Project(double dt, std::uint64_t step, double time_s) {
 double GasSolver::ProjectionRhs(double dt) {
   const double rho = p_.rho_g;
   const std::vector<double>& eps = f_.eps_g;
+  const double* us = u_star_.data();
+  const double* vs = v_star_.data();
+  const double* eb_old = eps_before_.data();
+  const double dx = dx_;
+  const double dy = dy_;
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  double* rhs = rhs_.data();
   double div_before = 0;
-  double sum = 0;
   for (int j = 0; j < ny_; ++j) {
     // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
     const bool row_in = j >= 1 && j <= ny_ - 2;
-    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
-      const std::size_t c = f_.grid.cell(i, j);
+    const std::size_t row = static_cast<std::size_t>(j) * nxc;
+    const double* ur = us + static_cast<std::size_t>(j) * nxu;
+    const double* vr = vs + row;
+    const auto cell = [&](int i, auto in_range) RISER_INLINE {
+      const std::size_t c = row + static_cast<std::size_t>(i);
       const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
-      const double d = (er * u_star_[f_.u_index(i + 1, j)] - el * u_star_[f_.u_index(i, j)]) / dx_ +
-                       (et * v_star_[f_.v_index(i, j + 1)] - eb * v_star_[f_.v_index(i, j)]) / dy_ +
-                       (eps[c] - eps_before_[c]) / dt;
-      div_before = std::max(div_before, std::abs(d));
-      double b = -rho / dt * d;
-      rhs_[static_cast<Eigen::Index>(c)] = b;
-      sum += b;
-    });
+      const double d = (er * ur[i + 1] - el * ur[i]) / dx + (et * vr[i + nxc] - eb * vr[i]) / dy +
+                       (eps[c] - eb_old[c]) / dt;
+      rhs[c] = -rho / dt * d;
+      return std::abs(d);
+    };
+    if (!row_in || nx_ < 3) {
+      for (int i = 0; i < nx_; ++i) div_before = std::max(div_before, cell(i, std::false_type{}));
+      continue;
+    }
+    div_before = std::max(div_before, cell(0, std::false_type{}));
+    // A max reduction: exact and order-free on finite values (the inputs are checked finite).
+#pragma omp simd reduction(max : div_before)
+    for (int i = 1; i <= nx_ - 2; ++i) div_before = std::max(div_before, cell(i, std::true_type{}));
+    div_before = std::max(div_before, cell(nx_ - 1, std::false_type{}));
   }
-  if (pressure_.singular()) rhs_.array() -= sum / static_cast<double>(rhs_.size());
+  if (pressure_.singular()) {
+    // The sum in cell order, as one sequential chain: its rounding fixes the bits of the shift.
+    double sum = 0;
+    for (Eigen::Index c = 0; c < rhs_.size(); ++c) sum += rhs[c];
+    rhs_.array() -= sum / static_cast<double>(rhs_.size());
+  }
   return div_before;
 }
 
@@ -705,35 +859,86 @@ PressureSolveStats GasSolver::SolvePressure(double dt, Eigen::VectorXd& x, std::
 // correction too (UpdateDragDamping); the incremental projection corrects by the undamped
 // (dt / rho) grad dphi.
 void GasSolver::CorrectVelocity(double dt, const Eigen::VectorXd& x) {
-  auto pc = [&](int i, int j) { return x[static_cast<Eigen::Index>(f_.grid.cell(i, j))]; };
+  // kd = k d_f for the full pressure, k for the increment: the two are separate loops (a constant
+  // switch), so that the interior rows vectorise without a select.
+  if (opt_.incremental_pressure) {
+    CorrectVelocityWith<false>(dt, x);
+  } else {
+    CorrectVelocityWith<true>(dt, x);
+  }
+}
+
+template <bool kDampCorrection>
+void GasSolver::CorrectVelocityWith(double dt, const Eigen::VectorXd& x) {
+  const double* pc = x.data();
   const double k = dt / p_.rho_g;
-  const bool damp_correction = !opt_.incremental_pressure;
+  const double dx = dx_;
+  const double dy = dy_;
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  const double* du = damp_u_.data();
+  const double* dv = damp_v_.data();
+  const double* us = u_star_.data();
+  const double* vs = v_star_.data();
+  double* u = f_.u.data();
+  double* v = f_.v.data();
+  const auto kd_of = [k](const double* d, std::size_t f) RISER_INLINE {
+    if constexpr (kDampCorrection) {
+      return k * d[f];
+    } else {
+      (void)d;
+      (void)f;
+      return k;
+    }
+  };
+  // u-face (i, j) between cells (i - 1, j) and (i, j); the faces 0 and nx are walls, or with
+  // periodic x one face whose left cell is nx - 1 and whose damping is that of face 0.
   for (int j = 0; j < ny_; ++j) {
-    for (int i = 0; i <= nx_; ++i) {
-      const std::size_t fi = f_.u_index(i, j);
-      if (!periodic_x_ && (i == 0 || i == nx_)) {
-        f_.u[fi] = 0.0;
-      } else {
-        const int ir = i == nx_ ? 0 : i;
-        const double kd = damp_correction ? k * damp_u_[f_.u_index(ir, j)] : k;
-        f_.u[fi] = u_star_[fi] - kd * (pc(ir, j) - pc(Wrap(i - 1, nx_), j)) / dx_;
+    const std::size_t ur = static_cast<std::size_t>(j) * nxu;
+    const double* pr = pc + static_cast<std::size_t>(j) * nxc;
+#pragma omp simd
+    for (int i = 1; i < nx_; ++i) {
+      const std::size_t fi = ur + static_cast<std::size_t>(i);
+      u[fi] = us[fi] - kd_of(du, fi) * (pr[i] - pr[i - 1]) / dx;
+    }
+    if (periodic_x_) {
+      for (const int i : {0, nx_}) {
+        const std::size_t fi = ur + static_cast<std::size_t>(i);
+        u[fi] = us[fi] - kd_of(du, ur) * (pr[0] - pr[nx_ - 1]) / dx;
       }
+    } else {
+      u[ur] = 0.0;
+      u[ur + nxc] = 0.0;
     }
   }
+  // v-face (i, j) between cells (i, j - 1) and (i, j). Periodic y: rows 0 and ny are one face
+  // row, below it row ny - 1 and its damping that of row 0. Otherwise row 0 keeps the inlet v*
+  // and row ny (the outlet) takes the half-cell gradient to p_gauge = 0 above the last centre.
   for (int j = 0; j <= ny_; ++j) {
-    for (int i = 0; i < nx_; ++i) {
-      const std::size_t fi = f_.v_index(i, j);
-      if (periodic_y_) {
-        const int jt = j == ny_ ? 0 : j;
-        const double kd = damp_correction ? k * damp_v_[f_.v_index(i, jt)] : k;
-        f_.v[fi] = v_star_[fi] - kd * (pc(i, jt) - pc(i, Wrap(j - 1, ny_))) / dy_;
-      } else if (j == 0) {
-        f_.v[fi] = v_star_[fi];
-      } else if (j == ny_) {
-        f_.v[fi] = v_star_[fi] + (damp_correction ? k * damp_v_[fi] : k) * 2.0 * pc(i, j - 1) / dy_;
-      } else {
-        f_.v[fi] =
-            v_star_[fi] - (damp_correction ? k * damp_v_[fi] : k) * (pc(i, j) - pc(i, j - 1)) / dy_;
+    const std::size_t vr = static_cast<std::size_t>(j) * nxc;
+    const bool wrapped = periodic_y_ && (j == 0 || j == ny_);
+    if (j >= 1 && j <= ny_ - 1) {
+      const double* pt = pc + vr;
+      const double* pb = pt - nxc;
+#pragma omp simd
+      for (int i = 0; i < nx_; ++i) {
+        const std::size_t fi = vr + static_cast<std::size_t>(i);
+        v[fi] = vs[fi] - kd_of(dv, fi) * (pt[i] - pb[i]) / dy;
+      }
+    } else if (wrapped) {
+      const double* pt = pc;
+      const double* pb = pc + static_cast<std::size_t>(ny_ - 1) * nxc;
+      for (int i = 0; i < nx_; ++i) {
+        const std::size_t fi = vr + static_cast<std::size_t>(i);
+        v[fi] = vs[fi] - kd_of(dv, static_cast<std::size_t>(i)) * (pt[i] - pb[i]) / dy;
+      }
+    } else if (j == 0) {
+      for (int i = 0; i < nx_; ++i) v[static_cast<std::size_t>(i)] = vs[static_cast<std::size_t>(i)];
+    } else {
+      const double* pb = pc + static_cast<std::size_t>(ny_ - 1) * nxc;
+      for (int i = 0; i < nx_; ++i) {
+        const std::size_t fi = vr + static_cast<std::size_t>(i);
+        v[fi] = vs[fi] + kd_of(dv, fi) * 2.0 * pb[i] / dy;
       }
     }
   }
@@ -742,16 +947,37 @@ void GasSolver::CorrectVelocity(double dt, const Eigen::VectorXd& x) {
 std::vector<double> GasSolver::Divergence() const {
   std::vector<double> d(f_.grid.cells(), 0.0);
   const std::vector<double>& eps = eps_now_;
+  const double* u = f_.u.data();
+  const double* v = f_.v.data();
+  const double* eb_old = eps_before_.data();
+  const double dx = dx_;
+  const double dy = dy_;
+  const double dt = dt_last_;
+  const auto nxu = static_cast<std::size_t>(nx_ + 1);
+  const auto nxc = static_cast<std::size_t>(nx_);
+  double* out = d.data();
   for (int j = 0; j < ny_; ++j) {
     // Cells with i in [1, nx - 2] and j in [1, ny - 2] have their four neighbours in range.
     const bool row_in = j >= 1 && j <= ny_ - 2;
-    SplitRange(0, nx_, 1, row_in ? nx_ - 2 : -1, [&](int i, auto in_range) RISER_INLINE {
-      const std::size_t c = f_.grid.cell(i, j);
-      const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
-      d[c] = (er * f_.u[f_.u_index(i + 1, j)] - el * f_.u[f_.u_index(i, j)]) / dx_ +
-             (et * f_.v[f_.v_index(i, j + 1)] - eb * f_.v[f_.v_index(i, j)]) / dy_ +
-             (dt_last_ > 0 ? (eps[c] - eps_before_[c]) / dt_last_ : 0.0);
-    });
+    const std::size_t row = static_cast<std::size_t>(j) * nxc;
+    const double* ur = u + static_cast<std::size_t>(j) * nxu;
+    const double* vr = v + row;
+    // d eps / dt enters once a step has been taken (dt_last_ > 0); a constant switch of the loop.
+    const auto cell_with = [&](auto with_time) RISER_INLINE {
+      return [&, with_time](int i, auto in_range) RISER_INLINE {
+        const std::size_t c = row + static_cast<std::size_t>(i);
+        const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
+        double time_term = 0.0;
+        if constexpr (decltype(with_time)::value) time_term = (eps[c] - eb_old[c]) / dt;
+        out[c] = (er * ur[i + 1] - el * ur[i]) / dx + (et * vr[i + nxc] - eb * vr[i]) / dy +
+                 time_term;
+      };
+    };
+    if (dt > 0) {
+      SplitRangeSimd(0, nx_, 1, row_in ? nx_ - 2 : -1, cell_with(std::true_type{}));
+    } else {
+      SplitRangeSimd(0, nx_, 1, row_in ? nx_ - 2 : -1, cell_with(std::false_type{}));
+    }
   }
   return d;
 }
@@ -780,6 +1006,10 @@ void GasSolver::Check(std::uint64_t step, double time_s) const {
     throw DivergenceError(os.str(), step, time_s);
   };
   const double lim = velocity_limit_;
+  // The vectorised scans find whether anything is wrong; the loops below then find where.
+  const auto within = [lim](double x) { return std::abs(x) <= lim; };  // false for NaN
+  const auto finite = [](double x) { return std::abs(x) <= std::numeric_limits<double>::max(); };
+  if (!AnyFails(f_.u, within) && !AnyFails(f_.v, within) && !AnyFails(f_.p, finite)) return;
   std::ostringstream bound;
   bound << " exceeds the bound " << lim << " m/s (" << opt_.velocity_limit_factor
         << " x max(U_g, 1 m/s))";
@@ -813,15 +1043,19 @@ void GasSolver::CheckInputs(double dt, std::uint64_t step, double time_s) const 
     os << "invalid gas time step dt = " << dt << " s";
     throw DivergenceError(os.str(), step, time_s);
   }
-  for (std::size_t c = 0; c < f_.eps_g.size(); ++c) {
+  const auto in_unit = [](double e) { return e > 0.0 && e <= 1.0; };
+  const bool eps_bad = AnyFails(f_.eps_g, in_unit);  // vectorised; the loop finds where
+  for (std::size_t c = 0; eps_bad && c < f_.eps_g.size(); ++c) {
     const double e = f_.eps_g[c];
-    if (!(e > 0.0 && e <= 1.0)) {
+    if (!in_unit(e)) {
       std::ostringstream os;
       os << "void fraction eps_g = " << e << " outside (0, 1] in cell " << c;
       throw DivergenceError(os.str(), step, time_s);
     }
   }
   if (!p_.models.two_way_coupling) return;
+  const auto finite = [](double x) { return std::abs(x) <= std::numeric_limits<double>::max(); };
+  if (!AnyFails(f_.drag_x, finite) && !AnyFails(f_.drag_y, finite)) return;
   for (std::size_t c = 0; c < f_.drag_x.size(); ++c) {
     if (!std::isfinite(f_.drag_x[c]) || !std::isfinite(f_.drag_y[c])) {
       std::ostringstream os;
@@ -859,10 +1093,10 @@ void GasSolver::CheckStepLimits(double dt, std::uint64_t step, double time_s) {
 
 // The donor-cell blend of the predictor: the largest face Courant number, at most 1.
 double GasSolver::DonorCellGamma(double dt) const {
-  double cx = 0;
-  double cy = 0;
-  for (double x : f_.u) cx = std::max(cx, std::abs(x) * dt / dx_);
-  for (double x : f_.v) cy = std::max(cy, std::abs(x) * dt / dy_);
+  // max_k (|u_k| dt / dx) = (max_k |u_k|) dt / dx exactly: rounding is monotone, so the scaled
+  // maximum is the maximum of the scaled values, bit for bit.
+  const double cx = MaxAbs(f_.u) * dt / dx_;
+  const double cy = MaxAbs(f_.v) * dt / dy_;
   return std::min(1.0, std::max(cx, cy));
 }
 
@@ -874,7 +1108,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
   stats_.dt_s = dt;
   if (!p_.models.gas_solve) return;
   CheckInputs(dt, step, time_s);
-  eps_before_ = eps_now_;
+  eps_before_.swap(eps_now_);  // eps_before_ takes the last step's eps_g without a copy
   eps_now_ = f_.eps_g;
 
   ApplyInlet();
@@ -889,9 +1123,7 @@ void GasSolver::Step(double dt, std::uint64_t step, double time_s) {
   dt_last_ = dt;
   Check(step, time_s);
 
-  double dmax = 0;
-  for (double d : Divergence()) dmax = std::max(dmax, std::abs(d));
-  stats_.divergence_linf = dmax;
+  stats_.divergence_linf = MaxAbs(Divergence());
   stats_.inflow_kg_s_m = InflowMassFlux();
   stats_.outflow_kg_s_m = OutflowMassFlux();
   stats_.step_seconds = Seconds(t0, std::chrono::steady_clock::now());

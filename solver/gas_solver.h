@@ -160,6 +160,7 @@ class GasSolver {
   double U(int i, int j) const;  // u with ghost values, i in [-1, nx+1], j in [-1, ny]
   double V(int i, int j) const;  // v with ghost values, i in [-1, nx], j in [-1, ny+1]
   double C(const std::vector<double>& a, int i, int j) const;  // cell value, wrapped or clamped
+  double C(const double* a, int i, int j) const;  // the same on a raw cell array
   struct FaceEps {
     double left, right, bottom, top;  // eps_f of a cell's four faces [-]
   };
@@ -176,6 +177,14 @@ class GasSolver {
   void Predict(double dt, double gamma);  // u_star_, v_star_ (donor-cell blend gamma)
   void PredictU(double dt, double gamma);
   void PredictV(double dt, double gamma);
+  // The predictors with the drag and incremental-pressure switches as constants, so that the
+  // interior loop has no run-time select and vectorises.
+  template <bool kDrag, bool kIncremental>
+  void PredictUWith(double dt, double gamma);
+  template <bool kDrag, bool kIncremental>
+  void PredictVWith(double dt, double gamma);
+  template <bool kDampCorrection>
+  void CorrectVelocityWith(double dt, const Eigen::VectorXd& x);
   void SetVStarEndRows();
   void Project(double dt, std::uint64_t step, double time_s);
   double ProjectionRhs(double dt);  // rhs_; returns max |D(eps u*) + d eps/dt| [1/s]
