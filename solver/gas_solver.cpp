@@ -247,17 +247,21 @@ struct DonorCellFlux {
   }
 };
 
-// The largest |a[k]|, at least 0, as a vectorised max reduction. The maximum of finite values is
-// exact and does not depend on the order, so the result has the bits of the sequential loop; the
-// gas arrays it scans are finite (Check stops a run at the step that leaves a non-finite value).
-inline double MaxAbs(const std::vector<double>& a) {
-  const double* x = a.data();
-  const std::size_t n = a.size();
+// The largest |a[k]|, at least 0, as a vectorised max reduction. Like the sequential
+// std::max(m, |a[k]|) it skips NaN (a comparison with NaN is false, so no lane ever takes one),
+// and the maximum of the rest is exact and does not depend on the order: the result has the bits
+// of the sequential loop.
+inline double MaxAbs(const double* x, std::size_t n) {
   double m = 0;
 #pragma omp simd reduction(max : m)
-  for (std::size_t k = 0; k < n; ++k) m = std::max(m, std::abs(x[k]));
+  for (std::size_t k = 0; k < n; ++k) {
+    const double a = std::abs(x[k]);
+    m = a > m ? a : m;
+  }
   return m;
 }
+
+inline double MaxAbs(const std::vector<double>& a) { return MaxAbs(a.data(), a.size()); }
 
 // True when some a[k] fails keep(a[k]) (a vectorised scan; the caller then looks for it).
 template <class Keep>
@@ -284,7 +288,7 @@ double GasSolver::MaxConvectiveRate() const {
 }
 
 double GasSolver::MaxViscousRate() const {
-  // A vectorised max reduction: exact and order-free on these finite values (see MaxAbs).
+  // A vectorised max reduction that skips NaN like std::max: exact and order-free (see MaxAbs).
   double nu = 0;
   const double* eps = f_.eps_g.data();
   const double* mu_t = f_.mu_t.data();
@@ -294,12 +298,14 @@ double GasSolver::MaxViscousRate() const {
   if (p_.models.les) {
 #pragma omp simd reduction(max : nu)
     for (std::size_t c = 0; c < n; ++c) {
-      nu = std::max(nu, (mu_g + mu_t[c]) / (rho * std::max(eps[c], 1e-12)));
+      const double x = (mu_g + mu_t[c]) / (rho * std::max(eps[c], 1e-12));
+      nu = x > nu ? x : nu;
     }
   } else {
 #pragma omp simd reduction(max : nu)
     for (std::size_t c = 0; c < n; ++c) {
-      nu = std::max(nu, (mu_g + 0.0) / (rho * std::max(eps[c], 1e-12)));
+      const double x = (mu_g + 0.0) / (rho * std::max(eps[c], 1e-12));
+      nu = x > nu ? x : nu;
     }
   }
   return nu * (1.0 / (dx_ * dx_) + 1.0 / (dy_ * dy_));
@@ -376,7 +382,7 @@ std::vector<double> GasSolver::StrainRateMagnitude() const {
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
     const bool row_in = j >= 1 && j <= ny_ - 1;
-    SplitRange(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+    SplitRangeSimd(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
       double g;
       if constexpr (decltype(in_range)::value) {
         const std::size_t c = static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i);
@@ -457,11 +463,13 @@ void GasSolver::ComputeStresses() {
 #pragma omp parallel for schedule(static) if (parallel_rows_)
   for (int j = 0; j <= ny_; ++j) {
     const bool row_in = j >= 1 && j <= ny_ - 1;
-    SplitRange(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
+    SplitRangeSimd(0, nx_ + 1, 1, row_in ? nx_ - 1 : -1, [&](int i, auto in_range) RISER_INLINE {
       double m, g;
       if constexpr (decltype(in_range)::value) {
         const std::size_t cc = static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i);
-        const auto mu_in = [&](std::size_t k) { return mu_g + (les ? mt[k] : 0.0); };
+        // mu_t is all zeros without LES (UpdateEddyViscosity), so mu_g + mt[k] has the bits of
+        // mu_g + 0.0 there, and the loop needs no select on `les`.
+        const auto mu_in = [&](std::size_t k) { return mu_g + mt[k]; };
         m = 0.25 * (mu_in(cc - nxc - 1) + mu_in(cc - nxc) + mu_in(cc - 1) + mu_in(cc));
         const std::size_t c = static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i);
         g = (uu[c] - uu[c - nxu]) / dy_ + (vv[cc] - vv[cc - 1]) / dx_;
@@ -816,9 +824,12 @@ double GasSolver::ProjectionRhs(double dt) {
       continue;
     }
     div_before = std::max(div_before, cell(0, std::false_type{}));
-    // A max reduction: exact and order-free on finite values (the inputs are checked finite).
+    // A max reduction that skips NaN like std::max: exact and order-free (see MaxAbs).
 #pragma omp simd reduction(max : div_before)
-    for (int i = 1; i <= nx_ - 2; ++i) div_before = std::max(div_before, cell(i, std::true_type{}));
+    for (int i = 1; i <= nx_ - 2; ++i) {
+      const double a = cell(i, std::true_type{});
+      div_before = a > div_before ? a : div_before;
+    }
     div_before = std::max(div_before, cell(nx_ - 1, std::false_type{}));
   }
   if (pressure_.singular()) {
@@ -836,9 +847,8 @@ PressureSolveStats GasSolver::SolvePressure(double dt, Eigen::VectorXd& x, std::
                                             double time_s, double& residual) {
   // A residual r of the pressure system leaves the continuity residual (dt / rho) r in its cell;
   // the tolerance asks the largest to stay below tol U_ref / h.
-  double u_ref = std::abs(p_.superficial_velocity);
-  for (double u : u_star_) u_ref = std::max(u_ref, std::abs(u));
-  for (double v : v_star_) u_ref = std::max(u_ref, std::abs(v));
+  const double u_ref =
+      std::max({std::abs(p_.superficial_velocity), MaxAbs(u_star_), MaxAbs(v_star_)});
   const double h = std::min(dx_, dy_);
   const double to_continuity = dt / p_.rho_g * h / std::max(u_ref, 1e-300);
   const double target = opt_.pressure_tolerance / to_continuity;
