@@ -52,6 +52,26 @@ void GasPressureSystem::VoidFractionFaceCoefficients(const std::vector<double>& 
   coeff_x.assign(grid_.cells(), 0.0);
   coeff_y.assign(grid_.cells(), 0.0);
   auto eps = [&](int i, int j) { return eps_g[grid_.cell(i, j)]; };
+  if (!periodic_x_ && !periodic_y_) {
+    // Walls and an outlet (the riser): the same values as the general loop below, row by row in
+    // vectorised loops.
+    const auto snx = static_cast<std::size_t>(nx);
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = static_cast<std::size_t>(j) * snx;
+      const double* e = eps_g.data() + row;
+      double* cx = coeff_x.data() + row;
+      double* cy = coeff_y.data() + row;
+#pragma omp simd
+      for (std::size_t i = 0; i < snx - 1; ++i) cx[i] = 0.5 * (e[i] + e[i + 1]);
+      if (j + 1 < ny) {
+#pragma omp simd
+        for (std::size_t i = 0; i < snx; ++i) cy[i] = 0.5 * (e[i] + e[i + snx]);
+      } else {
+        std::copy_n(e, snx, cy);  // the outlet face: the cell's own eps_g
+      }
+    }
+    return;
+  }
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const std::size_t c = grid_.cell(i, j);
@@ -127,8 +147,50 @@ void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   face_x_.assign(static_cast<std::size_t>(n), 0.0);
   face_y_.assign(static_cast<std::size_t>(n), 0.0);
   stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
-  // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
   const bool sparse = !Matrixless();
+  if (!sparse && !periodic_x_ && !periodic_y_ && nx >= 2) {
+    // The matrix-free methods with walls and an outlet (the riser): the general loop below, row by
+    // row in vectorised loops. diag_ receives each cell's terms in the order that loop adds them
+    // (the y-face below, the x-face left, the x-face right, the y-face above or the outlet), so it
+    // has the same bits.
+    const auto snx = static_cast<std::size_t>(nx);
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = static_cast<std::size_t>(j) * snx;
+      const double* kxr = kx + row;
+      const double* kyr = ky + row;
+      double* fx = face_x_.data() + row;
+      double* fy = face_y_.data() + row;
+      double* dg = diag.data() + row;
+      const double* fy_below = j > 0 ? face_y_.data() + row - snx : nullptr;
+#pragma omp simd
+      for (std::size_t i = 0; i < snx - 1; ++i) fx[i] = kxr[i] * idx2;
+      const bool top = j + 1 == ny;
+      if (!top) {
+#pragma omp simd
+        for (std::size_t i = 0; i < snx; ++i) fy[i] = kyr[i] * idy2;
+      }
+      const auto cell = [&](std::size_t i) {
+        double d = 0.0;
+        if (fy_below != nullptr) d += fy_below[i];
+        if (i > 0) d += fx[i - 1];
+        if (i + 1 < snx) d += fx[i];
+        d += top ? 2.0 * kyr[i] * idy2 : fy[i];
+        dg[i] = d;
+      };
+      cell(0);
+      if (fy_below != nullptr && !top) {
+#pragma omp simd
+        for (std::size_t i = 1; i < snx - 1; ++i) {
+          dg[i] = ((0.0 + fy_below[i]) + fx[i - 1]) + fx[i] + fy[i];
+        }
+      } else {
+        for (std::size_t i = 1; i + 1 < snx; ++i) cell(i);
+      }
+      cell(snx - 1);
+    }
+    return;
+  }
+  // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
   auto couple = [&](std::size_t a, std::size_t b, double c) {
     if (sparse) {
       t.emplace_back(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b), -c);
@@ -347,18 +409,77 @@ void GasPressureSystem::BuildSeparableBasis() {
   if (periodic_x_ && nx > 1) face(nx - 1, 0);  // nx = 2: the second face between the two cells
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(l);
   const auto n = static_cast<std::size_t>(nx);
-  const std::size_t np = SeparableWidth(n);
-  q_.assign(n * np, 0.0);
-  qt_.assign(n * np, 0.0);
-  lambda_.assign(np, 0.0);
-  for (int k = 0; k < nx; ++k) {
-    // The constant vector's eigenvalue is 0 up to round-off; M stays positive definite through the
-    // outlet term, so a round-off negative is set to 0.
-    lambda_[static_cast<std::size_t>(k)] = std::max(0.0, es.eigenvalues()(k));
-    for (int i = 0; i < nx; ++i) {
-      const double v = es.eigenvectors()(i, k);
-      q_[static_cast<std::size_t>(i) * np + static_cast<std::size_t>(k)] = v;
-      qt_[static_cast<std::size_t>(k) * np + static_cast<std::size_t>(i)] = v;
+  const Eigen::MatrixXd& vec = es.eigenvectors();
+  // The constant vector's eigenvalue is 0 up to round-off; M stays positive definite through the
+  // outlet term, so a round-off negative is set to 0.
+  const auto eigenvalue = [&](std::size_t k) {
+    return std::max(0.0, es.eigenvalues()(static_cast<Eigen::Index>(k)));
+  };
+  // Walls: the eigenvalues 2 - 2 cos(pi k / nx) are distinct and ascending, so column k is the DCT
+  // vector of index k, of parity (-1)^k about the centre. The fold takes that from the vectors
+  // themselves (to round-off), else the dense transforms are kept.
+  sep_fold_ = !periodic_x_ && nx >= 2;
+  for (std::size_t k = 0; sep_fold_ && k < n; ++k) {
+    const double parity = k % 2 == 0 ? 1.0 : -1.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto ii = static_cast<Eigen::Index>(i);
+      const auto im = static_cast<Eigen::Index>(n - 1 - i);
+      const auto kk = static_cast<Eigen::Index>(k);
+      if (std::abs(vec(im, kk) - parity * vec(ii, kk)) > 1e-10) sep_fold_ = false;
+    }
+  }
+  if (!sep_fold_) {
+    const std::size_t np = SeparableWidth(n);
+    sep_width_ = np;
+    q_.assign(n * np, 0.0);
+    qt_.assign(n * np, 0.0);
+    lambda_.assign(np, 0.0);
+    sep_valid_.assign(np, 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      lambda_[k] = eigenvalue(k);
+      sep_valid_[k] = 1;
+      for (std::size_t i = 0; i < n; ++i) {
+        const double v = vec(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+        q_[i * np + k] = v;
+        qt_[k * np + i] = v;
+      }
+    }
+    return;
+  }
+  // The fold reads rows i < h of Q only; the mirrored half is implied by the parity.
+  const std::size_t h = (n + 1) / 2;  // sums r_i + r_{n-1-i} (i < n / 2) and the middle r_i
+  const std::size_t hd = n / 2;       // differences r_i - r_{n-1-i}
+  const std::size_t ne = (n + 1) / 2;  // even modes 0, 2, ...
+  const std::size_t no = n / 2;        // odd modes 1, 3, ...
+  const std::size_t nep = SeparableWidth(ne);
+  const std::size_t nop = SeparableWidth(no);
+  const std::size_t hp = SeparableWidth(h);
+  const std::size_t hdp = SeparableWidth(hd);
+  sep_width_ = nep + nop;
+  lambda_.assign(sep_width_, 0.0);
+  sep_valid_.assign(sep_width_, 0);
+  qe_.assign(h * nep, 0.0);
+  qet_.assign(ne * hp, 0.0);
+  qo_.assign(hd * nop, 0.0);
+  qot_.assign(no * hdp, 0.0);
+  for (std::size_t m = 0; m < ne; ++m) {
+    const auto k = static_cast<Eigen::Index>(2 * m);
+    lambda_[m] = eigenvalue(2 * m);
+    sep_valid_[m] = 1;
+    for (std::size_t i = 0; i < h; ++i) {
+      const double v = vec(static_cast<Eigen::Index>(i), k);
+      qe_[i * nep + m] = v;
+      qet_[m * hp + i] = v;
+    }
+  }
+  for (std::size_t m = 0; m < no; ++m) {
+    const auto k = static_cast<Eigen::Index>(2 * m + 1);
+    lambda_[nep + m] = eigenvalue(2 * m + 1);
+    sep_valid_[nep + m] = 1;
+    for (std::size_t i = 0; i < hd; ++i) {
+      const double v = vec(static_cast<Eigen::Index>(i), k);
+      qo_[i * nop + m] = v;
+      qot_[m * hdp + i] = v;
     }
   }
 }
@@ -373,7 +494,7 @@ void GasPressureSystem::BuildSeparableBasis() {
 void GasPressureSystem::BuildSeparable(const std::vector<double>& coeff) {
   const int nx = grid_.nx;
   const int ny = grid_.ny;
-  const std::size_t np = SeparableWidth(static_cast<std::size_t>(nx));
+  const std::size_t np = sep_width_;  // mode slots per row (BuildSeparableBasis)
   const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
   const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
   const int x_faces = periodic_x_ ? (nx > 1 ? nx : 0) : nx - 1;
@@ -391,7 +512,7 @@ void GasPressureSystem::BuildSeparable(const std::vector<double>& coeff) {
   }
   sep_off_.assign(static_cast<std::size_t>(ny), 0.0);
   for (int j = 0; j + 1 < ny; ++j) sep_off_[static_cast<std::size_t>(j)] = -b_up[j] * idy2;
-  // Padding modes (k >= nx) get m = 0 and 1 / w = 0: they stay 0 and are never read.
+  // Padding slots get m = 0 and 1 / w = 0: they stay 0 and are never read.
   sep_m_.assign(static_cast<std::size_t>(ny) * np, 0.0);
   sep_inv_w_.assign(static_cast<std::size_t>(ny) * np, 0.0);
   for (int j = 0; j < ny; ++j) {
@@ -402,7 +523,8 @@ void GasPressureSystem::BuildSeparable(const std::vector<double>& coeff) {
     const double ax = a[sj] * idx2;
     double* m = &sep_m_[sj * np];
     double* inv_w = &sep_inv_w_[sj * np];
-    for (std::size_t k = 0; k < static_cast<std::size_t>(nx); ++k) {
+    for (std::size_t k = 0; k < np; ++k) {
+      if (!sep_valid_[k]) continue;
       double w = ax * lambda_[k] + dy_part;
       if (j > 0) {
         const double off = sep_off_[sj - 1];
@@ -412,14 +534,24 @@ void GasPressureSystem::BuildSeparable(const std::vector<double>& coeff) {
       inv_w[k] = 1.0 / w;
     }
   }
-  sep_hat_.assign(static_cast<std::size_t>(ny) * np, 0.0);
-  sep_out_.assign(static_cast<std::size_t>(ny) * np, 0.0);
+  const auto n = static_cast<std::size_t>(nx);
+  const auto rows = static_cast<std::size_t>(ny);
+  sep_hat_.assign(rows * np, 0.0);
+  if (sep_fold_) {
+    sep_sum_.assign(rows * ((n + 1) / 2), 0.0);
+    sep_diff_.assign(rows * (n / 2), 0.0);
+    sep_out_.assign(rows * SeparableWidth((n + 1) / 2), 0.0);
+    sep_out_odd_.assign(rows * SeparableWidth(n / 2), 0.0);
+  } else {
+    sep_out_.assign(rows * SeparableWidth(n), 0.0);
+  }
 }
 
 namespace {
 
-// out[j * np + k] = sum over i < n of in[j * in_stride + i] * mat[i * np + k], for all rows j <
-// rows and k < np (np a multiple of kSeparableBlock): columns in blocks of kSeparableBlock held in
+// out[j * out_stride + k] = sum over i < n of in[j * in_stride + i] * mat[i * np + k], for all
+// rows j < rows and k < np (np a multiple of kSeparableBlock): columns in blocks of kSeparableBlock
+// held in
 // registers, each summed in the order of i, so the bits do not depend on how the loop vectorises.
 //
 // The packets are GCC vector types of the build's register width V (eight doubles on AVX-512,
@@ -430,7 +562,7 @@ namespace {
 // file holds with the accumulators of kParts packets each.
 template <class V, int kParts, int kRows>
 void RowsTimesMatrixOf(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
-                       std::size_t np, std::size_t rows, double* out) {
+                       std::size_t np, std::size_t rows, double* out, std::size_t out_stride) {
   static_assert(GasPressureSystem::kSeparableBlock == 8 && kParts * sizeof(V) == 64);
   constexpr std::size_t kWidth = sizeof(V) / sizeof(double);
   for (std::size_t kb = 0; kb < np; kb += 8) {
@@ -457,7 +589,7 @@ void RowsTimesMatrixOf(const double* in, std::size_t in_stride, const double* ma
       for (int r = 0; r < kR; ++r) {
 #pragma GCC unroll 4
         for (int q = 0; q < kParts; ++q) {
-          std::memcpy(out + (j + static_cast<std::size_t>(r)) * np + kb +
+          std::memcpy(out + (j + static_cast<std::size_t>(r)) * out_stride + kb +
                           static_cast<std::size_t>(q) * kWidth,
                       &acc[r][q], sizeof(V));
         }
@@ -470,29 +602,55 @@ void RowsTimesMatrixOf(const double* in, std::size_t in_stride, const double* ma
 }
 
 void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat, std::size_t n,
-                     std::size_t np, std::size_t rows, double* out) {
+                     std::size_t np, std::size_t rows, double* out, std::size_t out_stride) {
 #if defined(__AVX512F__)
   using V = double __attribute__((vector_size(64)));
-  RowsTimesMatrixOf<V, 1, 4>(in, in_stride, mat, n, np, rows, out);
+  RowsTimesMatrixOf<V, 1, 4>(in, in_stride, mat, n, np, rows, out, out_stride);
 #elif defined(__AVX__)
   using V = double __attribute__((vector_size(32)));
-  RowsTimesMatrixOf<V, 2, 4>(in, in_stride, mat, n, np, rows, out);
+  RowsTimesMatrixOf<V, 2, 4>(in, in_stride, mat, n, np, rows, out, out_stride);
 #else
   using V = double __attribute__((vector_size(16)));
-  RowsTimesMatrixOf<V, 4, 2>(in, in_stride, mat, n, np, rows, out);
+  RowsTimesMatrixOf<V, 4, 2>(in, in_stride, mat, n, np, rows, out, out_stride);
 #endif
 }
 
 }  // namespace
 
 // z = M^-1 r: r^ = rows of r times Q, the tridiagonal solves of all modes at once (row by row,
-// vectorised over k), z = rows of z^ times Q^T (RowsTimesMatrix: a fixed order of operations).
+// vectorised over the mode slots), z = rows of z^ times Q^T (RowsTimesMatrix: a fixed order of
+// operations). Folded (walls): r^_even = s Qe and r^_odd = d Qo from the sums s_i = r_i + r_{n-1-i}
+// and differences d_i = r_i - r_{n-1-i} (the middle r_i joins the sums for odd n); back, E = z^_even
+// Qe^T and O = z^_odd Qo^T give z_i = E_i + O_i and z_{n-1-i} = E_i - O_i (the middle z_i = E_i).
 void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
   const auto n = static_cast<std::size_t>(grid_.nx);
   const auto ny = static_cast<std::size_t>(grid_.ny);
-  const std::size_t np = SeparableWidth(n);
+  const std::size_t np = sep_width_;
   double* hat = sep_hat_.data();
-  RowsTimesMatrix(r.data(), n, q_.data(), n, np, ny, hat);
+  const std::size_t half = (n + 1) / 2;
+  const std::size_t hd = n / 2;
+  const std::size_t nep = SeparableWidth(half);  // ne = half even modes
+  const std::size_t nop = SeparableWidth(hd);  // no = hd odd modes
+  if (sep_fold_) {
+    const double* rr = r.data();
+    double* sum = sep_sum_.data();
+    double* diff = sep_diff_.data();
+    for (std::size_t j = 0; j < ny; ++j) {
+      const double* row = rr + j * n;
+      double* sr = sum + j * half;
+      double* dr = diff + j * hd;
+#pragma omp simd
+      for (std::size_t i = 0; i < hd; ++i) {
+        sr[i] = row[i] + row[n - 1 - i];
+        dr[i] = row[i] - row[n - 1 - i];
+      }
+      if (half > hd) sr[hd] = row[hd];
+    }
+    RowsTimesMatrix(sum, half, qe_.data(), half, nep, ny, hat, np);
+    RowsTimesMatrix(diff, hd, qo_.data(), hd, nop, ny, hat + nep, np);
+  } else {
+    RowsTimesMatrix(r.data(), n, q_.data(), n, np, ny, hat, np);
+  }
   // Forward elimination, then back substitution, each over all modes of a row.
   for (std::size_t j = 1; j < ny; ++j) {
     double* h = hat + j * np;
@@ -516,9 +674,29 @@ void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd
     for (std::size_t k = 0; k < np; ++k) h[k] = (h[k] - off * hn[k]) * inv_w[k];
   }
   double* out = sep_out_.data();
-  RowsTimesMatrix(hat, np, qt_.data(), n, np, ny, out);
   double* zz = z.data();
-  for (std::size_t j = 0; j < ny; ++j) std::copy_n(out + j * np, n, zz + j * n);
+  if (sep_fold_) {
+    const std::size_t hp = SeparableWidth(half);
+    const std::size_t hdp = SeparableWidth(hd);
+    double* odd = sep_out_odd_.data();
+    RowsTimesMatrix(hat, np, qet_.data(), half, hp, ny, out, hp);
+    RowsTimesMatrix(hat + nep, np, qot_.data(), hd, hdp, ny, odd, hdp);
+    for (std::size_t j = 0; j < ny; ++j) {
+      const double* e = out + j * hp;
+      const double* o = odd + j * hdp;
+      double* zr = zz + j * n;
+#pragma omp simd
+      for (std::size_t i = 0; i < hd; ++i) {
+        zr[i] = e[i] + o[i];
+        zr[n - 1 - i] = e[i] - o[i];
+      }
+      if (half > hd) zr[hd] = e[hd];
+    }
+    return;
+  }
+  const std::size_t nq = SeparableWidth(n);
+  RowsTimesMatrix(hat, np, qt_.data(), n, nq, ny, out, nq);
+  for (std::size_t j = 0; j < ny; ++j) std::copy_n(out + j * nq, n, zz + j * n);
 }
 
 PressureSolveStats GasPressureSystem::Solve(const Eigen::VectorXd& b, Eigen::VectorXd& p,

@@ -200,12 +200,27 @@ class GasPressureSystem {
       cg_ic_;
   Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg_diag_;
   // kCgSeparable (row-major, rows padded to np = SeparableWidth(nx)): q_[i * np + k] = Q_ik, qt_
-  // its transpose, lambda_[k] the eigenvalues of the unit x Laplacian (>= 0); per row j and mode k
-  // the Thomas multipliers sep_m_ and inverse pivots sep_inv_w_ of M's tridiagonal system in y, and
-  // the off-diagonal sep_off_[j] = -b_{j+1/2} / dy^2 between rows j and j + 1; scratch rows.
+  // its transpose, lambda_[s] the eigenvalue of the unit x Laplacian (>= 0) of mode slot s; per row
+  // j and slot s the Thomas multipliers sep_m_ and inverse pivots sep_inv_w_ of M's tridiagonal
+  // system in y, and the off-diagonal sep_off_[j] = -b_{j+1/2} / dy^2 between rows j and j + 1;
+  // scratch rows.
+  // With walls in x (nx >= 2) the DCT-II vectors are even or odd about the row's centre,
+  // Q_{nx-1-i,k} = (-1)^k Q_ik, and the transforms fold (sep_fold_): the even modes (k = 0, 2, ...)
+  // need only the sums r_i + r_{nx-1-i} of the first half of the row, the odd ones the
+  // differences, so each product is two half-size ones (half the multiplications). The mode slots
+  // of a row of M's systems are then the ne even modes, padded to nep, followed by the no odd
+  // ones: qe_ (h x nep, h = ceil(nx / 2) rows i) and qo_ (nx / 2 x nop) for the forward products,
+  // qet_ (ne x SeparableWidth(h)) and qot_ (no x SeparableWidth(nx / 2)) for the inverse ones.
+  // Otherwise (periodic x: the Fourier pairs have no such parity) the slots are the modes 0..nx-1
+  // padded to np, with q_ and qt_. sep_width_ is the slot count of a row, sep_valid_[s] whether
+  // slot s holds a mode (padding slots keep m = 0 and 1 / w = 0).
+  bool sep_fold_ = false;
+  std::size_t sep_width_ = 0;
   std::vector<double> q_, qt_, lambda_;
+  std::vector<double> qe_, qo_, qet_, qot_;
+  std::vector<char> sep_valid_;
   std::vector<double> sep_m_, sep_inv_w_, sep_off_;
-  mutable std::vector<double> sep_hat_, sep_out_;
+  mutable std::vector<double> sep_hat_, sep_out_, sep_out_odd_, sep_sum_, sep_diff_;
   PressureMultigrid multigrid_;  // kCgMultigrid
 };
 

@@ -298,13 +298,16 @@ double GasSolver::MaxViscousRate() const {
   if (p_.models.les) {
 #pragma omp simd reduction(max : nu)
     for (std::size_t c = 0; c < n; ++c) {
-      const double x = (mu_g + mu_t[c]) / (rho * std::max(eps[c], 1e-12));
+      // std::max(eps, 1e-12) written on values: std::max's select of references does not vectorise.
+      const double e = eps[c];
+      const double x = (mu_g + mu_t[c]) / (rho * (e < 1e-12 ? 1e-12 : e));
       nu = x > nu ? x : nu;
     }
   } else {
 #pragma omp simd reduction(max : nu)
     for (std::size_t c = 0; c < n; ++c) {
-      const double x = (mu_g + 0.0) / (rho * std::max(eps[c], 1e-12));
+      const double e = eps[c];
+      const double x = (mu_g + 0.0) / (rho * (e < 1e-12 ? 1e-12 : e));
       nu = x > nu ? x : nu;
     }
   }

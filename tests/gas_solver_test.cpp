@@ -561,10 +561,14 @@ TEST(GasPressure, LaggedFactorIsRenewedOnceStaleIterationsPayForAFactorization) 
 // j + 1 the interface mean b_{j+1/2}, and the outlet the top row's mean, so M = A and CG from zero
 // ends in one iteration with the direct solution, for walls and for periodic x (a Fourier basis
 // instead of the DCT-II one). Only the round-off of Q (eigenvectors orthonormal to ~1e-15) and of
-// the Thomas elimination remains: the residual is ~1e-13 of ||b||, against the 1e-9 target.
+// the Thomas elimination remains: the residual is ~1e-13 of ||b||, against the 1e-9 target. With
+// walls the transforms fold into even and odd halves (gas_pressure.h); the widths cover an odd and
+// an even nx, a half-row of one, and half-rows on either side of the 8-slot padding (9 -> 5 and 4
+// modes, 17 -> 9 and 8, 40 -> 20 and 20): a wrong sign, slot or middle cell leaves M != A and CG
+// iterating.
 TEST(GasPressure, SeparablePreconditionerInvertsARowUniformVoidFractionInOneIteration) {
   for (const bool periodic_x : {false, true}) {
-    for (const int nx : {1, 2, 7, 40}) {
+    for (const int nx : {1, 2, 7, 9, 17, 40}) {
       const Grid g = testing::MakeGrid(nx, 60, 0.002 * nx, 0.4, periodic_x, false);
       std::vector<double> eps(g.cells());
       for (int j = 0; j < g.ny; ++j) {

@@ -1,6 +1,5 @@
 // A riser run's bits do not depend on the instruction set of the build (x86-64-v3 or x86-64-v4)
-// nor on the thread count: the golden hash below is that of the x86-64-v3 build of the commit that
-// made the point-implicit drag consistent with the projection and Nanbu's groups conservative (the
+// nor on the thread count: the golden hash below is that of the x86-64-v3 build of this code (the
 // x86-64-v4 build gives the same), which every build for x86-64-v3 or above must reproduce on 1
 // and on 2 threads (docs/determinism.md, "The contract"). The demo riser's first 1000 steps
 // exercise the whole coupled step: inflow, drag, rotation, DSMC collisions with g0, walls, the
@@ -51,7 +50,7 @@ TEST(RunBits, DemoRiserHasTheBitsOfTheAvx2BuildOnOneAndTwoThreads) {
     GTEST_SKIP() << "not a Release build without sanitizers: the golden is of the Release build's "
                     "code generation (tests/CMakeLists.txt)";
   // x86-64-v3 build, 1 thread; the same on 2 threads and in the x86-64-v4 build.
-  constexpr std::uint64_t kGolden = 0x7913340ee5324157ULL;
+  constexpr std::uint64_t kGolden = 0x1e07b51289847004ULL;
   for (int threads : {1, 2}) {
     std::size_t parcels = 0;
     std::uint64_t collisions = 0;
