@@ -149,45 +149,7 @@ void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   stencil_zero_.assign(static_cast<std::size_t>(nx), 0.0);  // StencilProduct's absent row
   const bool sparse = !Matrixless();
   if (!sparse && !periodic_x_ && !periodic_y_ && nx >= 2) {
-    // The matrix-free methods with walls and an outlet (the riser): the general loop below, row by
-    // row in vectorised loops. diag_ receives each cell's terms in the order that loop adds them
-    // (the y-face below, the x-face left, the x-face right, the y-face above or the outlet), so it
-    // has the same bits.
-    const auto snx = static_cast<std::size_t>(nx);
-    for (int j = 0; j < ny; ++j) {
-      const std::size_t row = static_cast<std::size_t>(j) * snx;
-      const double* kxr = kx + row;
-      const double* kyr = ky + row;
-      double* fx = face_x_.data() + row;
-      double* fy = face_y_.data() + row;
-      double* dg = diag.data() + row;
-      const double* fy_below = j > 0 ? face_y_.data() + row - snx : nullptr;
-#pragma omp simd
-      for (std::size_t i = 0; i < snx - 1; ++i) fx[i] = kxr[i] * idx2;
-      const bool top = j + 1 == ny;
-      if (!top) {
-#pragma omp simd
-        for (std::size_t i = 0; i < snx; ++i) fy[i] = kyr[i] * idy2;
-      }
-      const auto cell = [&](std::size_t i) {
-        double d = 0.0;
-        if (fy_below != nullptr) d += fy_below[i];
-        if (i > 0) d += fx[i - 1];
-        if (i + 1 < snx) d += fx[i];
-        d += top ? 2.0 * kyr[i] * idy2 : fy[i];
-        dg[i] = d;
-      };
-      cell(0);
-      if (fy_below != nullptr && !top) {
-#pragma omp simd
-        for (std::size_t i = 1; i < snx - 1; ++i) {
-          dg[i] = ((0.0 + fy_below[i]) + fx[i - 1]) + fx[i] + fy[i];
-        }
-      } else {
-        for (std::size_t i = 1; i + 1 < snx; ++i) cell(i);
-      }
-      cell(snx - 1);
-    }
+    AssembleFacesWallsOutlet(kx, ky);
     return;
   }
   // Each interior (or periodic) face couples its two cells once: a symmetric assembly by faces.
@@ -224,6 +186,53 @@ void GasPressureSystem::AssembleFaces(const std::vector<double>& coeff) {
   }
   // Pins p_00 = 0 (see header), at the scale of cell 0's own coefficients.
   if (periodic_y_) diag[0] += 0.5 * (kx[0] + ky[0]) * (idx2 + idy2);
+}
+
+// AssembleFaces for the matrix-free methods with walls and an outlet (the riser): the general
+// loop's values, row by row in vectorised loops. diag_ receives each cell's terms in the order
+// that loop adds them (the y-face below, the x-face left, the x-face right, the y-face above or the
+// outlet), so it has the same bits. Needs nx >= 2; face_x_, face_y_ and diag_ sized and zeroed.
+void GasPressureSystem::AssembleFacesWallsOutlet(const double* kx, const double* ky) {
+  const int nx = grid_.nx;
+  const int ny = grid_.ny;
+  const double idx2 = 1.0 / (grid_.dx() * grid_.dx());
+  const double idy2 = 1.0 / (grid_.dy() * grid_.dy());
+  std::vector<double>& diag = diag_;
+  const auto snx = static_cast<std::size_t>(nx);
+  for (int j = 0; j < ny; ++j) {
+    const std::size_t row = static_cast<std::size_t>(j) * snx;
+    const double* kxr = kx + row;
+    const double* kyr = ky + row;
+    double* fx = face_x_.data() + row;
+    double* fy = face_y_.data() + row;
+    double* dg = diag.data() + row;
+    const double* fy_below = j > 0 ? face_y_.data() + row - snx : nullptr;
+#pragma omp simd
+    for (std::size_t i = 0; i < snx - 1; ++i) fx[i] = kxr[i] * idx2;
+    const bool top = j + 1 == ny;
+    if (!top) {
+#pragma omp simd
+      for (std::size_t i = 0; i < snx; ++i) fy[i] = kyr[i] * idy2;
+    }
+    const auto cell = [&](std::size_t i) {
+      double d = 0.0;
+      if (fy_below != nullptr) d += fy_below[i];
+      if (i > 0) d += fx[i - 1];
+      if (i + 1 < snx) d += fx[i];
+      d += top ? 2.0 * kyr[i] * idy2 : fy[i];
+      dg[i] = d;
+    };
+    cell(0);
+    if (fy_below != nullptr && !top) {
+#pragma omp simd
+      for (std::size_t i = 1; i < snx - 1; ++i) {
+        dg[i] = ((0.0 + fy_below[i]) + fx[i - 1]) + fx[i] + fy[i];
+      }
+    } else {
+      for (std::size_t i = 1; i + 1 < snx; ++i) cell(i);
+    }
+    cell(snx - 1);
+  }
 }
 
 // a_ from the off-diagonal triplets and diag_.
@@ -446,9 +455,21 @@ void GasPressureSystem::BuildSeparableBasis() {
     }
     return;
   }
+  BuildFoldedSeparableBasis(vec, es.eigenvalues());
+}
+
+// The folded basis (sep_fold_, gas_pressure.h) from the eigenvectors vec (columns, ascending
+// eigenvalues) of the unit x Laplacian with walls: the even modes' and the odd modes' columns on
+// the first half-row, for the forward and the inverse products.
+void GasPressureSystem::BuildFoldedSeparableBasis(const Eigen::MatrixXd& vec,
+                                                  const Eigen::VectorXd& values) {
+  const auto n = static_cast<std::size_t>(grid_.nx);
+  const auto eigenvalue = [&](std::size_t k) {
+    return std::max(0.0, values(static_cast<Eigen::Index>(k)));
+  };
   // The fold reads rows i < h of Q only; the mirrored half is implied by the parity.
-  const std::size_t h = (n + 1) / 2;  // sums r_i + r_{n-1-i} (i < n / 2) and the middle r_i
-  const std::size_t hd = n / 2;       // differences r_i - r_{n-1-i}
+  const std::size_t h = (n + 1) / 2;   // sums r_i + r_{n-1-i} (i < n / 2) and the middle r_i
+  const std::size_t hd = n / 2;        // differences r_i - r_{n-1-i}
   const std::size_t ne = (n + 1) / 2;  // even modes 0, 2, ...
   const std::size_t no = n / 2;        // odd modes 1, 3, ...
   const std::size_t nep = SeparableWidth(ne);
@@ -620,8 +641,9 @@ void RowsTimesMatrix(const double* in, std::size_t in_stride, const double* mat,
 // z = M^-1 r: r^ = rows of r times Q, the tridiagonal solves of all modes at once (row by row,
 // vectorised over the mode slots), z = rows of z^ times Q^T (RowsTimesMatrix: a fixed order of
 // operations). Folded (walls): r^_even = s Qe and r^_odd = d Qo from the sums s_i = r_i + r_{n-1-i}
-// and differences d_i = r_i - r_{n-1-i} (the middle r_i joins the sums for odd n); back, E = z^_even
-// Qe^T and O = z^_odd Qo^T give z_i = E_i + O_i and z_{n-1-i} = E_i - O_i (the middle z_i = E_i).
+// and differences d_i = r_i - r_{n-1-i} (the middle r_i joins the sums for odd n); back, E =
+// z^_even Qe^T and O = z^_odd Qo^T give z_i = E_i + O_i and z_{n-1-i} = E_i - O_i (the middle z_i =
+// E_i).
 void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
   const auto n = static_cast<std::size_t>(grid_.nx);
   const auto ny = static_cast<std::size_t>(grid_.ny);
@@ -630,7 +652,7 @@ void GasPressureSystem::ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd
   const std::size_t half = (n + 1) / 2;
   const std::size_t hd = n / 2;
   const std::size_t nep = SeparableWidth(half);  // ne = half even modes
-  const std::size_t nop = SeparableWidth(hd);  // no = hd odd modes
+  const std::size_t nop = SeparableWidth(hd);    // no = hd odd modes
   if (sep_fold_) {
     const double* rr = r.data();
     double* sum = sep_sum_.data();

@@ -144,8 +144,9 @@ class GasPressureSystem {
   // coeff: coeff_x followed by coeff_y (2 x cells values).
   void Assemble(const std::vector<double>& coeff);
   void AssembleFaces(const std::vector<double>& coeff);  // face_x_, face_y_, diag_, triplets_
-  void FillMatrix();                                     // a_ from triplets_ and diag_
-  void PrepareSolver();                                  // the method's factor of the new a_
+  void AssembleFacesWallsOutlet(const double* kx, const double* ky);  // its riser fast path
+  void FillMatrix();                                                  // a_ from triplets_ and diag_
+  void PrepareSolver();  // the method's factor of the new a_
   void Factorize();
   void SolveLaggedLdlt(const Eigen::VectorXd& b, Eigen::VectorXd& p, double target_residual,
                        PressureSolveStats& s);
@@ -162,6 +163,7 @@ class GasPressureSystem {
   // kCgSeparable: the eigenvectors of the unit x Laplacian (once), M's mode-wise tridiagonal
   // factors from the coefficients (per assembly), and z = M^-1 r.
   void BuildSeparableBasis();
+  void BuildFoldedSeparableBasis(const Eigen::MatrixXd& vec, const Eigen::VectorXd& values);
   void BuildSeparable(const std::vector<double>& coeff);
   void ApplySeparable(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
   // The methods that build no sparse A and multiply with StencilProduct.

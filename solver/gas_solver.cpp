@@ -232,8 +232,7 @@ namespace {
 
 // eps_g at the cell corner (ic, jc), the mean of its four cells, through the accessor a.
 template <class Access>
-RISER_INLINE inline double EpsCorner(const Access& a, const double* eps, int ic,
-                                     int jc) {
+RISER_INLINE inline double EpsCorner(const Access& a, const double* eps, int ic, int jc) {
   return 0.25 * (a.C(eps, ic - 1, jc - 1) + a.C(eps, ic, jc - 1) + a.C(eps, ic - 1, jc) +
                  a.C(eps, ic, jc));
 }
@@ -634,8 +633,8 @@ void GasSolver::PredictUWith(double dt, double gamma) {
     const double mass = (er * ur - el * ul) / dx + (et * vt - eb * vb) / dy;
     const double eps_f = 0.5 * (el + er);
     const double conv = (momentum - uc * mass) / eps_f;
-    const double visc = (a.C(tau_xx, i, j) - a.C(tau_xx, i - 1, j)) / dx +
-                        (tau_xy(i, j + 1) - tau_xy(i, j)) / dy;
+    const double visc =
+        (a.C(tau_xx, i, j) - a.C(tau_xx, i - 1, j)) / dx + (tau_xy(i, j + 1) - tau_xy(i, j)) / dy;
     const double s = drag ? 0.5 * (a.C(drag_x, i - 1, j) + a.C(drag_x, i, j)) : 0.0;
     const double damp = damp_u[static_cast<std::size_t>(j) * nxu + static_cast<std::size_t>(i)];
     const double gp = incremental ? (a.C(p_old, i, j) - a.C(p_old, i - 1, j)) / dx : 0.0;
@@ -717,8 +716,8 @@ void GasSolver::PredictVWith(double dt, double gamma) {
     const double mass = (et * vt - eb * vb) / dy + (er * ur - el * ul) / dx;
     const double eps_f = 0.5 * (eb + et);
     const double conv = (momentum - vc * mass) / eps_f;
-    const double visc = (tau_xy(i + 1, j) - tau_xy(i, j)) / dx +
-                        (a.C(tau_yy, i, j) - a.C(tau_yy, i, j - 1)) / dy;
+    const double visc =
+        (tau_xy(i + 1, j) - tau_xy(i, j)) / dx + (a.C(tau_yy, i, j) - a.C(tau_yy, i, j - 1)) / dy;
     const double s = drag ? 0.5 * (a.C(drag_y, i, j - 1) + a.C(drag_y, i, j)) : 0.0;
     const double damp = damp_v[static_cast<std::size_t>(j) * nxc + static_cast<std::size_t>(i)];
     double gp = 0.0;
@@ -946,7 +945,8 @@ void GasSolver::CorrectVelocityWith(double dt, const Eigen::VectorXd& x) {
         v[fi] = vs[fi] - kd_of(dv, static_cast<std::size_t>(i)) * (pt[i] - pb[i]) / dy;
       }
     } else if (j == 0) {
-      for (int i = 0; i < nx_; ++i) v[static_cast<std::size_t>(i)] = vs[static_cast<std::size_t>(i)];
+      for (int i = 0; i < nx_; ++i)
+        v[static_cast<std::size_t>(i)] = vs[static_cast<std::size_t>(i)];
     } else {
       const double* pb = pc + static_cast<std::size_t>(ny_ - 1) * nxc;
       for (int i = 0; i < nx_; ++i) {
@@ -982,8 +982,8 @@ std::vector<double> GasSolver::Divergence() const {
         const auto [el, er, eb, et] = FaceVoidFractions<decltype(in_range)::value>(eps, i, j);
         double time_term = 0.0;
         if constexpr (decltype(with_time)::value) time_term = (eps[c] - eb_old[c]) / dt;
-        out[c] = (er * ur[i + 1] - el * ur[i]) / dx + (et * vr[i + nxc] - eb * vr[i]) / dy +
-                 time_term;
+        out[c] =
+            (er * ur[i + 1] - el * ur[i]) / dx + (et * vr[i + nxc] - eb * vr[i]) / dy + time_term;
       };
     };
     if (dt > 0) {

@@ -160,7 +160,7 @@ class GasSolver {
   double U(int i, int j) const;  // u with ghost values, i in [-1, nx+1], j in [-1, ny]
   double V(int i, int j) const;  // v with ghost values, i in [-1, nx], j in [-1, ny+1]
   double C(const std::vector<double>& a, int i, int j) const;  // cell value, wrapped or clamped
-  double C(const double* a, int i, int j) const;  // the same on a raw cell array
+  double C(const double* a, int i, int j) const;               // the same on a raw cell array
   struct FaceEps {
     double left, right, bottom, top;  // eps_f of a cell's four faces [-]
   };
