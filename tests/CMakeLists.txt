@@ -71,6 +71,12 @@ add_test(NAME HouseChecks.CheckerFindsPlantedViolations
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_sources_test.py)
 set_tests_properties(HouseChecks.CheckerFindsPlantedViolations PROPERTIES TIMEOUT 60
                      ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# The convergence ladders (tools/convergence.py, docs/convergence.md): the criterion, the field
+# quantities and the window ladder's probes on synthetic input (no server, ~1 s).
+add_test(NAME Convergence.Arithmetic
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/convergence_test.py Arithmetic)
+set_tests_properties(Convergence.Arithmetic PROPERTIES TIMEOUT 120 LABELS validation
+                     ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 # The validation tool (tools/validation.py, docs/validation.md): its arithmetic, no server.
 add_test(NAME Validation.Arithmetic
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation_test.py Arithmetic)
@@ -183,6 +189,15 @@ add_test(NAME SpeedAccuracy.TinyLadderThroughLocalService
 set_tests_properties(SpeedAccuracy.TinyLadderThroughLocalService PROPERTIES
   TIMEOUT 600 LABELS speed_accuracy
   ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};${RISER_SERVICE_BINS};RISER_SA_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/speed_accuracy")
+# The convergence ladders through the service: two weights and two probe windows of the small e2e
+# case x 2 seeds on riser-server + 2 riser-workers started by the tool, then `analyze` down to
+# the verdicts, the table and the figures. About 10 s on 2 cores in Release.
+add_test(NAME Convergence.TinyLadderThroughLocalService
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/convergence_test.py
+                 TinyLadderThroughLocalService)
+set_tests_properties(Convergence.TinyLadderThroughLocalService PROPERTIES
+  TIMEOUT 600 LABELS validation
+  ENVIRONMENT "RISER_SOURCE_DIR=${PROJECT_SOURCE_DIR};${RISER_SERVICE_BINS};RISER_CV_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/convergence")
 # Stability from service runs (docs/stability.md): the DSMC expectations and failure parsing of
 # tools/stability_service.py, then its short sweeps (drag step, DSMC, gas step with
 # models.unguarded_stability_study, and the guarded refusals) through riser-server + 2
