@@ -83,6 +83,14 @@ class Arithmetic(unittest.TestCase):
         self.assertTrue(cv.pair_agrees([c(1.0, 0.08)] * 4, [c(1.1, 0.08)] * 4)[0])
         self.assertIsNone(cv.pair_agrees(lo, hi[:3])[0])  # different station counts
 
+    def test_the_profile_distance_is_relative_to_the_reference_with_its_own_ci_as_floor(self):
+        # Reference 1.0 at four stations (norm 2), h = 0.1 each (floor sqrt(4 x 0.01) / 2 = 0.1);
+        # a rung 0.1 above everywhere: distance sqrt(4 x 0.01) / 2 = 0.1.
+        err, floor = cv.profile_error([c(1.1, 0.2)] * 4, [c(1.0, 0.1)] * 4)
+        self.assertAlmostEqual(err, 0.1)
+        self.assertAlmostEqual(floor, 0.1)
+        self.assertEqual(cv.profile_error([c(1.0, 0.1)] * 4, [c(1.0, 0.1)] * 4)[0], 0.0)
+
     def test_a_wide_ci_is_weak_and_a_noise_dominated_statistic_says_so(self):
         v = cv.qualify({"status": "converged", "rung": "a"}, c(1.0, 0.6), noise_share=0.75)
         self.assertTrue(v["weak"])   # 0.6 > 0.5 x 1.0
@@ -206,8 +214,10 @@ class TinyLadderThroughLocalService(sat.ToolThroughServiceCase):
             md = f.read()
         self.assertIn("| rpp30 | 2 |", md)
         self.assertIn("## window", md)
-        for lad in ("weight", "window"):
-            self.assertGreater(os.path.getsize(os.path.join(out, "figures", f"{lad}.png")), 1000)
+        self.assertIn("## Cost against accuracy", md)
+        self.assertIn("| weight | rpp100 |", md)
+        for fig in ("weight", "window", "speed_accuracy"):
+            self.assertGreater(os.path.getsize(os.path.join(out, "figures", f"{fig}.png")), 1000)
         with open(os.path.join(out, "manifest.json")) as f:
             self.assertTrue(json.load(f)["complete"])
 

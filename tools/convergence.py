@@ -518,7 +518,7 @@ def fmt_ci(c, spec=".3g"):
     return f"{c['mean']:{spec}}" + (f" ± {c['half']:{spec}}" if math.isfinite(c["half"]) else "")
 
 
-def write_markdown(path, man, table):
+def write_markdown(path, man, table, pts=()):
     lines = ["# Convergence ladders", "",
              f"Seeds per rung: {man['seeds']}; base case {man['case']}; overrides "
              f"{' '.join(man.get('set') or []) or '(none)'}; {man.get('workers')} worker(s) x "
@@ -561,6 +561,17 @@ def write_markdown(path, man, table):
                         f"({fmt_ci(d['null_frequency_hz'])}) | {fmt_ci(d['mean_duration_s'])} | "
                         f"{fmt_ci(d['mean_eps_s_in_cluster'])} | "
                         f"{'n/a' if not math.isfinite(share) else f'{100 * share:.0f}%'} |")
+        lines.append("")
+    if pts:
+        lines += ["## Cost against accuracy", "",
+                  "The lateral profile of every rung against its ladder's finest rung (named with "
+                  "the profile's verdict: a reference that has not converged is the finest run, "
+                  "not the answer): relative L2 distance, beside the reference's own 95% CI (the "
+                  "noise floor).", "",
+                  "| ladder | rung | wall s per simulated s | distance | reference | its CI |",
+                  "|---|---|---|---|---|---|"]
+        for lname, n, cost, err, floor, ref in pts:
+            lines.append(f"| {lname} | {n} | {cost:.3g} | {err:.3g} | {ref} | {floor:.3g} |")
         lines.append("")
     with open(path, "w") as f:
         f.write("\n".join(lines))
@@ -614,6 +625,61 @@ def draw(figdir, table):
     return written
 
 
+def profile_error(c, ref):
+    """Relative L2 distance of a rung's mean lateral profile from the reference rung's, and the
+    reference's own relative CI (the root sum of squares of its stations' half-widths): the noise
+    floor below which the distance means nothing."""
+    d = math.sqrt(sum((a["mean"] - b["mean"]) ** 2 for a, b in zip(c, ref)))
+    norm = math.sqrt(sum(b["mean"] ** 2 for b in ref))
+    floor = math.sqrt(sum(b["half"] ** 2 for b in ref if math.isfinite(b["half"])))
+    return (d / norm, floor / norm) if norm > 0 else (float("nan"), float("nan"))
+
+
+def speed_accuracy_points(table):
+    """[(ladder, rung, cost, error, floor, reference)]: every rung of the ladders that change the
+    numerics (not the window or slab ones) against its ladder's finest rung; the reference is
+    named with the profile's verdict ("rpp1, converged" or "rpp1, not converged")."""
+    pts = []
+    for lname, t in table.items():
+        if t["shared"] or len(t["results"]) < 2:
+            continue
+        ver = t["verdicts"].get("fields/profile", {})
+        ref_name, _, ref_summary = t["results"][-1]
+        ref = ref_summary["fields"]["profile"]
+        label = f"{ref_name}, {ver.get('status', 'undetermined')}"
+        for n, _, s in t["results"]:
+            err, floor = profile_error(s["fields"]["profile"], ref)
+            pts.append((lname, n, s["wall_per_sim_s"]["mean"], err, floor, label))
+    return pts
+
+
+def draw_speed_accuracy(path, pts):
+    """Cost per simulated second against the profile's distance from its ladder's reference."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if not pts:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for lname in sorted({p[0] for p in pts}):
+        mine = [p for p in pts if p[0] == lname]
+        line = ax.plot([p[2] for p in mine], [max(p[3], 1e-4) for p in mine], "o-", label=lname)
+        for p in mine:
+            ax.annotate(p[1], (p[2], max(p[3], 1e-4)), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")
+        ax.axhline(mine[0][4], color=line[0].get_color(), ls=":", lw=1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall-clock s per simulated s")
+    ax.set_ylabel("lateral eps_s profile: relative L2 distance from the reference")
+    ax.set_title("cost against accuracy (dotted: the reference's own 95% CI)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def to_json(o):
     if isinstance(o, float):
         return o if math.isfinite(o) else None
@@ -643,8 +709,12 @@ def cmd_analyze(a):
         {ln: {"axis": t["axis"], "rungs": [{"name": n, "x": x, "summary": s}
                                            for n, x, s in t["results"]],
               "verdicts": t["verdicts"]} for ln, t in table.items()}))
-    write_markdown(os.path.join(out, "convergence.md"), man, table)
+    pts = speed_accuracy_points(table)
+    write_markdown(os.path.join(out, "convergence.md"), man, table, pts)
     figs = draw(os.path.join(out, "figures"), table)
+    sa_fig = draw_speed_accuracy(os.path.join(out, "figures", "speed_accuracy.png"), pts)
+    if sa_fig:
+        figs.append(sa_fig)
     for ln, t in table.items():
         conv = sum(v["status"] == "converged" for v in t["verdicts"].values())
         log(f"{ln}: {conv} of {len(t['verdicts'])} quantities converged")
