@@ -662,11 +662,14 @@ def draw_speed_accuracy(path, pts):
         return None
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for lname in sorted({p[0] for p in pts}):
-        mine = [p for p in pts if p[0] == lname]
-        line = ax.plot([p[2] for p in mine], [max(p[3], 1e-4) for p in mine], "o-", label=lname)
+        # The reference itself (distance 0) has no place on a log axis: it names the line.
+        mine = [p for p in pts if p[0] == lname and p[3] > 0]
+        if not mine:
+            continue
+        line = ax.plot([p[2] for p in mine], [p[3] for p in mine], "o-",
+                       label=f"{lname} (reference {mine[0][5]})")
         for p in mine:
-            ax.annotate(p[1], (p[2], max(p[3], 1e-4)), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")
+            ax.annotate(p[1], (p[2], p[3]), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.axhline(mine[0][4], color=line[0].get_color(), ls=":", lw=1)
     ax.set_xscale("log")
     ax.set_yscale("log")
