@@ -261,6 +261,45 @@ class Arithmetic(unittest.TestCase):
         self.assertIn("No peak passed the significance test", out[2])
 
 
+    def test_converged_column_applies_the_ladder_criterion_to_every_number_of_a_row(self):
+        def row(q):
+            return (q, "", "", "", "", "", "")
+
+        def table(entries):
+            """entries: {quantity: [(mean, half), ...]}; an empty list is a row without a CI."""
+            rows = [row(q) for q in entries]
+            nums = [[(3, m, h, 0.0) for m, h in v] for v in entries.values()]
+            return rows, [None] * len(rows), nums
+
+        coarse = table({"steady": [(1.0, 0.1)], "moves": [(1.0, 0.01), (5.0, 0.1)],
+                        "pooled": [], "late": [(0.0, 0.1)]})
+        middle = table({"steady": [(1.05, 0.1)], "moves": [(1.0, 0.01), (5.0, 0.1)],
+                        "pooled": [], "late": [(1.0, 0.1)], "new": [(1.0, 0.1)]})
+        fine = table({"steady": [(1.02, 0.1)], "moves": [(2.0, 0.01), (5.05, 0.1)],
+                      "pooled": [], "late": [(1.05, 0.1)], "new": [(1.0, 0.1)]})
+        labels = ["100 per parcel, 40 x 150", "30 per parcel, 40 x 150",
+                  "10 per parcel, 40 x 150"]
+        got = dict(zip([r[0] for r in fine[0]],
+                       val.settings_verdicts([coarse, middle, fine], labels)))
+        # steady: |1.0 - 1.05| = 0.05 <= sqrt(0.1^2 + 0.1^2) = 0.141, and 0.03 <= 0.141.
+        self.assertEqual(got["steady"], ("converged", "converged from " + labels[0]))
+        # weak: at the finest setting the half-width 0.1 exceeds half of the mean 0.1.
+        weak = table({"w": [(0.1, 0.1)]})
+        self.assertEqual(val.settings_verdicts([weak, weak], labels[:2])[0],
+                         ("converged", "converged from " + labels[0]
+                          + "; weak: a CI wider than half the value"))
+        # moves: its first number changes by 1.0 against sqrt(2) * 0.01 at the finest pair; the
+        # second (5.0 -> 5.05, within 0.141) does not rescue the row.
+        self.assertEqual(got["moves"], ("not converged", "not converged: 1 -> 1 -> 2"))
+        self.assertEqual(got["pooled"][0], "undetermined")
+        # late: 0 -> 1 differs (1 > 0.141), 1 -> 1.05 agrees: converged from the middle rung only.
+        self.assertEqual(got["late"], ("converged", "converged from " + labels[1]))
+        self.assertEqual(got["new"][0], "undetermined")  # absent at the coarsest setting
+        one = val.settings_verdicts([fine], labels[2:])
+        self.assertTrue(all(v == ("undetermined", "one setting: not refined") for v in one))
+        self.assertIn("converged in the parcel weight at this grid", val.grid_note(labels))
+
+
 class TinyValidationThroughLocalService(ToolThroughServiceCase):
 
     TOOL = TOOL
@@ -348,6 +387,49 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
             man = json.load(f)
         self.assertTrue(man["complete"])
         self.assertIn("MONOLAYER", " ".join(man["overrides"]))
+        # One setting: the convergence column says there was nothing to compare.
+        self.assertTrue(all(r["converged"] == "undetermined" for r in rows))
+        # The same validation at a coarser parcel weight, then the document over both settings.
+        coarse = os.path.join(self.dir, "out-coarse")
+        try:
+            rc, _, err = self.tool(["run", "--ug", "4.9,8.0", "--seeds", "2", "--allow-few-seeds",
+                                    "--workers", "2", "--local-service",
+                                    os.path.join(self.dir, "service-coarse"), "--out", coarse,
+                                    "--max-wait", "300", "--riser", self.bins["riser"],
+                                    "--server-bin", self.bins["server"], "--worker-bin",
+                                    self.bins["worker"]]
+                                   + sum((["--set", s] for s in SMALL), [])
+                                   + ["--set", "parcels.real_per_parcel=300"], timeout=360)
+        finally:
+            killed = kill_listed(os.path.join(self.dir, "service-coarse", "pids"))
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(killed, [])
+        rc, _, err = self.tool(["doc", out, out, "--doc", doc, "--riser", self.bins["riser"]],
+                               timeout=120)
+        self.assertEqual(rc, 2)
+        self.assertIn("repeat", err)
+        rc, _, err = self.tool(["doc", coarse, out, "--doc", doc, "--riser", self.bins["riser"]],
+                               timeout=120)
+        self.assertEqual(rc, 0, err)
+        with open(doc) as f:
+            text = f.read()
+        self.assertIn("| physics or noise? | converged? |", text)
+        self.assertIn("**100 per parcel, 10 x 30, dt_max", text)
+        self.assertIn("the finest of the settings run (300 per parcel, 10 x 30", text)
+        self.assertIn("--set parcels.real_per_parcel=300", text)
+        with open(os.path.join(out, "table.json")) as f:
+            rows = json.load(f)
+        status = {r["quantity"]: r["converged"] for r in rows}
+        self.assertTrue(set(status.values()) <= {"converged", "not converged", "undetermined"})
+        # Every row with numbers and a CI at both settings gets a verdict; the pooled histogram
+        # rows (granular temperature, collision frequency) have none.
+        self.assertEqual(status[next(q for q in status if q.startswith("granular"))],
+                         "undetermined")
+        decided = [q for q, v in status.items() if v != "undetermined"]
+        self.assertGreaterEqual(len(decided), 10, status)
+        for r in rows:
+            if r["converged"] == "not converged":
+                self.assertRegex(r["converged_text"], r"^not converged: [-0-9.e]+ -> [-0-9.e]+")
 
 
 if __name__ == "__main__":

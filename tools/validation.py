@@ -4,7 +4,7 @@
   validation.py run [--case CASE] [--ug 4.0,4.9,8.0] [--seeds 3] [--set path=value]...
                     [--reading literal|as-written] [--local-service DIR [--workers N] [--threads T]]
                     [--bin-dir BUILD] [--max-wait S] --out OUT
-  validation.py doc OUT [--doc docs/validation.md] [--figures docs/figures/validation]
+  validation.py doc [COARSER...] OUT [--doc docs/validation.md] [--figures docs/figures/validation]
 
 `run` writes OUT/case.textproto: the case (default cases/riser_table1.textproto) with the probe set
 of the paper's figures in place of the case's own probes (nine heights at the centre and at the
@@ -23,7 +23,10 @@ convergence of the cluster statistics with the observation time (from the stored
 analysed with `riser analyze`, the same library the solver uses), the table against the paper
 and the experiments it quotes with the noise null model beside every cluster statistic (is it
 physics or counting noise?), and a table of what each probe measured. It writes the markdown
-document and its figures.
+document and its figures. Validations stored at coarser settings (`run --set
+parcels.real_per_parcel=100`, say), listed before OUT from the coarsest, give the table its column
+'converged?': every number of a row compared along the settings with the criterion of
+tools/convergence.py (the change within the root sum of squares of the 95% CI half-widths).
 
 The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
 reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
@@ -46,6 +49,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import speed_accuracy as sa  # noqa: E402  (LocalService, run_cmd, parse_json, write_json, ...)
+import convergence as cv  # noqa: E402  (the pair criterion of the convergence ladders)
 
 ROOT = sa.ROOT
 DEFAULT_CASE = os.path.join(ROOT, "cases", "riser_table1.textproto")
@@ -1070,9 +1074,316 @@ def probe_table(points):
     return rows
 
 
+def table_rows(points):
+    """The rows of the table against the paper, from one validation's sweep points: (rows, kinds,
+    nums). rows: (quantity, paper, experiments, riser, null model, reads, physics or noise?);
+    kinds: "cluster" | "spectral" | None, the rows the null model speaks to; nums: per row the
+    CIs (ci() tuples) of the numbers the riser column states, which the convergence column
+    compares across settings (empty where the row's number has no CI: a pooled histogram, a
+    modal wavelet level)."""
+    import numpy as np
+    by_ug = {p["ug"]: p for p in points}
+    p49 = by_ug.get(4.9, points[len(points) // 2])
+    p8 = by_ug.get(8.0, points[-1])
+    nums = []
+    rows = []  # (quantity, paper, experiments, riser, null model, verdict, physics or noise?)
+    kinds = []  # "cluster" | "spectral" | None per row: the rows the null model speaks to
+
+    def add(q, paper, exp, value, v="", null="-", pon="-", kind=None, n=()):
+        rows.append((q, paper, exp, value, null, v, pon))
+        kinds.append(kind)
+        nums.append(list(n))
+
+    def pct(c):
+        return fmt_ci(c, 100, ".2f", "%")
+
+    c8, w8, _ = groups(p8["runs"][0])
+    cell = all(r["instrument"].get(n, {}).get("window", "cell") == "cell"
+               for p in points for r in p["runs"] for n in r["probes"])
+    wall_label = "wall cell" if cell else "wall window"
+    tf_c, tf_w = averaged(p8, "time_fraction", c8), averaged(p8, "time_fraction", w8)
+    add(f"cluster time fraction, centre, heights 0.1-0.9 m (Ug {p8['ug']:g}, Fig. 15)", "7-11%",
+        "Manyele: 0-10% (Ug 5.5-10); Sharma: 15-20% (Ug 4.0-6.6)", pct(tf_c),
+        verdict(tf_c, 7, 11, 100), pct(averaged(p8, "null_time_fraction", c8)),
+        physics_or_noise(noise_flags(p8, c8)), "cluster", [tf_c])
+    add(f"cluster time fraction, {wall_label} (Ug {p8['ug']:g}, Fig. 15)", "13-18%",
+        "Manyele: 15-20%", pct(tf_w), verdict(tf_w, 13, 18, 100),
+        pct(averaged(p8, "null_time_fraction", w8)), physics_or_noise(noise_flags(p8, w8)),
+        "cluster", [tf_w])
+    for p in points:
+        if p is p8:
+            continue
+        c, w, _ = groups(p["runs"][0])
+        a1, a2 = averaged(p, "time_fraction", c), averaged(p, "time_fraction", w)
+        add(f"cluster time fraction, centre / wall (Ug {p['ug']:g})", "7-11% / 13-18% (at 8.0)",
+            "as above", f"{pct(a1)} / {pct(a2)}",
+            f"{verdict(a1, 7, 11, 100)} / {verdict(a2, 13, 18, 100)}",
+            f"{pct(averaged(p, 'null_time_fraction', c))} / "
+            f"{pct(averaged(p, 'null_time_fraction', w))}",
+            physics_or_noise_groups([("centre", noise_flags(p, c)), ("wall", noise_flags(p, w))]),
+            "cluster", [a1, a2])
+    sc, sw = slope(p8, "time_fraction", c8), slope(p8, "time_fraction", w8)
+    add(f"time fraction against height: slope, centre / wall (Ug {p8['ug']:g}, Fig. 15)",
+        "falls with height at the centre; about constant at the wall", "-",
+        f"{fmt_ci(sc, 100, '.2f')} / {fmt_ci(sw, 100, '.2f')} %/m",
+        ("falls" if sc[1] + (sc[2] if math.isfinite(sc[2]) else 0) < 0 else
+         "does not fall") + " at the centre",
+        f"{fmt_ci(slope(p8, 'null_time_fraction', c8), 100, '.2f')} / "
+        f"{fmt_ci(slope(p8, 'null_time_fraction', w8), 100, '.2f')} %/m",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
+        "cluster", [sc, sw])
+    fc, fw = averaged(p8, "frequency_hz", c8), averaged(p8, "frequency_hz", w8)
+    nfc, nfw = averaged(p8, "null_frequency_hz", c8), averaged(p8, "null_frequency_hz", w8)
+    add(f"cluster frequency, centre / wall (Ug {p8['ug']:g}, Fig. 16)", "3-7 Hz, wall > centre",
+        "Manyele: 0-10 Hz centre, 5-20 Hz wall; 6-12 Hz in the riser",
+        f"{fmt_ci(fc, 1, '.2f')} / {fmt_ci(fw, 1, '.2f')} Hz",
+        f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre",
+        f"{fmt_ci(nfc, 1, '.2f')} / {fmt_ci(nfw, 1, '.2f')} Hz",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
+        "cluster", [fc, fw])
+    dc = averaged(p8, "mean_duration_s", c8, skip_empty=True)
+    dw = averaged(p8, "mean_duration_s", w8, skip_empty=True)
+    ndc = averaged(p8, "null_mean_duration_s", c8, skip_empty=True)
+    ndw = averaged(p8, "null_mean_duration_s", w8, skip_empty=True)
+    add(f"mean cluster duration (Eq. 34), centre / wall (Ug {p8['ug']:g}); the probe sample "
+        f"interval is {1000 / p8['runs'][0]['rate']:.2g} ms",
+        "not stated; time fraction / frequency implies 10-60 ms (7-18% at 3-7 Hz)", "-",
+        f"{fmt_ci(dc, 1000, '.3g')} / {fmt_ci(dw, 1000, '.3g')} ms",
+        verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060),
+        f"{fmt_ci(ndc, 1000, '.3g')} / {fmt_ci(ndw, 1000, '.3g')} ms",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
+                                 ("wall", noise_flags(p8, w8, True))]), "cluster", [dc, dw])
+    f01 = per_probe(p8, 'frequency_hz', c8[:1])[c8[0]]
+    add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
+        f"Fig. 16)", "rises at the bottom", "-",
+        f"{fmt_ci(f01, 1, '.2f')} against "
+        f"{fmt_ci(fc, 1, '.2f')} Hz", "",
+        f"{fmt_ci(per_probe(p8, 'null_frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against "
+        f"{fmt_ci(nfc, 1, '.2f')} Hz",
+        physics_or_noise_groups([(c8[0], noise_flags(p8, c8[:1])),
+                                 ("all heights", noise_flags(p8, c8))]), "cluster", [f01])
+    allp = lambda p: list(p["runs"][0]["probes"])  # noqa
+    vals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p)), 1, '.2f')}"
+                     for p in points)
+    nvals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'null_frequency_hz', allp(p)), 1, '.2f')}"
+                      for p in points)
+    add("cluster frequency against Ug, all probes, Soong (Fig. 18) [Hz]",
+        "below the experiments, same trend", "Sharma: 6-9 Hz; (Helland, 2D DPM: 7-12 Hz)", vals, "",
+        nvals, physics_or_noise_groups([(f"Ug {p['ug']:g}", noise_flags(p, allp(p)))
+                                        for p in points]), "cluster",
+        [averaged(p, 'frequency_hz', allp(p)) for p in points])
+
+    def significant_values(p, names, source, scale=1.0, spec=".3g"):
+        """The CI over runs of the per-run mean over the probes with a significant peak or band,
+        the median over those probe-runs and how many they are; "none significant in n of n" when
+        there are none."""
+        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
+        k, n = significance_count(p, names, source)
+        if not v:
+            return f"none significant in {n} of {n} probe-runs"
+        return (f"{fmt_ci(averaged(p, '', names, source), scale, spec)}; median "
+                f"{np.median(v) * scale:{spec}}; significant in {k} of {n} probe-runs")
+
+    def sig_null(p, names, source, what):
+        k, n = significance_count(p, names, source)
+        return f"significant {what} in {k} of {n} probe-runs"
+
+    wv = "; ".join(f"{p['ug']:g}: {significant_values(p, allp(p), 'wavelet', spec='.2f')}"
+                   for p in points)
+    add("cluster frequency against Ug, all probes, wavelet (Fig. 18) [Hz]",
+        "agrees with the experiments", "Sharma: 6-9 Hz", wv,
+        "; ".join(f"{p['ug']:g}: {verdict(averaged(p, '', allp(p), 'wavelet'), 6, 9)}"
+                  for p in points),
+        "; ".join(f"{p['ug']:g}: {sig_null(p, allp(p), 'wavelet', 'band')}" for p in points),
+        spectral_verdict([(f"Ug {p['ug']:g}", noise_flags(p, allp(p), source="wavelet"))
+                          for p in points]), "spectral",
+        [averaged(p, '', allp(p), 'wavelet') for p in points])
+    _, _, wn = groups(p49["runs"][0])
+    W = geometry_of(p49["runs"][0]["case"], [])[0]
+    edge, mid = edge_and_middle(p49["runs"][0], wn, W)
+    fe, fm = averaged(p49, "frequency_hz", edge), averaged(p49, "frequency_hz", mid)
+    nfe, nfm = averaged(p49, "null_frequency_hz", edge), averaged(p49, "null_frequency_hz", mid)
+    add(f"cluster frequency across the width at mid-height, windows within 5% of the width from "
+        f"a wall / central quarter "
+        f"(Ug {p49['ug']:g}, Fig. 21)", "higher near the walls", "-",
+        f"{fmt_ci(fe, 1, '.2f')} / {fmt_ci(fm, 1, '.2f')} Hz",
+        "wall higher" if fe[1] > fm[1] else "wall not higher",
+        f"{fmt_ci(nfe, 1, '.2f')} / {fmt_ci(nfm, 1, '.2f')} Hz",
+        physics_or_noise_groups([("walls", noise_flags(p49, edge)),
+                                 ("centre", noise_flags(p49, mid))]), "cluster", [fe, fm])
+    ec = averaged(p8, "mean_eps_s_in_cluster", c8, skip_empty=True)
+    ew = averaged(p8, "mean_eps_s_in_cluster", w8, skip_empty=True)
+    nec = averaged_values([[null_eps_in_clusters(r, n) for n in c8 if r["clusters"][n]["count"]]
+                           for r in p8["runs"]])
+    new = averaged_values([[null_eps_in_clusters(r, n) for n in w8 if r["clusters"][n]["count"]]
+                           for r in p8["runs"]])
+    add(f"mean eps_s inside clusters, centre / wall (Ug {p8['ug']:g}, Fig. 17)",
+        "0.05-0.1, wall > centre", "consistent with Manyele",
+        f"{fmt_ci(ec, 1, '.3f')} / {fmt_ci(ew, 1, '.3f')}",
+        f"{verdict(ec, 0.05, 0.1)} / {verdict(ew, 0.05, 0.1)}",
+        f"{fmt_ci(nec, 1, '.3f')} / {fmt_ci(new, 1, '.3f')} (the samples above the threshold, "
+        f"which a permutation keeps)",
+        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
+                                 ("wall", noise_flags(p8, w8, True))]), "cluster", [ec, ew])
+    c49, w49, _ = groups(p49["runs"][0])
+
+    def in_band_share(p, names, source):
+        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
+        return f"; {100 * np.mean([0.1 <= x <= 1.0 for x in v]):.0f}% of them in 0.1-1.0 Hz" if v \
+            else ""
+
+    dom = averaged(p49, "", allp(p49), "dominant")
+    add(f"dominant PSD frequency, Welch (8 segments, as stored), all probes (Ug {p49['ug']:g}, "
+        f"Fig. 19)", "0.1-1.0 Hz", "-",
+        significant_values(p49, allp(p49), "dominant") + in_band_share(p49, allp(p49), "dominant"),
+        verdict(dom, 0.1, 1.0), sig_null(p49, allp(p49), "dominant", "peak"),
+        spectral_verdict([("", noise_flags(p49, allp(p49), source="dominant"))]), "spectral",
+        [dom])
+    pgc = averaged(p49, "", c49 + w49, "periodogram")
+    add(f"dominant frequency of the whole-signal periodogram (the paper's FFT; resolution "
+        f"{p49['runs'][0]['periodogram_resolution_hz']:.2g} Hz), centre and wall probes (Ug "
+        f"{p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
+        significant_values(p49, c49 + w49, "periodogram")
+        + in_band_share(p49, c49 + w49, "periodogram"),
+        verdict(pgc, 0.1, 1.0), sig_null(p49, c49 + w49, "periodogram", "peak"),
+        spectral_verdict([("", noise_flags(p49, c49 + w49, source="periodogram"))]), "spectral",
+        [pgc])
+    lvl, lo, hi, k, kb, tot = band_mode(p49)
+    add(f"wavelet band carrying the cluster peaks (Ug {p49['ug']:g}, Fig. 20)",
+        "0.52-1.04 Hz (level 7 of 7)", "-",
+        f"level {lvl}: {lo:.3g}-{hi:.3g} Hz at {k} of the {kb} probe signals with a band"
+        if kb else f"none significant in {tot} of {tot} probe-runs",
+        ("same band" if abs(lo - 0.52) < 0.01 and abs(hi - 1.04) < 0.01 else "other band")
+        if kb else "n/a", f"significant band in {kb} of {tot} probe-runs",
+        spectral_verdict([("", noise_flags(p49, allp(p49), source="wavelet"))]), "spectral")
+    for p in points:
+        ca = ci([region_ratio(r, "eps_s") for r in p["runs"]])
+        va = ci([region_ratio(r, "vp_y") for r in p["runs"]])
+        add(f"core-annulus: time-mean eps_s, 2 wall columns / central 8, upper 2/3 (Ug "
+            f"{p['ug']:g}, Fig. 8)", "denser near the walls (> 1)", "-", fmt_ci(ca, 1, ".3g"),
+            "annulus" if ca[1] - (ca[2] if math.isfinite(ca[2]) else 0) > 1 else "no annulus",
+            n=[ca])
+        add(f"axial particle velocity, wall / centre, same regions (Ug {p['ug']:g}, Fig. 10)",
+            "lower near the walls (< 1)", "-", fmt_ci(va, 1, ".3g"),
+            "lower at the wall" if va[1] + (va[2] if math.isfinite(va[2]) else 0) < 1 else
+            "not lower", n=[va])
+    sx = ci([r["hist"]["vp_x"][3] for r in p49["runs"]])
+    sy = ci([r["hist"]["vp_y"][3] for r in p49["runs"]])
+    mx = hist_moments(*pooled_hist(p49, "vp_x"))
+    my = hist_moments(*pooled_hist(p49, "vp_y"))
+    add(f"velocity histograms: sigma lateral / axial (Ug {p49['ug']:g}, Fig. 11)",
+        "Gaussian; axial sigma > lateral", "Gidaspow & Huilin: anisotropic",
+        f"{fmt_ci(sx, 1, '.3g')} / {fmt_ci(sy, 1, '.3g')} m/s; skewness {mx[2]:.2f} / {my[2]:.2f},"
+        f" excess kurtosis {mx[3]:.2f} / {my[3]:.2f}",
+        "axial > lateral" if sy[1] > sx[1] else "axial <= lateral", n=[sx, sy])
+    ge, gt, gc = granular_pooled(p49)
+    j = int(np.argmax(gt)) if len(gt) else 0
+    rises_falls = len(gt) > 2 and 0 < j < len(gt) - 1
+    add(f"granular temperature against eps_s (Ug {p49['ug']:g}, Fig. 12)",
+        "rises, peaks, falls towards packing", "Neri & Gidaspow, Huilin (TFM): same trend",
+        (f"peak {gt[j]:.3g} m²/s² at eps_s {ge[j]:.3g}; {gt[0]:.3g} at {ge[0]:.3g}, {gt[-1]:.3g} "
+         f"at {ge[-1]:.3g}") if len(gt) else "n/a", "rises then falls" if rises_falls else
+        "no interior peak")
+    ce, f1, f0, fk = collisions_pooled(p49)
+    # A bin without collisions (a short run's most dilute bins) has no ratio.
+    hit = f0 > 0
+    ce, f1, f0, fk = ce[hit], f1[hit], f0[hit], fk[hit]
+    if len(ce):
+        low = ce <= 0.02
+        add(f"collision frequency: with g0 / with g0 = 1 at the densest bin (Ug {p49['ug']:g}, "
+            f"Fig. 13)", "g0 above g0 = 1, the gap grows with eps_s", "-",
+            f"{f1[-1] / f0[-1]:.3g} at eps_s {ce[-1]:.3g}; {f1[0] / f0[0]:.3g} at {ce[0]:.3g} "
+            f"(Eq. 3 there: {g0_eq3(ce[0]):.3g})",
+            "above" if f1[-1] > f0[-1] else "not above")
+        ratio = f1[low] / fk[low] if low.any() else np.array([np.nan])
+        add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 (Ug {p49['ug']:g}, "
+            f"Fig. 13)", "close at low eps_s", "-",
+            f"DSMC / Eq. 33 = {np.nanmin(ratio):.3g} to {np.nanmax(ratio):.3g}", "")
+
+    return rows, kinds, nums
+
+
+SETTINGS_TEXT = """**Converged?** Each number of a row is compared along the settings run, coarse to fine, \
+with the criterion of the convergence ladders (docs/convergence.md): two consecutive settings \
+agree when the change of the seed mean is within the root sum of squares of their 95% CI \
+half-widths, and a number is converged from the coarsest setting from which every consecutive \
+pair agrees. A row reads 'converged from S' when every number it states is, 'not converged' \
+(with the number at each setting) when one of them changes at the finest pair, and \
+'undetermined' when a number has no CI (a histogram pooled over the runs, a modal wavelet band) \
+or a setting lacks the row. {grid} A row that is converged but counting noise is converged \
+noise; the column 'physics or noise?' says which."""
+
+
+def grid_note(labels):
+    """What the settings did not refine, in a sentence."""
+    grids = {lab.split(", ")[1] for lab in labels}
+    weights = {lab.split(", ")[0] for lab in labels}
+    if len(labels) < 2:
+        return "Only one setting was run, so no row is shown to be converged."
+    if len(grids) == 1:
+        return (f"Only the parcel weight was refined; every setting has the grid "
+                f"{next(iter(grids))}, so 'converged' here is converged in the parcel weight at "
+                f"this grid, not in the grid (the grid ladder of docs/convergence.md).")
+    if len(weights) == 1:
+        return (f"Only the grid was refined; every setting has {next(iter(weights))}, so "
+                f"'converged' here is converged in the grid at this weight.")
+    return "The settings change both the parcel weight and the grid."
+
+
+def setting_label(run):
+    """A run's numerical setting as the ladders name it: real particles per parcel and cells."""
+    text = run["case"]
+    w = case_number(text, "real_per_parcel")
+    nx, ny = case_number(text, "nx"), case_number(text, "ny")
+    dt = case_number(text, "dt_max_s")
+    return (f"{w:g} per parcel, {nx:g} x {ny:g}" + (f", dt_max {dt:g} s" if dt else ""))
+
+
+def settings_verdicts(tables, labels):
+    """Per row of the finest table (the last), the convergence verdict over the settings (coarse to
+    fine) with convergence.py's criterion, applied to each number of the row: 'converged' when
+    every number is converged, else 'not converged' when a number's finest pair differs, else
+    'undetermined'. Rows are matched by their quantity text. Returns [(status, text)]."""
+    rows_f, _, nums_f = tables[-1]
+    index = [{r[0]: k for k, r in enumerate(t[0])} for t in tables]
+    out = []
+    for k, row in enumerate(rows_f):
+        if len(tables) < 2:
+            out.append(("undetermined", "one setting: not refined"))
+            continue
+        ks = [ix.get(row[0]) for ix in index]
+        if any(j is None for j in ks):
+            out.append(("undetermined", "the row is missing at a coarser setting"))
+            continue
+        series = [t[2][j] for t, j in zip(tables, ks)]
+        if not nums_f[k] or any(len(s) != len(nums_f[k]) for s in series):
+            out.append(("undetermined", "no CI (pooled over the runs, or a modal band)"))
+            continue
+        verdicts = []
+        for i in range(len(nums_f[k])):
+            cis = [{"mean": s[i][1], "half": s[i][2]} for s in series]
+            verdicts.append((cv.converged_at(cis, labels), [s[i][1] for s in series]))
+        stats = [v["status"] for v, _ in verdicts]
+        if all(x == "converged" for x in stats):
+            rung = max((labels.index(v["rung"]) for v, _ in verdicts))
+            # Weak as in the ladders: a CI wider than half the value agrees with almost anything.
+            weak = any(abs(s[-1][2]) > cv.WEAK_RELATIVE_CI * abs(s[-1][1]) for s in
+                       ([x[i] for x in series] for i in range(len(nums_f[k]))))
+            out.append(("converged", f"converged from {labels[rung]}"
+                        + ("; weak: a CI wider than half the value" if weak else "")))
+        elif "not converged" in stats:
+            moves = "; ".join(" -> ".join(f"{m:.3g}" for m in ms) for v, ms in verdicts
+                              if v["status"] == "not converged")
+            out.append(("not converged", f"not converged: {moves}"))
+        else:
+            out.append(("undetermined", "a setting without a finite CI"))
+    return out
+
+
 def cmd_doc(a):
     import numpy as np
-    out = os.path.abspath(a.out)
+    outs = [os.path.abspath(o) for o in a.out]
+    out = outs[-1]
     riser = a.riser or os.path.join(os.path.abspath(a.bin_dir), "client", "riser")
     if not os.access(riser, os.X_OK):
         raise ValidationError(f"riser: {riser} is not an executable (build it, or give --bin-dir)")
@@ -1098,213 +1409,25 @@ def cmd_doc(a):
     avg_s = case_number(r0["case"], "averaging_start_s")
     obs_s = float(r0["t"][-1] - r0["t"][0]) if len(r0["t"]) > 1 else 0.0
     seeds = min(len(p["runs"]) for p in points)
-    rows = []  # (quantity, paper, experiments, riser, null model, verdict, physics or noise?)
-    kinds = []  # "cluster" | "spectral" | None per row: the rows the null model speaks to
-
-    def add(q, paper, exp, value, v="", null="-", pon="-", kind=None):
-        rows.append((q, paper, exp, value, null, v, pon))
-        kinds.append(kind)
-
-    def pct(c):
-        return fmt_ci(c, 100, ".2f", "%")
-
-    c8, w8, _ = groups(p8["runs"][0])
-    cell = all(r["instrument"].get(n, {}).get("window", "cell") == "cell"
-               for p in points for r in p["runs"] for n in r["probes"])
-    wall_label = "wall cell" if cell else "wall window"
-    tf_c, tf_w = averaged(p8, "time_fraction", c8), averaged(p8, "time_fraction", w8)
-    add(f"cluster time fraction, centre, heights 0.1-0.9 m (Ug {p8['ug']:g}, Fig. 15)", "7-11%",
-        "Manyele: 0-10% (Ug 5.5-10); Sharma: 15-20% (Ug 4.0-6.6)", pct(tf_c),
-        verdict(tf_c, 7, 11, 100), pct(averaged(p8, "null_time_fraction", c8)),
-        physics_or_noise(noise_flags(p8, c8)), "cluster")
-    add(f"cluster time fraction, {wall_label} (Ug {p8['ug']:g}, Fig. 15)", "13-18%",
-        "Manyele: 15-20%", pct(tf_w), verdict(tf_w, 13, 18, 100),
-        pct(averaged(p8, "null_time_fraction", w8)), physics_or_noise(noise_flags(p8, w8)),
-        "cluster")
-    for p in points:
-        if p is p8:
-            continue
-        c, w, _ = groups(p["runs"][0])
-        a1, a2 = averaged(p, "time_fraction", c), averaged(p, "time_fraction", w)
-        add(f"cluster time fraction, centre / wall (Ug {p['ug']:g})", "7-11% / 13-18% (at 8.0)",
-            "as above", f"{pct(a1)} / {pct(a2)}",
-            f"{verdict(a1, 7, 11, 100)} / {verdict(a2, 13, 18, 100)}",
-            f"{pct(averaged(p, 'null_time_fraction', c))} / "
-            f"{pct(averaged(p, 'null_time_fraction', w))}",
-            physics_or_noise_groups([("centre", noise_flags(p, c)), ("wall", noise_flags(p, w))]),
-            "cluster")
-    sc, sw = slope(p8, "time_fraction", c8), slope(p8, "time_fraction", w8)
-    add(f"time fraction against height: slope, centre / wall (Ug {p8['ug']:g}, Fig. 15)",
-        "falls with height at the centre; about constant at the wall", "-",
-        f"{fmt_ci(sc, 100, '.2f')} / {fmt_ci(sw, 100, '.2f')} %/m",
-        ("falls" if sc[1] + (sc[2] if math.isfinite(sc[2]) else 0) < 0 else
-         "does not fall") + " at the centre",
-        f"{fmt_ci(slope(p8, 'null_time_fraction', c8), 100, '.2f')} / "
-        f"{fmt_ci(slope(p8, 'null_time_fraction', w8), 100, '.2f')} %/m",
-        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
-        "cluster")
-    fc, fw = averaged(p8, "frequency_hz", c8), averaged(p8, "frequency_hz", w8)
-    nfc, nfw = averaged(p8, "null_frequency_hz", c8), averaged(p8, "null_frequency_hz", w8)
-    add(f"cluster frequency, centre / wall (Ug {p8['ug']:g}, Fig. 16)", "3-7 Hz, wall > centre",
-        "Manyele: 0-10 Hz centre, 5-20 Hz wall; 6-12 Hz in the riser",
-        f"{fmt_ci(fc, 1, '.2f')} / {fmt_ci(fw, 1, '.2f')} Hz",
-        f"{verdict(fc, 3, 7)} / {verdict(fw, 3, 7)}; wall {'>' if fw[1] > fc[1] else '<='} centre",
-        f"{fmt_ci(nfc, 1, '.2f')} / {fmt_ci(nfw, 1, '.2f')} Hz",
-        physics_or_noise_groups([("centre", noise_flags(p8, c8)), ("wall", noise_flags(p8, w8))]),
-        "cluster")
-    dc = averaged(p8, "mean_duration_s", c8, skip_empty=True)
-    dw = averaged(p8, "mean_duration_s", w8, skip_empty=True)
-    ndc = averaged(p8, "null_mean_duration_s", c8, skip_empty=True)
-    ndw = averaged(p8, "null_mean_duration_s", w8, skip_empty=True)
-    add(f"mean cluster duration (Eq. 34), centre / wall (Ug {p8['ug']:g}); the probe sample "
-        f"interval is {1000 / p8['runs'][0]['rate']:.2g} ms",
-        "not stated; time fraction / frequency implies 10-60 ms (7-18% at 3-7 Hz)", "-",
-        f"{fmt_ci(dc, 1000, '.3g')} / {fmt_ci(dw, 1000, '.3g')} ms",
-        verdict(dc, 0.010, 0.060) + " / " + verdict(dw, 0.010, 0.060),
-        f"{fmt_ci(ndc, 1000, '.3g')} / {fmt_ci(ndw, 1000, '.3g')} ms",
-        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
-                                 ("wall", noise_flags(p8, w8, True))]), "cluster")
-    add(f"cluster frequency at 0.1 m against the mean over heights, centre (Ug {p8['ug']:g}, "
-        f"Fig. 16)", "rises at the bottom", "-",
-        f"{fmt_ci(per_probe(p8, 'frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against "
-        f"{fmt_ci(fc, 1, '.2f')} Hz", "",
-        f"{fmt_ci(per_probe(p8, 'null_frequency_hz', c8[:1])[c8[0]], 1, '.2f')} against "
-        f"{fmt_ci(nfc, 1, '.2f')} Hz",
-        physics_or_noise_groups([(c8[0], noise_flags(p8, c8[:1])),
-                                 ("all heights", noise_flags(p8, c8))]), "cluster")
-    allp = lambda p: list(p["runs"][0]["probes"])  # noqa
-    vals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'frequency_hz', allp(p)), 1, '.2f')}"
-                     for p in points)
-    nvals = "; ".join(f"{p['ug']:g}: {fmt_ci(averaged(p, 'null_frequency_hz', allp(p)), 1, '.2f')}"
-                      for p in points)
-    add("cluster frequency against Ug, all probes, Soong (Fig. 18) [Hz]",
-        "below the experiments, same trend", "Sharma: 6-9 Hz; (Helland, 2D DPM: 7-12 Hz)", vals, "",
-        nvals, physics_or_noise_groups([(f"Ug {p['ug']:g}", noise_flags(p, allp(p)))
-                                        for p in points]), "cluster")
-
-    def significant_values(p, names, source, scale=1.0, spec=".3g"):
-        """The CI over runs of the per-run mean over the probes with a significant peak or band,
-        the median over those probe-runs and how many they are; "none significant in n of n" when
-        there are none."""
-        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
-        k, n = significance_count(p, names, source)
-        if not v:
-            return f"none significant in {n} of {n} probe-runs"
-        return (f"{fmt_ci(averaged(p, '', names, source), scale, spec)}; median "
-                f"{np.median(v) * scale:{spec}}; significant in {k} of {n} probe-runs")
-
-    def sig_null(p, names, source, what):
-        k, n = significance_count(p, names, source)
-        return f"significant {what} in {k} of {n} probe-runs"
-
-    wv = "; ".join(f"{p['ug']:g}: {significant_values(p, allp(p), 'wavelet', spec='.2f')}"
-                   for p in points)
-    add("cluster frequency against Ug, all probes, wavelet (Fig. 18) [Hz]",
-        "agrees with the experiments", "Sharma: 6-9 Hz", wv,
-        "; ".join(f"{p['ug']:g}: {verdict(averaged(p, '', allp(p), 'wavelet'), 6, 9)}"
-                  for p in points),
-        "; ".join(f"{p['ug']:g}: {sig_null(p, allp(p), 'wavelet', 'band')}" for p in points),
-        spectral_verdict([(f"Ug {p['ug']:g}", noise_flags(p, allp(p), source="wavelet"))
-                          for p in points]), "spectral")
-    _, _, wn = groups(p49["runs"][0])
-    W = geometry_of(p49["runs"][0]["case"], [])[0]
-    edge, mid = edge_and_middle(p49["runs"][0], wn, W)
-    fe, fm = averaged(p49, "frequency_hz", edge), averaged(p49, "frequency_hz", mid)
-    nfe, nfm = averaged(p49, "null_frequency_hz", edge), averaged(p49, "null_frequency_hz", mid)
-    add(f"cluster frequency across the width at mid-height, windows within 5% of the width from "
-        f"a wall / central quarter "
-        f"(Ug {p49['ug']:g}, Fig. 21)", "higher near the walls", "-",
-        f"{fmt_ci(fe, 1, '.2f')} / {fmt_ci(fm, 1, '.2f')} Hz",
-        "wall higher" if fe[1] > fm[1] else "wall not higher",
-        f"{fmt_ci(nfe, 1, '.2f')} / {fmt_ci(nfm, 1, '.2f')} Hz",
-        physics_or_noise_groups([("walls", noise_flags(p49, edge)),
-                                 ("centre", noise_flags(p49, mid))]), "cluster")
-    ec = averaged(p8, "mean_eps_s_in_cluster", c8, skip_empty=True)
-    ew = averaged(p8, "mean_eps_s_in_cluster", w8, skip_empty=True)
-    nec = averaged_values([[null_eps_in_clusters(r, n) for n in c8 if r["clusters"][n]["count"]]
-                           for r in p8["runs"]])
-    new = averaged_values([[null_eps_in_clusters(r, n) for n in w8 if r["clusters"][n]["count"]]
-                           for r in p8["runs"]])
-    add(f"mean eps_s inside clusters, centre / wall (Ug {p8['ug']:g}, Fig. 17)",
-        "0.05-0.1, wall > centre", "consistent with Manyele",
-        f"{fmt_ci(ec, 1, '.3f')} / {fmt_ci(ew, 1, '.3f')}",
-        f"{verdict(ec, 0.05, 0.1)} / {verdict(ew, 0.05, 0.1)}",
-        f"{fmt_ci(nec, 1, '.3f')} / {fmt_ci(new, 1, '.3f')} (the samples above the threshold, "
-        f"which a permutation keeps)",
-        physics_or_noise_groups([("centre", noise_flags(p8, c8, True)),
-                                 ("wall", noise_flags(p8, w8, True))]), "cluster")
-    c49, w49, _ = groups(p49["runs"][0])
-
-    def in_band_share(p, names, source):
-        v = [x for r in p["runs"] for x in probe_values(r, "", names, source)]
-        return f"; {100 * np.mean([0.1 <= x <= 1.0 for x in v]):.0f}% of them in 0.1-1.0 Hz" if v \
-            else ""
-
-    dom = averaged(p49, "", allp(p49), "dominant")
-    add(f"dominant PSD frequency, Welch (8 segments, as stored), all probes (Ug {p49['ug']:g}, "
-        f"Fig. 19)", "0.1-1.0 Hz", "-",
-        significant_values(p49, allp(p49), "dominant") + in_band_share(p49, allp(p49), "dominant"),
-        verdict(dom, 0.1, 1.0), sig_null(p49, allp(p49), "dominant", "peak"),
-        spectral_verdict([("", noise_flags(p49, allp(p49), source="dominant"))]), "spectral")
-    pgc = averaged(p49, "", c49 + w49, "periodogram")
-    add(f"dominant frequency of the whole-signal periodogram (the paper's FFT; resolution "
-        f"{p49['runs'][0]['periodogram_resolution_hz']:.2g} Hz), centre and wall probes (Ug "
-        f"{p49['ug']:g}, Fig. 19)", "0.1-1.0 Hz", "-",
-        significant_values(p49, c49 + w49, "periodogram")
-        + in_band_share(p49, c49 + w49, "periodogram"),
-        verdict(pgc, 0.1, 1.0), sig_null(p49, c49 + w49, "periodogram", "peak"),
-        spectral_verdict([("", noise_flags(p49, c49 + w49, source="periodogram"))]), "spectral")
-    lvl, lo, hi, k, kb, tot = band_mode(p49)
-    add(f"wavelet band carrying the cluster peaks (Ug {p49['ug']:g}, Fig. 20)",
-        "0.52-1.04 Hz (level 7 of 7)", "-",
-        f"level {lvl}: {lo:.3g}-{hi:.3g} Hz at {k} of the {kb} probe signals with a band"
-        if kb else f"none significant in {tot} of {tot} probe-runs",
-        ("same band" if abs(lo - 0.52) < 0.01 and abs(hi - 1.04) < 0.01 else "other band")
-        if kb else "n/a", f"significant band in {kb} of {tot} probe-runs",
-        spectral_verdict([("", noise_flags(p49, allp(p49), source="wavelet"))]), "spectral")
-    for p in points:
-        ca = ci([region_ratio(r, "eps_s") for r in p["runs"]])
-        va = ci([region_ratio(r, "vp_y") for r in p["runs"]])
-        add(f"core-annulus: time-mean eps_s, 2 wall columns / central 8, upper 2/3 (Ug "
-            f"{p['ug']:g}, Fig. 8)", "denser near the walls (> 1)", "-", fmt_ci(ca, 1, ".3g"),
-            "annulus" if ca[1] - (ca[2] if math.isfinite(ca[2]) else 0) > 1 else "no annulus")
-        add(f"axial particle velocity, wall / centre, same regions (Ug {p['ug']:g}, Fig. 10)",
-            "lower near the walls (< 1)", "-", fmt_ci(va, 1, ".3g"),
-            "lower at the wall" if va[1] + (va[2] if math.isfinite(va[2]) else 0) < 1 else
-            "not lower")
-    sx = ci([r["hist"]["vp_x"][3] for r in p49["runs"]])
-    sy = ci([r["hist"]["vp_y"][3] for r in p49["runs"]])
-    mx = hist_moments(*pooled_hist(p49, "vp_x"))
-    my = hist_moments(*pooled_hist(p49, "vp_y"))
-    add(f"velocity histograms: sigma lateral / axial (Ug {p49['ug']:g}, Fig. 11)",
-        "Gaussian; axial sigma > lateral", "Gidaspow & Huilin: anisotropic",
-        f"{fmt_ci(sx, 1, '.3g')} / {fmt_ci(sy, 1, '.3g')} m/s; skewness {mx[2]:.2f} / {my[2]:.2f},"
-        f" excess kurtosis {mx[3]:.2f} / {my[3]:.2f}",
-        "axial > lateral" if sy[1] > sx[1] else "axial <= lateral")
-    ge, gt, gc = granular_pooled(p49)
-    j = int(np.argmax(gt)) if len(gt) else 0
-    rises_falls = len(gt) > 2 and 0 < j < len(gt) - 1
-    add(f"granular temperature against eps_s (Ug {p49['ug']:g}, Fig. 12)",
-        "rises, peaks, falls towards packing", "Neri & Gidaspow, Huilin (TFM): same trend",
-        (f"peak {gt[j]:.3g} m²/s² at eps_s {ge[j]:.3g}; {gt[0]:.3g} at {ge[0]:.3g}, {gt[-1]:.3g} "
-         f"at {ge[-1]:.3g}") if len(gt) else "n/a", "rises then falls" if rises_falls else
-        "no interior peak")
-    ce, f1, f0, fk = collisions_pooled(p49)
-    # A bin without collisions (a short run's most dilute bins) has no ratio.
-    hit = f0 > 0
-    ce, f1, f0, fk = ce[hit], f1[hit], f0[hit], fk[hit]
-    if len(ce):
-        low = ce <= 0.02
-        add(f"collision frequency: with g0 / with g0 = 1 at the densest bin (Ug {p49['ug']:g}, "
-            f"Fig. 13)", "g0 above g0 = 1, the gap grows with eps_s", "-",
-            f"{f1[-1] / f0[-1]:.3g} at eps_s {ce[-1]:.3g}; {f1[0] / f0[0]:.3g} at {ce[0]:.3g} "
-            f"(Eq. 3 there: {g0_eq3(ce[0]):.3g})",
-            "above" if f1[-1] > f0[-1] else "not above")
-        ratio = f1[low] / fk[low] if low.any() else np.array([np.nan])
-        add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 (Ug {p49['ug']:g}, "
-            f"Fig. 13)", "close at low eps_s", "-",
-            f"DSMC / Eq. 33 = {np.nanmin(ratio):.3g} to {np.nanmax(ratio):.3g}", "")
-
+    rows, kinds, nums = table_rows(points)
+    # The same table at every coarser setting given before OUT, for the convergence column.
+    tables, labels, settings_men = [], [], []
+    for o in outs[:-1]:
+        m_o, pts_o = load_results(o)
+        # The same analysis as OUT's (it adds the whole-signal periodogram the table reads).
+        tmp_o = os.path.join(o, "tmp-analyze")
+        os.makedirs(tmp_o, exist_ok=True)
+        convergence(pts_o, riser, tmp_o)
+        os.rmdir(tmp_o)
+        tables.append(table_rows(pts_o))
+        labels.append(setting_label(pts_o[0]["runs"][0]))
+        settings_men.append((o, m_o, pts_o))
+    tables.append((rows, kinds, nums))
+    labels.append(setting_label(r0))
+    if len(set(labels)) != len(labels):
+        raise ValidationError(f"the settings {labels} repeat: give each OUT at another setting, "
+                              f"coarse to fine")
+    settings = settings_verdicts(tables, labels)
     # Convergence: change of the seed mean from 3/4 of the observation to all of it.
     conv_lines = []
     for ug, rowsT in conv.items():
@@ -1327,21 +1450,35 @@ def cmd_doc(a):
     L.append("# Validation against the seed paper\n")
     L.append("<!-- Generated by tools/validation.py doc from stored results; do not edit by hand. "
              "The discussion comes from tools/validation_notes.md. -->\n")
-    L.append(f"Generated {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC from "
-             f"`{os.path.relpath(out, ROOT) if out.startswith(ROOT) else out}` "
+    rel_out = lambda o: os.path.relpath(o, ROOT) if o.startswith(ROOT + os.sep) else o  # noqa
+    L.append(f"Generated from `{rel_out(out)}` "
              f"(ensemble {man.get('ensemble_id')}, run through the service: "
              f"{man.get('service')}, {man.get('workers')} worker(s) × {man.get('threads')} "
-             f"thread(s) on a {man.get('nproc')}-core machine).\n")
+             f"thread(s) on a {man.get('nproc')}-core machine)"
+             + (", with the same validation at coarser settings from "
+                + ", ".join(f"`{rel_out(o)}`" for o, _, _ in settings_men) if settings_men else "")
+             + ".\n")
     L.append("Rebuild the runs and this document:\n")
-    L.append("```sh\n/usr/bin/python3 tools/validation.py run --local-service out/validation-service "
-             "--out out/validation      # about 10 min on 2 cores\n/usr/bin/python3 "
-             "tools/validation.py doc out/validation\n```\n")
+    cmds = []
+    for o, m_o, pts_o in settings_men + [(out, man, points)]:
+        extra = [x for x in m_o.get("overrides", []) if x not in READINGS.get(m_o.get("reading"), [])]
+        wall = sum(r["wall_time_s"] for p in pts_o for r in p["runs"]) / max(1, m_o.get("workers") or 1)
+        cmds.append(f"/usr/bin/python3 tools/validation.py run "
+                    + "".join(f"--set {x} " for x in extra)
+                    + f"--local-service {rel_out(o)}-service --out {rel_out(o)}"
+                    + f"      # about {wall / 60:.0f} min on {m_o.get('workers')} workers")
+    cmds.append("/usr/bin/python3 tools/validation.py doc " + " ".join(rel_out(o) for o in outs))
+    L.append("```sh\n" + "\n".join(cmds) + "\n```\n")
     L.append("## What was run\n")
     L.append(f"- Case: `{man.get('case')}` at Ug = {', '.join(f'{u:g}' for u in man['ug'])} m/s "
              f"(`--sweep {UG_FIELD}`), {seeds} seeds each (run seeds derived from the case's "
              f"seed, `casespec/run_seed.h`).")
     L.append(f"- Reading of Table 1: **{man.get('reading')}**; overrides: "
              f"`{' '.join(man.get('overrides', [])) or '(none)'}`.")
+    L.append(f"- Numerical setting of the table and the figures: **{labels[-1]}**"
+             + (f", the finest of the settings run ({'; '.join(labels)}, coarse to fine); the "
+                f"column 'converged?' compares them." if len(labels) > 1 else
+                "; no other setting was run, so the column 'converged?' has nothing to compare."))
     L.append(f"- Simulated time {end_s:g} s per run; statistics from {avg_s:g} s on "
              f"({obs_s:.2f} s of probe signal at {r0['rate']:g} Hz, "
              f"{len(r0['t'])} samples per probe).")
@@ -1362,12 +1499,13 @@ def cmd_doc(a):
              "first. 'inside' means the mean lies in the paper's range; 'overlaps' that the CI "
              "reaches into it; 'below'/'above' that the whole CI lies outside.\n")
     L.append(NULL_MODEL_TEXT + "\n")
+    L.append(SETTINGS_TEXT.format(grid=grid_note(labels)) + "\n")
     L.append("## Table\n")
     L.append("| quantity | seed paper (simulation) | experiments quoted | riser | null model "
-             "| reads | physics or noise? |")
-    L.append("|---|---|---|---|---|---|---|")
-    for q, pp, e, v, nm, vd, pn in rows:
-        L.append(f"| {q} | {pp} | {e} | {v} | {nm} | {vd} | {pn} |")
+             "| reads | physics or noise? | converged? |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for (q, pp, e, v, nm, vd, pn), (_, cs) in zip(rows, settings):
+        L.append(f"| {q} | {pp} | {e} | {v} | {nm} | {vd} | {pn} | {cs} |")
     L.append("")
     L.append("## Physics or counting noise\n")
     L.append("What the null model says of each cluster statistic of the table, from these runs. "
@@ -1426,7 +1564,8 @@ def cmd_doc(a):
     # The table as data, in OUT and, with what was run, beside the figures (small, so it can be
     # kept with the document as its provenance).
     table = [dict(zip(("quantity", "paper", "experiments", "riser", "null_model", "reads",
-                       "physics_or_noise"), r)) for r in rows]
+                       "physics_or_noise"), r), converged=st, converged_text=cs)
+             for r, (st, cs) in zip(rows, settings)]
     for folder in (out, figdir):
         sa.write_json(os.path.join(folder, "table.json"), table)
     sa.write_json(os.path.join(figdir, "manifest.json"), man)
@@ -1462,7 +1601,10 @@ def main(argv=None):
     sa.add_service_arguments(r, "the ensemble")
     r.add_argument("--out", required=True)
     d = sub.add_parser("doc", help="figures, convergence and the table from OUT; writes the doc")
-    d.add_argument("out")
+    d.add_argument("out", nargs="+",
+                   help="stored validations, coarse to fine: the table and figures come from the "
+                        "last; the others, the same validation at coarser settings, give the "
+                        "convergence column")
     d.add_argument("--doc", default=os.path.join(ROOT, "docs", "validation.md"))
     d.add_argument("--figures", default=None, help="default: docs/figures/validation beside --doc")
     d.add_argument("--bin-dir", default=os.path.join(ROOT, "build"))
