@@ -265,7 +265,12 @@ RiserSampler::RiserSampler(const CaseParams& params, const Grid& grid)
       theta_(MakeBins(params.eps_s_max)),
       fc_(MakeBins(params.eps_s_max)),
       fc_g0_one_(MakeBins(params.eps_s_max)),
-      fc_ktgf_(MakeBins(params.eps_s_max)) {
+      fc_ktgf_(MakeBins(params.eps_s_max)),
+      theta_dsmc_(MakeBins(params.eps_s_max)),
+      fc_dsmc_(MakeBins(params.eps_s_max)),
+      fc_g0_one_dsmc_(MakeBins(params.eps_s_max)),
+      fc_ktgf_dsmc_(MakeBins(params.eps_s_max)),
+      point_moments_since_s_(params.averaging_start_s) {
   deposit_ = CellCentreLattice(grid, params.scene == Scene::kPeriodicBox ? ParcelBoundary::kPeriodic
                                                                          : ParcelBoundary::kRiser);
   for (const auto& p : params.probes) {
@@ -327,7 +332,7 @@ struct RiserSampler::WindowSums {
   double w_step;             // the step's box-car weight
   double weight_per_parcel;  // real particles per parcel
   int pw;                    // row length of g.padded_overlap
-  double solids = 0, su = 0, sv = 0;
+  double solids = 0, su = 0, sv = 0, suu = 0, svv = 0;
 
   // The overlap of node (i, j), 0 outside the padded search box.
   double Overlap(int i, int j) const {
@@ -339,6 +344,8 @@ struct RiserSampler::WindowSums {
     solids += real;
     su += real * parcels.u[p];
     sv += real * parcels.v[p];
+    suu += real * parcels.u[p] * parcels.u[p];
+    svv += real * parcels.v[p] * parcels.v[p];
     a.Add(parcels.id[p], w_step * real);
   }
   void Visit(std::size_t p) {
@@ -379,6 +386,8 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
     a.solids += w_step * sums.solids;
     a.su += w_step * sums.su;
     a.sv += w_step * sums.sv;
+    a.suu += w_step * sums.suu;
+    a.svv += w_step * sums.svv;
   }
 }
 
@@ -467,7 +476,8 @@ void RiserSampler::ProbeAccumulator::Add(std::uint64_t parcel, double value) {
 }
 
 void RiserSampler::ProbeAccumulator::Clear() {
-  weight = solids = su = sv = 0;
+  weight = solids = su = sv = suu = svv = 0;
+  moments_valid = true;
   id.clear();
   share.clear();
   std::fill(table.begin(), table.end(), 0u);
@@ -496,6 +506,13 @@ void RiserSampler::SampleProbes() {
       var += g * g;
     }
     pr.parcels_poisson_var.push_back(var);
+    if (a.moments_valid) {
+      pr.record.w += a.solids;
+      pr.record.su += a.su;
+      pr.record.sv += a.sv;
+      pr.record.suu += a.suu;
+      pr.record.svv += a.svv;
+    }
     a.Clear();
   }
 }
@@ -608,6 +625,30 @@ void RiserSampler::SampleCellTemperature(std::size_t c, double eps_s, double dt_
                         ? RadialDistributionG0(eps_s, params_.eps_s_max)
                         : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
   fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
+  // The same on the DSMC's own eps_s of the cell (its count; Fig. 13 like with like).
+  const double eps_d = cc.eps_s[c];
+  const double g0_d = eps_d < params_.eps_s_max
+                          ? RadialDistributionG0(eps_d, params_.eps_s_max)
+                          : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
+  theta_dsmc_.Add(eps_d, theta);
+  fc_dsmc_.Add(eps_d, cc.parcel_collisions[c] * per_parcel);
+  fc_g0_one_dsmc_.Add(eps_d, cc.parcel_collisions_g0_one[c] * per_parcel);
+  fc_ktgf_dsmc_.Add(eps_d, 6.77 * eps_d / params_.d_p * g0_d * std::sqrt(theta));
+}
+
+PointTemperature PointGranularTemperature(const ProbeSignal::VelocityMoments& m) {
+  PointTemperature t;
+  if (!(m.w > 0)) return t;
+  t.mean_u = m.su / m.w;
+  t.mean_v = m.sv / m.w;
+  // Weighted moments: the weights are real particles x time, so the (N-1) correction of the
+  // paper's sigma has no N; records hold thousands of parcel-samples, where it is below 1e-3.
+  const double var_u = std::max(0.0, m.suu / m.w - t.mean_u * t.mean_u);
+  const double var_v = std::max(0.0, m.svv / m.w - t.mean_v * t.mean_v);
+  t.sigma_u = std::sqrt(var_u);
+  t.sigma_v = std::sqrt(var_v);
+  t.theta = var_v / 3.0 + 2.0 * var_u / 3.0;
+  return t;
 }
 
 // Tracks: the parcels present at the first sample, chosen evenly over their ids.
@@ -737,10 +778,12 @@ void LoadHist(const StateReader& r, const std::string& name, int layout, Histogr
 }
 }  // namespace
 
-// The sampler's state lives under "sampler/" as named entries. Layout 2 (the one written) stores
-// each scalar under its own name; layout 1 packed the next sample and snapshot times, each
-// probe's accumulator sums and each histogram's moments into arrays by position, and is still
-// read, so a checkpoint of either layout resumes with the same bits.
+// The sampler's state lives under "sampler/" as named entries. Layout 3 (the one written) stores
+// each scalar under its own name; layout 2 lacked the probes' second velocity moments and the
+// bins on the DSMC's eps_s, and layout 1 also packed the next sample and snapshot times, each
+// probe's accumulator sums and each histogram's moments into arrays by position. Both are still
+// read: everything they hold resumes with the same bits, and what they lack starts empty at the
+// restart (point_moments_since_s says from when the record moments count).
 
 void RiserSampler::Save(StateWriter& w) const {
   const std::string s = "sampler/";
@@ -772,6 +815,11 @@ void RiserSampler::Save(StateWriter& w) const {
   SaveBins(w, s + "fc", fc_);
   SaveBins(w, s + "fc_g0_one", fc_g0_one_);
   SaveBins(w, s + "fc_ktgf", fc_ktgf_);
+  SaveBins(w, s + "theta_dsmc_eps", theta_dsmc_);
+  SaveBins(w, s + "fc_dsmc_eps", fc_dsmc_);
+  SaveBins(w, s + "fc_g0_one_dsmc_eps", fc_g0_one_dsmc_);
+  SaveBins(w, s + "fc_ktgf_dsmc_eps", fc_ktgf_dsmc_);
+  w.PutDouble(s + "point_moments_since_s", point_moments_since_s_);
 }
 
 void RiserSampler::SaveProbes(StateWriter& w, const std::string& s) const {
@@ -787,6 +835,10 @@ void RiserSampler::SaveProbes(StateWriter& w, const std::string& s) const {
     w.PutDouble(p + "acc_solids", a.solids);
     w.PutDouble(p + "acc_su", a.su);
     w.PutDouble(p + "acc_sv", a.sv);
+    w.PutDouble(p + "acc_suu", a.suu);
+    w.PutDouble(p + "acc_svv", a.svv);
+    const auto& m = probes_[k].record;
+    w.PutDoubles(p + "record_moments", {m.w, m.su, m.sv, m.suu, m.svv});
     w.PutU64s(p + "acc_id", a.id);
     w.PutDoubles(p + "acc_share", a.share);
   }
@@ -860,6 +912,25 @@ void RiserSampler::Load(const StateReader& r) {
   LoadBins(r, s + "fc", fc_);
   LoadBins(r, s + "fc_g0_one", fc_g0_one_);
   LoadBins(r, s + "fc_ktgf", fc_ktgf_);
+  if (layout >= 3) {
+    LoadBins(r, s + "theta_dsmc_eps", theta_dsmc_);
+    LoadBins(r, s + "fc_dsmc_eps", fc_dsmc_);
+    LoadBins(r, s + "fc_g0_one_dsmc_eps", fc_g0_one_dsmc_);
+    LoadBins(r, s + "fc_ktgf_dsmc_eps", fc_ktgf_dsmc_);
+    point_moments_since_s_ = r.GetDouble(s + "point_moments_since_s");
+  } else {
+    // Layouts 1 and 2 kept neither the DSMC-eps bins nor the record moments: both start empty
+    // here, and the record moments say from when they count.
+    for (auto* b : {&theta_dsmc_, &fc_dsmc_, &fc_g0_one_dsmc_, &fc_ktgf_dsmc_}) {
+      std::fill(b->sum.begin(), b->sum.end(), 0.0);
+      std::fill(b->count.begin(), b->count.end(), 0.0);
+    }
+    bool open = false;
+    for (const auto& a : acc_) open = open || a.weight > 0;
+    point_moments_since_s_ = times_.empty() ? params_.averaging_start_s
+                             : open         ? next_sample_
+                                            : times_.back();
+  }
 }
 
 void RiserSampler::LoadProbes(const StateReader& r, const std::string& s, int layout) {
@@ -883,6 +954,17 @@ void RiserSampler::LoadProbes(const StateReader& r, const std::string& s, int la
       a.su = r.GetDouble(p + "acc_su");
       a.sv = r.GetDouble(p + "acc_sv");
     }
+    // Layouts 1 and 2 had no second moments: the record restarts empty after the open sample,
+    // which it leaves out.
+    a.suu = layout >= 3 ? r.GetDouble(p + "acc_suu") : 0.0;
+    a.svv = layout >= 3 ? r.GetDouble(p + "acc_svv") : 0.0;
+    a.moments_valid = layout >= 3 || a.weight == 0;
+    ProbeSignal::VelocityMoments m;
+    if (layout >= 3) {
+      const auto rm = r.GetDoubles(p + "record_moments");
+      m = {rm.at(0), rm.at(1), rm.at(2), rm.at(3), rm.at(4)};
+    }
+    probes_[k].record = m;
     const auto ids = r.GetU64s(p + "acc_id");
     const auto shares = r.GetDoubles(p + "acc_share");
     a.id.clear();

@@ -53,7 +53,28 @@ struct ProbeSignal {
   // sum over parcels of (time-averaged window weight)^2 [parcels^2]: for independent parcels the
   // variance of that sample's parcel count (Campbell's theorem; Poisson counting noise).
   std::vector<double> parcels_poisson_var;
+  // The velocity moments of the window's parcels over the whole record, every step of every
+  // sample weighted as eps_s (the step's box-car weight x the parcel's window real particles):
+  // the velocity histogram at this point over time, from which the paper takes Eq. (32)
+  // (PointGranularTemperature).
+  struct VelocityMoments {
+    double w = 0;             // sum of weights [s x real particles]
+    double su = 0, sv = 0;    // sum of weight x u (v)
+    double suu = 0, svv = 0;  // sum of weight x u^2 (v^2)
+  } record;
 };
+
+// Eq. (32) as the paper evaluates it: theta = sigma_y^2 / 3 + 2 sigma_x^2 / 3 with the standard
+// deviations of the velocity histograms of the particles at one point over time (its Fig. 11), so
+// the time-mean velocity at the point is removed but its fluctuation in time (clusters passing)
+// is not. The per-cell granular_temperature() removes each cell's instantaneous mean instead.
+// Zero weight: everything 0.
+struct PointTemperature {
+  double mean_u = 0, mean_v = 0;    // time-mean parcel velocity in the window [m/s]
+  double sigma_u = 0, sigma_v = 0;  // standard deviations of the histograms [m/s]
+  double theta = 0;                 // Eq. (32) [m^2/s^2]
+};
+PointTemperature PointGranularTemperature(const ProbeSignal::VelocityMoments& m);
 
 // The counting-noise variance of a probe's eps_s implied by its parcels: a Poisson number N of
 // parcels with mean n_eff = mean_parcels^2 / poisson_var_parcels, each worth poisson_var_parcels /
@@ -146,10 +167,22 @@ class RiserSampler {
   const EpsBinned& collision_frequency() const { return fc_; }      // per particle, with g0 [1/s]
   const EpsBinned& collision_frequency_g0_one() const { return fc_g0_one_; }  // g0 = 1 [1/s]
   const EpsBinned& collision_frequency_ktgf() const { return fc_ktgf_; }      // Eq. (33) [1/s]
+  // The same four binned on the eps_s the DSMC evaluates Eq. (2)-(3) with: the cell's parcel count
+  // x real particles per parcel over its volume (DsmcCellCounters::eps_s), where the ones above
+  // are binned on the gas field's eps_s = 1 - eps_g (the deposit of Eq. 27, spread over the
+  // neighbouring nodes). Eq. (33) here takes that eps_s and its g0 (Eq. 3). Empty without DSMC.
+  const EpsBinned& granular_temperature_dsmc_eps() const { return theta_dsmc_; }
+  const EpsBinned& collision_frequency_dsmc_eps() const { return fc_dsmc_; }
+  const EpsBinned& collision_frequency_g0_one_dsmc_eps() const { return fc_g0_one_dsmc_; }
+  const EpsBinned& collision_frequency_ktgf_dsmc_eps() const { return fc_ktgf_dsmc_; }
+  // The time from which the probes' record moments (ProbeSignal::record) accumulate: the
+  // averaging start (the first sample), or, after a restart from a checkpoint of layout 1 or 2
+  // (which did not keep them), the first sample after the restart.
+  double point_moments_since_s() const { return point_moments_since_s_; }
 
   // Restartable state under the name prefix "sampler/" (everything above, bit for bit), in named
-  // entries of layout kStateLayout; Load also reads layout 1 (riser_sampler.cpp).
-  static constexpr int kStateLayout = 2;
+  // entries of layout kStateLayout; Load also reads layouts 1 and 2 (riser_sampler.cpp).
+  static constexpr int kStateLayout = 3;
   void Save(StateWriter& w) const;
   void Load(const StateReader& r);
 
@@ -186,9 +219,13 @@ class RiserSampler {
   // are kept in the order they were first seen (step order, then slot order: the same on any
   // thread count), found again by an open-addressing table on their ids.
   struct ProbeAccumulator {
-    double weight = 0;      // sum of dt (or 1 for an instantaneous sample)
-    double solids = 0;      // sum of weight x window real particles
-    double su = 0, sv = 0;  // sum of weight x window real particles x u (v)
+    double weight = 0;        // sum of dt (or 1 for an instantaneous sample)
+    double solids = 0;        // sum of weight x window real particles
+    double su = 0, sv = 0;    // sum of weight x window real particles x u (v)
+    double suu = 0, svv = 0;  // sum of weight x window real particles x u^2 (v^2)
+    // false from a restart of layout 1 or 2 (no suu, svv) until the open sample closes: that
+    // sample stays out of ProbeSignal::record.
+    bool moments_valid = true;
     std::vector<std::uint64_t> id;
     std::vector<double> share;         // parcel id[k]'s sum of weight x window real particles
     std::vector<std::uint32_t> table;  // k + 1 of the id hashed there; 0 empty; size 2^n
@@ -221,6 +258,8 @@ class RiserSampler {
   std::size_t wall_impulse_samples_ = 0;
   Histogram hist_u_, hist_v_;
   EpsBinned theta_, fc_, fc_g0_one_, fc_ktgf_;
+  EpsBinned theta_dsmc_, fc_dsmc_, fc_g0_one_dsmc_, fc_ktgf_dsmc_;
+  double point_moments_since_s_ = 0;
 };
 
 // Cell-centred gas velocity from the staggered faces (mean of the two faces of the cell).

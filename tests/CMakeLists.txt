@@ -118,6 +118,9 @@ riser_add_test(checkpoint_layout_test SOURCES checkpoint_layout_test.cpp
 # Probes as instruments: windows, the box-car, the counting floor (solver/riser_sampler.h).
 riser_add_test(probe_window_test SOURCES probe_window_test.cpp
                LIBS riser_casespec riser_coupled riser_analysis)
+# Eq. (32) at a point over time and the collision bins on the DSMC's eps_s (Figs. 12-13).
+riser_add_test(granular_sampling_test SOURCES granular_sampling_test.cpp
+               LIBS riser_casespec riser_coupled)
 # The counting floor against a riser of independent parcels (about 10 s on one core): Release
 # pass only.
 add_executable(probe_counting_test probe_counting_test.cpp)

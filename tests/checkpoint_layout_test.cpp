@@ -1,8 +1,10 @@
 // The solver's and the sampler's restartable state (RiserSimulation and RiserSampler Save / Load,
-// solver/state_archive.h): every scalar is stored under its own name (layout 2), and checkpoints
-// of the positional layout 1 are still read. The contract checked here is exact: a run saved and
-// loaded continues with the bits of the run that was never interrupted, and a layout-1 checkpoint
-// loads to the same state as the layout-2 checkpoint of the same moment.
+// solver/state_archive.h): every scalar is stored under its own name (the simulation's layout 2,
+// the sampler's layout 3), and checkpoints of the positional layout 1 and of the sampler's layout
+// 2 are still read. The contract checked here is exact: a run saved and loaded continues with the
+// bits of the run that was never interrupted, a layout-1 checkpoint loads to the same state as the
+// current checkpoint of the same moment, and what an older sampler layout lacks restarts empty,
+// saying from when it counts.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -65,10 +67,28 @@ void AdvanceSampled(sv::RiserSimulation& sim, sv::RiserSampler& sampler, int ste
   }
 }
 
-// The sampler's layout-1 entries of the same moment: the next times, each probe's accumulator
-// sums and each histogram's moments packed by position.
+// The sampler's layout-2 entries of the same moment: without the probes' second velocity
+// moments and record, the bins on the DSMC's eps_s and the time the record counts from.
+void SamplerLayout2(MapState& old) {
+  const std::string s = "sampler/";
+  old.ints[s + "layout"] = {2};
+  for (const char* b :
+       {"theta_dsmc_eps", "fc_dsmc_eps", "fc_g0_one_dsmc_eps", "fc_ktgf_dsmc_eps"}) {
+    old.doubles.erase(s + b + "/sum");
+    old.doubles.erase(s + b + "/count");
+  }
+  old.doubles.erase(s + "point_moments_since_s");
+  for (int k = 0; old.Has(s + "probe/" + std::to_string(k) + "/eps_s"); ++k) {
+    const std::string p = s + "probe/" + std::to_string(k) + "/";
+    for (const char* a : {"acc_suu", "acc_svv", "record_moments"}) old.doubles.erase(p + a);
+  }
+}
+
+// The sampler's layout-1 entries of the same moment: layout 2's, with the next times, each
+// probe's accumulator sums and each histogram's moments packed by position.
 void PackSamplerLayout(MapState& old) {
   const std::string s = "sampler/";
+  SamplerLayout2(old);
   old.ints.erase(s + "layout");
   old.doubles[s + "next"] = {old.GetDouble(s + "next_sample_s"),
                              old.GetDouble(s + "next_snapshot_s")};
@@ -174,9 +194,88 @@ TEST(CheckpointLayout, PackedLayoutOfEarlierCheckpointsLoadsToTheSameState) {
   MapState again;
   from_packed.Save(again);
   sampler_from_packed.Save(again);
-  // Every entry, bit for bit (the demo runs guarded, so unguarded_cell_steps is 0 in both).
+  // Every entry, bit for bit (the demo runs guarded, so unguarded_cell_steps is 0 in both; the
+  // 20 steps end before the averaging start, so what layout 1 lacks is empty in both).
   EXPECT_EQ(again.doubles, named.doubles);
   EXPECT_EQ(again.ints, named.ints);
+}
+
+TEST(CheckpointLayout, SamplerRecordResumesExactlyAndAnOlderLayoutSaysFromWhenItCounts) {
+  // Sampled from 2 ms on at 133.12 Hz (7.5 ms), saved after 60 steps of 0.2 ms (12 ms: two
+  // samples closed, the third open), then 120 steps more (samples at 17, 24.5 and 32 ms). The riser
+  // fills from the inlet, so a window over the inlet's 2 cm is added to the case's probes: it sees
+  // parcels from the start. Resumed from the current layout, the probes' record moments and the
+  // bins on the DSMC's eps_s equal those of the uninterrupted run bit for bit. Resumed from layout
+  // 2, which did not keep them, the record counts from the close of the open sample on: it equals
+  // the uninterrupted run's record less what that run had at that close (to rounding), and
+  // point_moments_since_s names that sample's time.
+  sv::CaseParams params = Demo();
+  params.averaging_start_s = 0.002;
+  sv::Probe inlet;
+  inlet.name = "inlet";
+  inlet.x_m = 0.04;
+  inlet.y_m = 0.01;
+  inlet.window = sv::ProbeWindow::kRectangle;
+  inlet.width_m = 0.06;
+  inlet.height_m = 0.02;
+  params.probes.push_back(inlet);
+  sv::RiserSimulation sim(params);
+  sv::RiserSampler sampler(params, sim.fields().grid);
+  AdvanceSampled(sim, sampler, 60);
+  MapState saved;
+  sim.Save(saved);
+  sampler.Save(saved);
+  const std::size_t samples_at_save = sampler.samples();
+  ASSERT_GE(samples_at_save, 2u);
+  const double next_sample = saved.GetDouble("sampler/next_sample_s");
+  // The uninterrupted run, with its record at the first sample after the save.
+  std::vector<sv::ProbeSignal::VelocityMoments> at_close;
+  for (int s = 0; s < 120; ++s) {
+    AdvanceSampled(sim, sampler, 1);
+    if (at_close.empty() && sampler.samples() > samples_at_save) {
+      for (const auto& pr : sampler.probes()) at_close.push_back(pr.record);
+    }
+  }
+  ASSERT_FALSE(at_close.empty());
+  MapState straight;
+  sampler.Save(straight);
+
+  const auto resume = [&](const MapState& from, MapState& end) {
+    sv::RiserSimulation sim2(params);
+    sv::RiserSampler sampler2(params, sim2.fields().grid);
+    sim2.Load(from);
+    sampler2.Load(from);
+    AdvanceSampled(sim2, sampler2, 120);
+    sampler2.Save(end);
+    return sampler2;
+  };
+  MapState again;
+  resume(saved, again);
+  EXPECT_EQ(again.doubles, straight.doubles);
+  EXPECT_EQ(again.ints, straight.ints);
+
+  MapState old = saved;
+  SamplerLayout2(old);
+  MapState from_old;
+  const sv::RiserSampler s2 = resume(old, from_old);
+  EXPECT_EQ(s2.point_moments_since_s(), next_sample);
+  ASSERT_EQ(s2.probes().size(), sampler.probes().size());
+  for (std::size_t k = 0; k < s2.probes().size(); ++k) {
+    const auto& full = sampler.probes()[k].record;
+    const auto& part = s2.probes()[k].record;
+    EXPECT_NEAR(part.w, full.w - at_close[k].w, 1e-12 * full.w) << k;
+    EXPECT_NEAR(part.svv, full.svv - at_close[k].svv, 1e-12 * full.svv) << k;
+  }
+  EXPECT_GT(s2.probes().back().record.w, 0) << "the inlet window saw no parcel";
+  // The DSMC-eps bins restart empty: fewer cell-samples than the uninterrupted run's.
+  const auto count = [](const std::vector<double>& v) {
+    double n = 0;
+    for (double x : v) n += x;
+    return n;
+  };
+  EXPECT_LT(count(s2.collision_frequency_dsmc_eps().count),
+            count(sampler.collision_frequency_dsmc_eps().count));
+  EXPECT_GT(count(s2.collision_frequency_dsmc_eps().count), 0);
 }
 
 TEST(CheckpointLayout, NewerLayoutIsRefusedNamingTheEntry) {

@@ -71,6 +71,15 @@ void WriteProbeRecord(H5Writer& w, const solver::CaseParams& p, const solver::Pr
   w.SetAttribute(base, "variance_parcels", a.variance_parcels);
   w.SetAttribute(base, "variance_eps_s", a.variance_eps_s);
   w.SetAttribute(base, "dispersion_index", a.dispersion_index);
+  // Eq. (32) from the velocity histograms of the window's parcels over the record (the paper's
+  // reading), beside the per-cell instantaneous /granular.
+  const solver::PointTemperature t = solver::PointGranularTemperature(pr.record);
+  w.SetAttribute(base, "theta_eq32_m2_s2", t.theta);
+  w.SetAttribute(base, "sigma_vx_m_s", t.sigma_u);
+  w.SetAttribute(base, "sigma_vy_m_s", t.sigma_v);
+  w.SetAttribute(base, "mean_vx_m_s", t.mean_u);
+  w.SetAttribute(base, "mean_vy_m_s", t.mean_v);
+  w.SetAttribute(base, "velocity_weight", pr.record.w);
 }
 
 // /clusters/NAME, with the noise null model beside every statistic.
@@ -242,6 +251,17 @@ void WriteStatistics(H5Writer& w, const solver::RiserSampler& s) {
   w.WriteVector("/collisions/frequency_g0_1", s.collision_frequency_g0_one().Means());
   w.WriteVector("/collisions/ktgf", s.collision_frequency_ktgf().Means());
   w.WriteVector("/collisions/count", s.collision_frequency().count);
+  // The same, binned on the DSMC's own eps_s of each cell (its parcel count), with the granular
+  // temperature binned alike: Figs. 12 and 13 on the eps_s Eq. (2)-(3) were evaluated with.
+  const std::string d = "/collisions_dsmc_eps";
+  w.WriteVector(d + "/eps_s_bin", s.collision_frequency_dsmc_eps().Centres());
+  w.WriteVector(d + "/eps_s_edges", s.collision_frequency_dsmc_eps().edges);
+  w.WriteVector(d + "/frequency", s.collision_frequency_dsmc_eps().Means());
+  w.WriteVector(d + "/frequency_g0_1", s.collision_frequency_g0_one_dsmc_eps().Means());
+  w.WriteVector(d + "/ktgf", s.collision_frequency_ktgf_dsmc_eps().Means());
+  w.WriteVector(d + "/theta", s.granular_temperature_dsmc_eps().Means());
+  w.WriteVector(d + "/count", s.collision_frequency_dsmc_eps().count);
+  w.SetAttribute("/probes", "velocity_moments_since_s", s.point_moments_since_s());
   for (const auto* h : {&s.lateral_velocity(), &s.axial_velocity()}) {
     const std::string base =
         std::string("/histograms/") + (h == &s.lateral_velocity() ? "vp_x" : "vp_y");
