@@ -361,7 +361,10 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
                        "## Convergence with observation time", "fig15_time_fraction.png",
                        "| null model | reads | physics or noise? |", "## Physics or counting noise",
                        "within 3 sd of its permuted copies'", "twice its Poisson counting floor",
-                       "## The probes as instruments", "| mean parcels per sample |"):
+                       "## The probes as instruments", "| mean parcels per sample |",
+                       "granular temperature at a point over time (Eq. 32",
+                       "slope of log theta on log eps_s",
+                       "collision frequency against Eq. 33 on the DSMC's own eps_s"):
             self.assertIn(needle, text)
         # The case's 10 mm x 20 mm probe window is the validation's, probe by probe.
         for name in ("centre_y10", "wall_y50", "width_x13_y50"):

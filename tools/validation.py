@@ -373,6 +373,14 @@ def load_run(path):
                          float(f["histograms"][k].attrs["mean"]),
                          float(f["histograms"][k].attrs["sigma"])) for k in ("vp_x", "vp_y")}
         r["granular"] = {k: f["granular"][k][:] for k in ("eps_s_bin", "theta", "count")}
+        # The bins on the DSMC's own eps_s and Eq. (32) at each probe (results of solvers before
+        # them have neither: None, and the rows and curves that need them are left out).
+        d = f.get("collisions_dsmc_eps")
+        r["collisions_dsmc"] = {k: d[k][:] for k in ("eps_s_bin", "frequency", "frequency_g0_1",
+                                                     "ktgf", "theta", "count")} if d else None
+        r["theta_point"] = {n: float(f["probes"][n].attrs["theta_eq32_m2_s2"])
+                            for n in f["probes"] if n != "time"
+                            and "theta_eq32_m2_s2" in f["probes"][n].attrs} or None
         r["collisions"] = {k: f["collisions"][k][:] for k in
                            ("eps_s_bin", "frequency", "frequency_g0_1", "ktgf", "count")}
         r["mean"] = {k: f["mean"][k][:] for k in ("eps_s", "vp_y", "ug_y")}
@@ -827,17 +835,35 @@ def fig_hist_theta_coll(point, figdir):
     fig.suptitle(f"Ug = {point['ug']:g} m/s, {len(point['runs'])} seeds pooled", fontsize=9)
     save(fig, figdir, "fig11_histograms.png")
     g = granular_pooled(point)
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    ax.semilogx(g[0], g[1], "o-", ms=4)
-    ax.set_xlabel(r"$\varepsilon_s$ (bin centre)")
+    fig, ax = plt.subplots(figsize=(5.4, 3.8))
+    dsmc = all(r["collisions_dsmc"] is not None for r in point["runs"])
+    ax.semilogx(g[0], g[1], "o-", ms=4, label="per cell, instantaneous (field eps_s)")
+    if dsmc:
+        gd = granular_pooled(point, group="collisions_dsmc")
+        ax.semilogx(gd[0], gd[1], "^-", ms=4, label="per cell, instantaneous (DSMC eps_s)")
+    pts = point_theta(point)
+    if pts:
+        for role, mk in (("centre", "s"), ("wall", "D"), ("width", "v")):
+            xy = [(e, t) for rl, e, t in pts if rl == role]
+            if xy:
+                ax.semilogx(*zip(*xy), mk, ms=4, alpha=0.7, ls="none",
+                            label=f"at a point over time, {role} probes (as the paper)")
+    ax.set_xlabel(r"$\varepsilon_s$ (bin centre; a probe: its time mean)")
     ax.set_ylabel(r"granular temperature $\theta$ [m²/s²] (Eq. 32)")
     ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6)
     save(fig, figdir, "fig12_granular.png")
     e, f1, f0, fk = collisions_pooled(point)
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    ax.loglog(e, f1, "o-", ms=4, label="DSMC, Eq. 2 with g0")
-    ax.loglog(e, f0, "s-", ms=4, label="DSMC, Eq. 2 with g0 = 1")
-    ax.loglog(e, fk, "--", label="kinetic theory, Eq. 33")
+    fig, ax = plt.subplots(figsize=(5.4, 3.8))
+    light = dict(alpha=0.45, lw=0.8) if dsmc else {}
+    ax.loglog(e, f1, "o-", ms=3, label="DSMC, Eq. 2 with g0 (field eps_s)", **light)
+    ax.loglog(e, f0, "s-", ms=3, label="DSMC, Eq. 2 with g0 = 1 (field eps_s)", **light)
+    ax.loglog(e, fk, "--", label="kinetic theory, Eq. 33 (field eps_s)", **light)
+    if dsmc:
+        e, f1, f0, fk = collisions_pooled(point, group="collisions_dsmc")
+        ax.loglog(e, f1, "o-", ms=4, color="C0", label="DSMC with g0 (DSMC eps_s)")
+        ax.loglog(e, f0, "s-", ms=4, color="C1", label="DSMC with g0 = 1 (DSMC eps_s)")
+        ax.loglog(e, fk, "--", color="C2", lw=2, label="Eq. 33 (DSMC eps_s)")
     ax.set_xlabel(r"$\varepsilon_s$ (bin centre)")
     ax.set_ylabel("collision frequency per particle [1/s]")
     ax.grid(alpha=0.3, which="both")
@@ -846,26 +872,43 @@ def fig_hist_theta_coll(point, figdir):
     return ["fig11_histograms.png", "fig12_granular.png", "fig13_collisions.png"]
 
 
-def granular_pooled(point, min_share=0.002):
+def granular_pooled(point, min_share=0.002, group="granular"):
     """(eps bin centres, theta, count) pooled over seeds, count-weighted; bins holding less than
-    min_share of all samples are dropped (their theta is noise)."""
+    min_share of all samples are dropped (their theta is noise). group "collisions_dsmc": the
+    per-cell theta binned on the DSMC's eps_s."""
     import numpy as np
-    e = point["runs"][0]["granular"]["eps_s_bin"]
-    cnt = np.sum([r["granular"]["count"] for r in point["runs"]], axis=0)
-    th = np.sum([r["granular"]["theta"] * r["granular"]["count"] for r in point["runs"]], axis=0)
+    e = point["runs"][0][group]["eps_s_bin"]
+    cnt = np.sum([r[group]["count"] for r in point["runs"]], axis=0)
+    th = np.sum([r[group]["theta"] * r[group]["count"] for r in point["runs"]], axis=0)
     keep = cnt >= min_share * max(cnt.sum(), 1)
     return e[keep], th[keep] / cnt[keep], cnt[keep]
 
 
-def collisions_pooled(point, min_share=0.002):
-    """(eps bin centres, frequency with g0, with g0 = 1, Eq. 33) pooled over seeds as above."""
+def point_theta(point):
+    """[(role, time-mean eps_s of the probe signal, Eq. 32 at the probe over time)] of every
+    probe-run that saw parcels; [] for results without the point temperature."""
     import numpy as np
-    e = point["runs"][0]["collisions"]["eps_s_bin"]
-    cnt = np.sum([r["collisions"]["count"] for r in point["runs"]], axis=0)
+    out = []
+    for r in point["runs"]:
+        if not r.get("theta_point"):
+            return []
+        c, w, width = groups(r)
+        for n, th in r["theta_point"].items():
+            role = "centre" if n in c else "wall" if n in w else "width" if n in width else None
+            if role and th > 0:
+                out.append((role, float(np.mean(r["probes"][n][2])), th))
+    return out
+
+
+def collisions_pooled(point, min_share=0.002, group="collisions"):
+    """(eps bin centres, frequency with g0, with g0 = 1, Eq. 33) pooled over seeds as above;
+    group "collisions_dsmc": binned on the DSMC's eps_s."""
+    import numpy as np
+    e = point["runs"][0][group]["eps_s_bin"]
+    cnt = np.sum([r[group]["count"] for r in point["runs"]], axis=0)
     out = []
     for k in ("frequency", "frequency_g0_1", "ktgf"):
-        out.append(np.sum([r["collisions"][k] * r["collisions"]["count"] for r in point["runs"]],
-                          axis=0))
+        out.append(np.sum([r[group][k] * r[group]["count"] for r in point["runs"]], axis=0))
     keep = cnt >= min_share * max(cnt.sum(), 1)
     return (e[keep],) + tuple(o[keep] / cnt[keep] for o in out)
 
@@ -1296,11 +1339,78 @@ def table_rows(points):
             f"(Eq. 3 there: {g0_eq3(ce[0]):.3g})",
             "above" if f1[-1] > f0[-1] else "not above")
         ratio = f1[low] / fk[low] if low.any() else np.array([np.nan])
-        add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 (Ug {p49['ug']:g}, "
-            f"Fig. 13)", "close at low eps_s", "-",
+        add(f"collision frequency against Eq. 33, bins with eps_s <= 0.02 of the gas field's eps_s "
+            f"(Ug {p49['ug']:g}, Fig. 13)", "close at low eps_s", "-",
             f"DSMC / Eq. 33 = {np.nanmin(ratio):.3g} to {np.nanmax(ratio):.3g}", "")
-
+    point_rows(p49, add)
     return rows, kinds, nums
+
+
+def loglog_slope(run):
+    """Least-squares slope of log theta on log eps_s over the probes of a run with both > 0."""
+    import numpy as np
+    xy = [(math.log(float(np.mean(run["probes"][n][2]))), math.log(t))
+          for n, t in (run.get("theta_point") or {}).items()
+          if t > 0 and np.mean(run["probes"][n][2]) > 0]
+    if len(xy) < 3:
+        return float("nan")
+    x, y = np.array(xy).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def dsmc_eq33_ratio(run, eps_hi=None):
+    """Count-weighted mean over the bins on the DSMC's eps_s (up to eps_hi) of DSMC / Eq. 33."""
+    import numpy as np
+    d = run["collisions_dsmc"]
+    m = (d["count"] > 0) & (d["ktgf"] > 0) & (d["frequency"] > 0)
+    if eps_hi is not None:
+        m &= d["eps_s_bin"] <= eps_hi
+    if not m.any():
+        return float("nan")
+    return float(np.sum(d["count"][m] * d["frequency"][m] / d["ktgf"][m]) / np.sum(d["count"][m]))
+
+
+def point_rows(p49, add):
+    """The rows of Eq. (32) at a point over time and of Eq. (33) on the DSMC's eps_s, where the
+    results have them (solvers before them wrote neither)."""
+    import numpy as np
+    runs = p49["runs"]
+    c49, w49, _ = groups(runs[0])
+    if all(r.get("theta_point") for r in runs):
+        mean_eps = lambda r, names: float(np.mean([np.mean(r["probes"][n][2]) for n in names]))  # noqa
+        tc = ci([np.mean([r["theta_point"][n] for n in c49]) for r in runs])
+        tw = ci([np.mean([r["theta_point"][n] for n in w49]) for r in runs])
+        ec = np.mean([mean_eps(r, c49) for r in runs])
+        ew = np.mean([mean_eps(r, w49) for r in runs])
+        ge, gt, _ = granular_pooled(p49)
+        cell = lambda e: float(np.exp(np.interp(np.log(e), np.log(ge), np.log(np.maximum(gt, 1e-30)))))  # noqa
+        add(f"granular temperature at a point over time (Eq. 32 from the velocity histograms of "
+            f"each probe window over the record, the paper's reading), centre / wall (Ug "
+            f"{p49['ug']:g}, Fig. 12)", "from the histograms at a point (its Fig. 11)",
+            "Gidaspow & Huilin: from histograms at a point",
+            f"{fmt_ci(tc, 1, '.3g')} / {fmt_ci(tw, 1, '.3g')} m²/s² at time-mean eps_s "
+            f"{ec:.2g} / {ew:.2g}",
+            f"{tc[1] / cell(ec):.2g} / {tw[1] / cell(ew):.2g} times the per-cell theta at the same "
+            f"eps_s" if len(ge) else "", n=[tc, tw])
+        sl = ci([loglog_slope(r) for r in runs])
+        lo = min(float(np.mean(r["probes"][n][2])) for r in runs for n in r["theta_point"])
+        hi = max(float(np.mean(r["probes"][n][2])) for r in runs for n in r["theta_point"])
+        h = sl[2] if math.isfinite(sl[2]) else 0.0
+        add(f"granular temperature at a point over time against eps_s: slope of log theta on log "
+            f"eps_s over all probes (Ug {p49['ug']:g}, Fig. 12)",
+            "rises, peaks, falls towards packing", "Neri & Gidaspow, Huilin (TFM): same trend",
+            f"{fmt_ci(sl, 1, '.2f')} over time-mean eps_s {lo:.2g}-{hi:.2g}",
+            "falls with eps_s" if sl[1] + h < 0 else "rises with eps_s" if sl[1] - h > 0
+            else "no trend", n=[sl])
+    if all(r.get("collisions_dsmc") is not None for r in runs):
+        low = ci([dsmc_eq33_ratio(r, 0.02) for r in runs])
+        every = ci([dsmc_eq33_ratio(r) for r in runs])
+        add(f"collision frequency against Eq. 33 on the DSMC's own eps_s (the cell's parcel count, "
+            f"which Eq. 2-3 were evaluated with), bins with eps_s <= 0.02 / all bins (Ug "
+            f"{p49['ug']:g}, Fig. 13)", "close at low eps_s", "-",
+            f"DSMC / Eq. 33 = {fmt_ci(low, 1, '.3g')} / {fmt_ci(every, 1, '.3g')} (bin ratios, "
+            f"count-weighted)", "close (within 30%)" if abs(low[1] - 1) < 0.3 else "not close",
+            n=[low, every])
 
 
 SETTINGS_TEXT = """**Converged?** Each number of a row is compared along the settings run, coarse to fine, \
