@@ -298,6 +298,13 @@ class Arithmetic(unittest.TestCase):
         one = val.settings_verdicts([fine], labels[2:])
         self.assertTrue(all(v == ("undetermined", "one setting: not refined") for v in one))
         self.assertIn("converged in the parcel weight at this grid", val.grid_note(labels))
+        # The grid ladder joins the weight's verdict: converged only where both are.
+        c, n, u = ("converged", "c"), ("not converged", "n"), ("undetermined", "u")
+        self.assertEqual(val.join_verdicts(c, c), ("converged", "weight: c; grid: c"))
+        self.assertEqual(val.join_verdicts(c, n)[0], "not converged")
+        self.assertEqual(val.join_verdicts(u, n)[0], "not converged")
+        self.assertEqual(val.join_verdicts(c, u)[0], "undetermined")
+        self.assertEqual(val.cells_of("10 per parcel, 60 x 225, dt_max 0.0002 s"), 13500)
 
 
 class TinyValidationThroughLocalService(ToolThroughServiceCase):
@@ -433,6 +440,34 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
         for r in rows:
             if r["converged"] == "not converged":
                 self.assertRegex(r["converged_text"], r"^not converged: [-0-9.e]+ -> [-0-9.e]+")
+        # A finer grid at the finest weight: the grid ladder joins the weight's verdict.
+        fine = os.path.join(self.dir, "out-grid")
+        try:
+            rc, _, err = self.tool(["run", "--ug", "4.9,8.0", "--seeds", "2", "--allow-few-seeds",
+                                    "--workers", "2", "--local-service",
+                                    os.path.join(self.dir, "service-grid"), "--out", fine,
+                                    "--max-wait", "300", "--riser", self.bins["riser"],
+                                    "--server-bin", self.bins["server"], "--worker-bin",
+                                    self.bins["worker"]]
+                                   + sum((["--set", s] for s in SMALL), [])
+                                   + ["--set", "grid.nx=15", "--set", "grid.ny=45"], timeout=360)
+        finally:
+            kill_listed(os.path.join(self.dir, "service-grid", "pids"))
+        self.assertEqual(rc, 0, err)
+        rc, _, err = self.tool(["doc", coarse, out, "--grid", coarse, "--doc", doc, "--riser",
+                                self.bins["riser"]], timeout=120)
+        self.assertEqual(rc, 2)  # the grid rung must be at the weight ladder's weight, finer
+        rc, _, err = self.tool(["doc", coarse, out, "--grid", fine, "--doc", doc, "--riser",
+                                self.bins["riser"]], timeout=180)
+        self.assertEqual(rc, 0, err)
+        with open(doc) as f:
+            text = f.read()
+        self.assertIn("Two ladders were run", text)
+        self.assertIn(" --grid out-grid", text.replace(self.dir + os.sep, ""))
+        with open(os.path.join(out, "table.json")) as f:
+            rows = json.load(f)
+        for r in rows:
+            self.assertRegex(r["converged_text"], r"^weight: .+; grid: .+$", r["quantity"])
 
 
 if __name__ == "__main__":

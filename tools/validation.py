@@ -1424,10 +1424,16 @@ or a setting lacks the row. {grid} A row that is converged but counting noise is
 noise; the column 'physics or noise?' says which."""
 
 
-def grid_note(labels):
+def grid_note(labels, grid_labels=()):
     """What the settings did not refine, in a sentence."""
     grids = {lab.split(", ")[1] for lab in labels}
     weights = {lab.split(", ")[0] for lab in labels}
+    if grid_labels:
+        return (f"Two ladders were run: the parcel weight ({'; '.join(labels)}) and the grid "
+                f"({'; '.join(grid_labels)}); a row's verdict names both, and it is converged "
+                f"only when it is converged in each. The table's numbers come from the finest "
+                f"weight on the coarsest grid, so where the grid ladder moves a number, the "
+                f"table's value is not the converged one either.")
     if len(labels) < 2:
         return "Only one setting was run, so no row is shown to be converged."
     if len(grids) == 1:
@@ -1438,6 +1444,20 @@ def grid_note(labels):
         return (f"Only the grid was refined; every setting has {next(iter(weights))}, so "
                 f"'converged' here is converged in the grid at this weight.")
     return "The settings change both the parcel weight and the grid."
+
+
+def cells_of(label):
+    """The cell count of a setting label ("10 per parcel, 40 x 150, ...")."""
+    nx, ny = label.split(", ")[1].split(" x ")
+    return float(nx) * float(ny)
+
+
+def join_verdicts(weight, grid):
+    """A row's verdict over the weight ladder and the grid ladder: converged when both are, not
+    converged when one is not, else undetermined; the text names both."""
+    st = ("converged" if weight[0] == grid[0] == "converged" else
+          "not converged" if "not converged" in (weight[0], grid[0]) else "undetermined")
+    return st, f"weight: {weight[1]}; grid: {grid[1]}"
 
 
 def setting_label(run):
@@ -1522,22 +1542,46 @@ def cmd_doc(a):
     rows, kinds, nums = table_rows(points)
     # The same table at every coarser setting given before OUT, for the convergence column.
     tables, labels, settings_men = [], [], []
-    for o in outs[:-1]:
+
+    def load_other(o):
         m_o, pts_o = load_results(o)
         # The same analysis as OUT's (it adds the whole-signal periodogram the table reads).
         tmp_o = os.path.join(o, "tmp-analyze")
         os.makedirs(tmp_o, exist_ok=True)
         convergence(pts_o, riser, tmp_o)
         os.rmdir(tmp_o)
-        tables.append(table_rows(pts_o))
-        labels.append(setting_label(pts_o[0]["runs"][0]))
         settings_men.append((o, m_o, pts_o))
+        return table_rows(pts_o), setting_label(pts_o[0]["runs"][0])
+
+    for o in outs[:-1]:
+        t, lab = load_other(o)
+        tables.append(t)
+        labels.append(lab)
     tables.append((rows, kinds, nums))
     labels.append(setting_label(r0))
     if len(set(labels)) != len(labels):
         raise ValidationError(f"the settings {labels} repeat: give each OUT at another setting, "
                               f"coarse to fine")
     settings = settings_verdicts(tables, labels)
+    # The grid ladder: the weight ladder's setting of the grid rungs' weight, then the rungs by
+    # cell count; its verdicts join the weight's row by row.
+    grid_labels = []
+    if a.grid:
+        rungs = sorted((load_other(os.path.abspath(o)) for o in a.grid),
+                       key=lambda tl: cells_of(tl[1]))
+        weights = {lab.split(", ")[0] for _, lab in rungs}
+        base = [k for k, lab in enumerate(labels) if lab.split(", ")[0] in weights]
+        if len(weights) != 1 or not base:
+            raise ValidationError(f"--grid: the rungs {[lab for _, lab in rungs]} must share one "
+                                  f"parcel weight that a setting of the weight ladder {labels} has")
+        gt = [tables[base[0]]] + [t for t, _ in rungs]
+        grid_labels = [labels[base[0]]] + [lab for _, lab in rungs]
+        if len({cells_of(lab) for lab in grid_labels}) != len(grid_labels):
+            raise ValidationError(f"--grid: the grids of {grid_labels} repeat")
+        gv = dict(zip([r[0] for r in gt[-1][0]], settings_verdicts(gt, grid_labels)))
+        settings = [join_verdicts(wv, gv.get(r[0], ("undetermined", "the row is missing on a finer "
+                                                    "grid")))
+                    for r, wv in zip(rows, settings)]
     # Convergence: change of the seed mean from 3/4 of the observation to all of it.
     conv_lines = []
     for ug, rowsT in conv.items():
@@ -1565,7 +1609,7 @@ def cmd_doc(a):
              f"(ensemble {man.get('ensemble_id')}, run through the service: "
              f"{man.get('service')}, {man.get('workers')} worker(s) × {man.get('threads')} "
              f"thread(s) on a {man.get('nproc')}-core machine)"
-             + (", with the same validation at coarser settings from "
+             + (", with the same validation at other settings from "
                 + ", ".join(f"`{rel_out(o)}`" for o, _, _ in settings_men) if settings_men else "")
              + ".\n")
     L.append("Rebuild the runs and this document:\n")
@@ -1577,7 +1621,8 @@ def cmd_doc(a):
                     + "".join(f"--set {x} " for x in extra)
                     + f"--local-service {rel_out(o)}-service --out {rel_out(o)}"
                     + f"      # about {wall / 60:.0f} min on {m_o.get('workers')} workers")
-    cmds.append("/usr/bin/python3 tools/validation.py doc " + " ".join(rel_out(o) for o in outs))
+    cmds.append("/usr/bin/python3 tools/validation.py doc " + " ".join(rel_out(o) for o in outs)
+                + "".join(f" --grid {rel_out(os.path.abspath(g))}" for g in (a.grid or [])))
     L.append("```sh\n" + "\n".join(cmds) + "\n```\n")
     L.append("## What was run\n")
     L.append(f"- Case: `{man.get('case')}` at Ug = {', '.join(f'{u:g}' for u in man['ug'])} m/s "
@@ -1589,6 +1634,17 @@ def cmd_doc(a):
              + (f", the finest of the settings run ({'; '.join(labels)}, coarse to fine); the "
                 f"column 'converged?' compares them." if len(labels) > 1 else
                 "; no other setting was run, so the column 'converged?' has nothing to compare."))
+    if settings_men:
+        costs = []
+        for _, m_o, pts_o in settings_men + [(out, man, points)]:
+            rr = [r for p in pts_o for r in p["runs"]]
+            e_o = case_number(rr[0]["case"], "end_s")
+            costs.append((cells_of(setting_label(rr[0])), -case_number(rr[0]["case"],
+                                                                      "real_per_parcel"),
+                          f"{setting_label(rr[0])}: {np.mean([r['wall_time_s'] for r in rr]) / e_o:.1f}"))
+        L.append("- Cost of every setting, wall-clock seconds per simulated second of a run (mean "
+                 "over its runs, one thread each, the other core running another run of the "
+                 "same ensemble): " + "; ".join(c for _, _, c in sorted(costs)) + ".")
     L.append(f"- Simulated time {end_s:g} s per run; statistics from {avg_s:g} s on "
              f"({obs_s:.2f} s of probe signal at {r0['rate']:g} Hz, "
              f"{len(r0['t'])} samples per probe).")
@@ -1609,7 +1665,7 @@ def cmd_doc(a):
              "first. 'inside' means the mean lies in the paper's range; 'overlaps' that the CI "
              "reaches into it; 'below'/'above' that the whole CI lies outside.\n")
     L.append(NULL_MODEL_TEXT + "\n")
-    L.append(SETTINGS_TEXT.format(grid=grid_note(labels)) + "\n")
+    L.append(SETTINGS_TEXT.format(grid=grid_note(labels, grid_labels)) + "\n")
     L.append("## Table\n")
     L.append("| quantity | seed paper (simulation) | experiments quoted | riser | null model "
              "| reads | physics or noise? | converged? |")
@@ -1715,6 +1771,9 @@ def main(argv=None):
                    help="stored validations, coarse to fine: the table and figures come from the "
                         "last; the others, the same validation at coarser settings, give the "
                         "convergence column")
+    d.add_argument("--grid", action="append", metavar="DIR",
+                   help="the same validation on a finer grid at the weight of one of the OUT "
+                        "settings (repeatable): the grid ladder of the convergence column")
     d.add_argument("--doc", default=os.path.join(ROOT, "docs", "validation.md"))
     d.add_argument("--figures", default=None, help="default: docs/figures/validation beside --doc")
     d.add_argument("--bin-dir", default=os.path.join(ROOT, "build"))
