@@ -71,16 +71,25 @@ class Arithmetic(unittest.TestCase):
 
     def test_core_annulus_ratio_of_a_known_field(self):
         import numpy as np
-        # 12 x 20 cells; eps_s 0.02 in the two wall columns each side, 0.01 elsewhere: the ratio
-        # over the upper two thirds is 2 exactly. The bottom third is made denser at the centre,
-        # which must not count.
-        nx, ny = 20, 12
-        m = np.full((ny, nx), 0.01)
-        m[:, :2] = m[:, -2:] = 0.02
-        y = (np.arange(ny) + 0.5) / ny
-        m[y <= y[-1] / 3, nx // 2 - 4: nx // 2 + 4] = 0.5
-        run = {"mean": {"eps_s": m}, "y": y}
-        self.assertAlmostEqual(val.region_ratio(run, "eps_s"), 2.0, places=14)
+        # A 0.08 m wide riser, 12 rows: eps_s 0.02 within 4 mm of each wall (the outer 5%),
+        # 0.03 in a ring from 10.5 to 13.5 mm off each wall, 0.01 elsewhere. Over the upper two
+        # thirds the wall / centre ratio is 2 exactly, on 40 columns (dx = 2 mm: two wall
+        # columns) and on 60 (dx = 4/3 mm: three), since the regions are in metres; the densest
+        # place is the ring, 3 times the centre, at its first cell centre (11 mm on 40 columns,
+        # 11.33 mm on 60). The bottom third is made denser at the centre, which must not count.
+        for nx, ring_x in ((40, 0.011), (60, 0.011333)):
+            ny = 12
+            x = (np.arange(nx) + 0.5) * 0.08 / nx
+            y = (np.arange(ny) + 0.5) / ny
+            off = np.minimum(x, 0.08 - x)
+            row = np.where(off < 0.004, 0.02, np.where((off > 0.0105) & (off < 0.0135), 0.03, 0.01))
+            m = np.tile(row, (ny, 1))
+            m[np.ix_(y <= y[-1] / 3, np.abs(x - 0.04) < 0.008)] = 0.5
+            run = {"mean": {"eps_s": m}, "y": y, "x": x}
+            self.assertAlmostEqual(val.region_ratio(run, "eps_s"), 2.0, places=14)
+            ratio, where = val.densest_off_centre(run)
+            self.assertAlmostEqual(ratio, 3.0, places=14)
+            self.assertAlmostEqual(where, ring_x, places=4)
 
     def test_verdicts_read_the_interval_against_the_range(self):
         self.assertEqual(val.verdict((3, 0.09, 0.005, 0), 7, 11, 100), "inside")

@@ -328,7 +328,8 @@ def fmt_ci(c, scale=1.0, spec=".3g", unit=""):
         return "n/a"
     s = f"{m * scale:{spec}}"
     if math.isfinite(h):
-        s += f" ± {h * scale:{spec}}"
+        # Seeds that agree to rounding (a quantity on the grid's cell centres) read ± 0.
+        s += f" ± {h * scale:{spec}}" if h > 1e-9 * abs(m) else " ± 0"
     return s + unit
 
 
@@ -934,15 +935,39 @@ def fig_convergence(conv, figdir):
 # ------------------------------------------------------------------------------------ the document
 
 def region_ratio(run, field):
-    """Time mean of `field` over the two wall columns on each side against the central eight
-    columns, rows above a third of the height (the developed part; as riser_demo_test)."""
+    """Time mean of `field` over the outer 5% of the width on each side (the two wall columns of
+    the 40-column grid) against the central 20% (its central eight columns), rows above a third
+    of the height (the developed part; as riser_demo_test). The regions are in metres, so every
+    grid measures the same ones."""
     import numpy as np
-    m, y = run["mean"][field], run["y"]
+    m, y, x = run["mean"][field], run["y"], run["x"]
     rows = y > y[-1] / 3
-    nx = m.shape[1]
-    wall = np.concatenate([m[rows][:, :2], m[rows][:, nx - 2:]], axis=1).mean()
-    centre = m[rows][:, nx // 2 - 4: nx // 2 + 4].mean()
-    return float(wall / centre) if centre != 0 else float("nan")
+    W = 1.5 * x[-1] - 0.5 * x[-2]  # the last cell centre plus half a cell
+    wall = (x < 0.05 * W) | (x > 0.95 * W)
+    centre = np.abs(x - W / 2) < 0.1 * W
+    wm, cm = m[rows][:, wall].mean(), m[rows][:, centre].mean()
+    return float(wm / cm) if cm != 0 else float("nan")
+
+
+def x_half(point):
+    """Half the riser width of a sweep point [m]."""
+    x = point["runs"][0]["x"]
+    return 0.5 * (1.5 * x[-1] - 0.5 * x[-2])
+
+
+def densest_off_centre(run):
+    """(max / centre, distance of the max from the wall [m]) of the time-mean eps_s across the
+    width, averaged over the rows above a third of the height and over the two halves (mirrored):
+    where the solids are densest, whether at the wall or in a ring off it."""
+    import numpy as np
+    m, y, x = run["mean"]["eps_s"], run["y"], run["x"]
+    prof = m[y > y[-1] / 3].mean(axis=0)
+    prof = 0.5 * (prof + prof[::-1])
+    W = 1.5 * x[-1] - 0.5 * x[-2]
+    centre = prof[np.abs(x - W / 2) < 0.1 * W].mean()
+    half = x < W / 2
+    k = int(np.argmax(np.where(half, prof, -np.inf)))
+    return (float(prof[k] / centre) if centre else float("nan")), float(x[k])
 
 
 def verdict(c, lo, hi, scale=1.0):
@@ -1302,10 +1327,19 @@ def table_rows(points):
     for p in points:
         ca = ci([region_ratio(r, "eps_s") for r in p["runs"]])
         va = ci([region_ratio(r, "vp_y") for r in p["runs"]])
-        add(f"core-annulus: time-mean eps_s, 2 wall columns / central 8, upper 2/3 (Ug "
+        add(f"core-annulus: time-mean eps_s, outer 5% of the width / central 20%, upper 2/3 (Ug "
             f"{p['ug']:g}, Fig. 8)", "denser near the walls (> 1)", "-", fmt_ci(ca, 1, ".3g"),
             "annulus" if ca[1] - (ca[2] if math.isfinite(ca[2]) else 0) > 1 else "no annulus",
             n=[ca])
+        dm = [densest_off_centre(r) for r in p["runs"]]
+        dr, dx = ci([d[0] for d in dm]), ci([d[1] for d in dm])
+        h = dr[2] if math.isfinite(dr[2]) else 0
+        add(f"core-annulus: the densest time-mean eps_s across the width (upper 2/3, halves "
+            f"mirrored) / the central 20%, and its distance from the wall (Ug {p['ug']:g}, Fig. 8)",
+            "densest at the walls", "-",
+            f"{fmt_ci(dr, 1, '.3g')} at {fmt_ci(dx, 1000, '.2g')} mm",
+            (f"a denser ring {dx[1] * 1000:.2g} mm from the wall" if dx[1] > 0.05 * 2 * x_half(p)
+             else "densest at the wall") if dr[1] - h > 1 else "no denser region", n=[dr, dx])
         add(f"axial particle velocity, wall / centre, same regions (Ug {p['ug']:g}, Fig. 10)",
             "lower near the walls (< 1)", "-", fmt_ci(va, 1, ".3g"),
             "lower at the wall" if va[1] + (va[2] if math.isfinite(va[2]) else 0) < 1 else
