@@ -169,6 +169,23 @@ class Arithmetic(unittest.TestCase):
                          "physics (distinguishable from the null in 3 of 4)")
         self.assertTrue(val.physics_or_noise([]).startswith("n/a"))
 
+    def test_noise_that_fails_only_the_temporal_test_is_named_so(self):
+        # 3 of 4 probe-runs noise-dominated; two of them fail only the temporal test (their
+        # counts vary above the floor), one the counting floor: no temporal structure.
+        f = val.Flags([1, 1, 1, 0], ["no temporal structure: cluster frequency 5 Hz within 3 sd",
+                                     "no temporal structure: cluster frequency 6 Hz within 3 sd",
+                                     "counting noise: variance 1.2 x its Poisson floor (< 2)", ""])
+        self.assertEqual(val.physics_or_noise(f),
+                         "no temporal structure (null reproduces it: 3 of 4 probe-runs "
+                         "noise-dominated, 2 of them above the counting floor)")
+        f.reasons[1] = "counting noise: variance 1.1 x its Poisson floor (< 2)"
+        self.assertEqual(val.physics_or_noise(f),
+                         "counting noise (null reproduces it: 3 of 4 probe-runs noise-dominated)")
+        # Groups that are both noise, for different reasons, give one verdict over both.
+        g = val.Flags([1, 1], ["no temporal structure: x", "no temporal structure: y"])
+        self.assertTrue(val.is_noise(val.physics_or_noise_groups([("a", f), ("b", g)])))
+        self.assertNotIn(";", val.physics_or_noise_groups([("a", f), ("b", g)]))
+
     def test_groups_agreeing_give_one_verdict_and_disagreeing_each_their_own(self):
         self.assertEqual(val.physics_or_noise_groups([("centre", [1, 1]), ("wall", [1, 0, 1])]),
                          "counting noise (null reproduces it: 4 of 5 probe-runs noise-dominated)")
@@ -394,8 +411,9 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
         # Every cluster statistic of the table has the null model's verdict: counting noise,
         # physics or (PSD, wavelet) not significant, for the whole row or by group.
         verdict = (r"(counting noise \(null reproduces it: \d+ of \d+ probe-runs "
-                   r"noise-dominated\)|physics \(distinguishable from the null in \d+ of \d+\)|"
-                   r"not significant)")
+                   r"noise-dominated\)|no temporal structure \(null reproduces it: \d+ of \d+ "
+                   r"probe-runs noise-dominated, \d+ of them above the counting floor\)|"
+                   r"physics \(distinguishable from the null in \d+ of \d+\)|not significant)")
         self.assertGreaterEqual(len(s["noise_rows"]), 14)
         for q, v in s["noise_rows"].items():
             self.assertRegex(v, r"^(" + verdict + r"|([^:;]+: " + verdict + r"(; )?)+)$", q)

@@ -540,7 +540,7 @@ def write_markdown(path, man, table, pts=()):
                   "|---|---|---|---|---|---|"]
         for k, v in ver.items():
             ci_note = "wide (weak)" if v.get("weak") else "–"
-            null = ("reproduces it (counting noise)" if v.get("noise") else
+            null = ("reproduces it (noise-dominated)" if v.get("noise") else
                     "does not reproduce it" if "noise" in v else "–")
             lines.append(f"| {k} | {v['status']} | {v['rung'] or '–'} | {ci_note} | {null} | "
                          f"{v['why']} |")

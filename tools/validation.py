@@ -484,8 +484,9 @@ def spectral_value(run, name, source):
 def noise_flags(point, names, skip_empty=False, source=None):
     """noise_dominated (0/1) of the contributing probe-runs: the probes `names` in every run of the
     point; with skip_empty only those with a cluster, with a spectral source only those whose
-    peak or band is significant. Probe-runs without a null model are left out."""
-    out = []
+    peak or band is significant. Probe-runs without a null model are left out. The list carries
+    the stored noise_reason of each probe-run in .reasons."""
+    out = Flags()
     for r in point["runs"]:
         for n in names:
             c = r["clusters"][n]
@@ -494,6 +495,25 @@ def noise_flags(point, names, skip_empty=False, source=None):
             if source and spectral_value(r, n, source) is None:
                 continue
             out.append(int(c["noise_dominated"]))
+            out.reasons.append(r.get("noise_reason", {}).get(n, ""))
+    return out
+
+
+class Flags(list):
+    """noise_dominated flags (0/1) with the reason of each (the stored noise_reason; "" where the
+    results have none): which of the null model's two tests a noise-dominated probe-run fails."""
+
+    def __init__(self, flags=(), reasons=None):
+        super().__init__(flags)
+        self.reasons = list(reasons) if reasons is not None else [""] * len(self)
+
+
+def joined(flag_lists):
+    """The Flags of several lists, reasons kept."""
+    out = Flags()
+    for f in flag_lists:
+        out.extend(f)
+        out.reasons.extend(getattr(f, "reasons", [""] * len(f)))
     return out
 
 
@@ -504,16 +524,31 @@ def physics_or_noise(flags):
     if n == 0:
         return "n/a (no null model in these results)"
     if 2 * k > n:
+        # Which test the noise-dominated probe-runs fail: the counting floor (their variance is
+        # that of independent parcels), or only the temporal one (their counts vary well above
+        # the floor, but a sample carries no memory of the one before: the same statistic as
+        # the samples in random order).
+        reasons = [r for f, r in zip(flags, getattr(flags, "reasons", [""] * n)) if f]
+        known = [r for r in reasons if r]
+        counting = sum(r.startswith("counting noise") for r in known)
+        if known and 2 * counting <= len(known):
+            return (f"no temporal structure (null reproduces it: {k} of {n} probe-runs "
+                    f"noise-dominated, {len(known) - counting} of them above the counting floor)")
         return f"counting noise (null reproduces it: {k} of {n} probe-runs noise-dominated)"
     return f"physics (distinguishable from the null in {n - k} of {n})"
+
+
+def is_noise(verdict):
+    """Whether a physics_or_noise verdict says the null model reproduces the statistic."""
+    return verdict.startswith(("counting noise", "no temporal structure"))
 
 
 def physics_or_noise_groups(groups_flags):
     """One verdict over [(label, flags), ...] when the groups agree (counting noise or physics),
     else the verdict of each group, labelled."""
-    kinds = {physics_or_noise(f).split(" ")[0] for _, f in groups_flags}
+    kinds = {is_noise(physics_or_noise(f)) for _, f in groups_flags}
     if len(kinds) == 1:
-        return physics_or_noise([x for _, f in groups_flags for x in f])
+        return physics_or_noise(joined(f for _, f in groups_flags))
     return "; ".join(f"{lab}: {physics_or_noise(f)}" for lab, f in groups_flags)
 
 
@@ -1048,7 +1083,10 @@ NULL_MODEL_TEXT = (
     "averaged as riser's (for the PSD and wavelet rows: in how many probe-runs a peak or band is "
     "significant, p < 0.01 against the permuted copies, corrected for the number of frequency "
     "bins or wavelet levels tested); 'physics or noise?' reads 'counting noise' when "
-    "more than half of the probe-runs a row comes from are noise-dominated, 'physics' otherwise, "
+    "more than half of the probe-runs a row comes from are noise-dominated and most of those fail "
+    "the counting-floor test, 'no temporal structure' when most of them pass it (their parcel "
+    "counts vary more than independent parcels', but a sample carries no memory of the one "
+    "before, so the statistic equals that of the samples in random order), 'physics' otherwise, "
     "and 'not significant' for a PSD or wavelet row in which no peak or band passed its test. "
     "Dominant and wavelet frequencies are averaged over the probe-runs where they are "
     "significant.")
@@ -1075,6 +1113,14 @@ def null_sentences(rows, kinds):
                        f"({pn[len('counting noise (null reproduces it: '):-1]}): "
                        f"it measures counting noise, not clusters"
                        + (f", so the table's '{vd}' is no agreement with the paper." if agree
+                          else "."))
+        elif pn.startswith("no temporal structure"):
+            out.append(f"{head} The null model reproduces it "
+                       f"({pn[len('no temporal structure (null reproduces it: '):-1]}): the "
+                       f"parcel counts vary more than independent parcels' would, but one sample "
+                       f"carries no memory of the one before, so the statistic is that of the "
+                       f"samples' distribution in any order, not of structures lasting in time"
+                       + (f"; the table's '{vd}' is no agreement with the paper." if agree
                           else "."))
         elif pn.startswith("physics"):
             out.append(f"{head} Distinguishable from the null model "
@@ -1454,8 +1500,8 @@ half-widths, and a number is converged from the coarsest setting from which ever
 pair agrees. A row reads 'converged from S' when every number it states is, 'not converged' \
 (with the number at each setting) when one of them changes at the finest pair, and \
 'undetermined' when a number has no CI (a histogram pooled over the runs, a modal wavelet band) \
-or a setting lacks the row. {grid} A row that is converged but counting noise is converged \
-noise; the column 'physics or noise?' says which."""
+or a setting lacks the row. {grid} A row that is converged but noise (counting noise, or no \
+temporal structure) is converged noise; the column 'physics or noise?' says which."""
 
 
 def grid_note(labels, grid_labels=()):
