@@ -889,14 +889,15 @@ def fig_hist_theta_coll(point, figdir):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=6)
     save(fig, figdir, "fig12_granular.png")
-    e, f1, f0, fk = collisions_pooled(point)
+    pos = lambda v: np.where(v > 0, v, np.nan)  # noqa: E731  (a bin without collisions: no point)
+    e, f1, f0, fk = (pos(v) for v in collisions_pooled(point))
     fig, ax = plt.subplots(figsize=(5.4, 3.8))
     light = dict(alpha=0.45, lw=0.8) if dsmc else {}
     ax.loglog(e, f1, "o-", ms=3, label="DSMC, Eq. 2 with g0 (field eps_s)", **light)
     ax.loglog(e, f0, "s-", ms=3, label="DSMC, Eq. 2 with g0 = 1 (field eps_s)", **light)
     ax.loglog(e, fk, "--", label="kinetic theory, Eq. 33 (field eps_s)", **light)
     if dsmc:
-        e, f1, f0, fk = collisions_pooled(point, group="collisions_dsmc")
+        e, f1, f0, fk = (pos(v) for v in collisions_pooled(point, group="collisions_dsmc"))
         ax.loglog(e, f1, "o-", ms=4, color="C0", label="DSMC with g0 (DSMC eps_s)")
         ax.loglog(e, f0, "s-", ms=4, color="C1", label="DSMC with g0 = 1 (DSMC eps_s)")
         ax.loglog(e, fk, "--", color="C2", lw=2, label="Eq. 33 (DSMC eps_s)")
