@@ -1384,9 +1384,12 @@ def table_rows(points):
         add(f"core-annulus: the densest time-mean eps_s across the width (upper 2/3, halves "
             f"mirrored) / the central 20%, and its distance from the wall (Ug {p['ug']:g}, Fig. 8)",
             "densest at the walls", "-",
-            f"{fmt_ci(dr, 1, '.3g')} at {fmt_ci(dx, 1000, '.2g')} mm",
+            f"{fmt_ci(dr, 1, '.3g')} at {fmt_ci(dx, 1000, '.2g')} mm (a cell centre)",
             (f"a denser ring {dx[1] * 1000:.2g} mm from the wall" if dx[1] > 0.05 * 2 * x_half(p)
-             else "densest at the wall") if dr[1] - h > 1 else "no denser region", n=[dr, dx])
+             else "densest at the wall") if dr[1] - h > 1 else "no denser region",
+            # The position is a cell centre: seeds agree on it exactly, so its CI says nothing
+            # and only the ratio is compared across settings.
+            n=[dr])
         add(f"axial particle velocity, wall / centre, same regions (Ug {p['ug']:g}, Fig. 10)",
             "lower near the walls (< 1)", "-", fmt_ci(va, 1, ".3g"),
             "lower at the wall" if va[1] + (va[2] if math.isfinite(va[2]) else 0) < 1 else
@@ -1490,8 +1493,13 @@ def point_rows(p49, add):
             f"which Eq. 2-3 were evaluated with), bins with eps_s <= 0.02 / all bins (Ug "
             f"{p49['ug']:g}, Fig. 13)", "close at low eps_s", "-",
             f"DSMC / Eq. 33 = {fmt_ci(low, 1, '.3g')} / {fmt_ci(every, 1, '.3g')} (bin ratios, "
-            f"count-weighted)", "close (within 30%)" if abs(low[1] - 1) < 0.3 else "not close",
-            n=[low, every])
+            f"count-weighted)",
+            # Eq. (2) summed over partners with in-plane (2D) Maxwellian velocities of variance
+            # theta per component: n pi d^2 g0 <|g|> with <|g|> = sqrt(pi theta), i.e.
+            # 6 sqrt(pi) (eps_s / d) g0 sqrt(theta) per particle; Eq. (33)'s 6.77 = 12 / sqrt(pi)
+            # is that times 2 / pi. So DSMC / Eq. 33 = pi / 2 = 1.571 is agreement.
+            f"{low[1] / (math.pi / 2):.2f} times pi/2, the ratio of Eq. 2's in-plane Maxwellian "
+            f"rate to Eq. 33", n=[low, every])
 
 
 SETTINGS_TEXT = """**Converged?** Each number of a row is compared along the settings run, coarse to fine, \
