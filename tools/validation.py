@@ -31,7 +31,8 @@ tools/convergence.py (the change within the root sum of squares of the 95% CI ha
 The reading of Table 1 (README, "how Table 1 is read"): `--reading literal` (the default) is
 reading B, the one riser_demo uses: 1e6 *real* particles per second, 100 per parcel, the 2D
 porosity of Eq. (28)-(29) (MONOLAYER), inlet particle velocity 0.5 m/s, collision sub-cells 1 x 2.
-It is the only reading that shows the paper's core-annulus profile (docs/riser.md, "Core–annulus").
+It is the only reading that shows the paper's core-annulus profile, and only at 100 real particles
+per parcel (docs/riser.md, "Core–annulus").
 `--reading as-written` runs the case file unchanged (riser_table1: the slab reading C).
 
 Only the Python standard library, numpy, h5py and matplotlib (Debian packages) are used.
