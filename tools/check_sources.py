@@ -84,8 +84,11 @@ def check_paths(rel, lines, findings):
             # A reference to a document: a path through a directory of the repository, or a bare
             # upper-case name such as README.md. Other names (an output file a tool writes, a
             # placeholder such as DIR/report.md) are not references to the repository.
-            is_doc_ref = ("/" in name and os.path.isdir(os.path.join(ROOT, first))) or \
-                re.fullmatch(r"[A-Z][A-Z0-9_-]*\.md", name) is not None
+            # out/ and build*/ are the git-ignored output folders: a checkout may hold them, the
+            # repository never does.
+            output = first == "out" or first.startswith("build")
+            is_doc_ref = ("/" in name and not output and os.path.isdir(os.path.join(ROOT, first))) \
+                or re.fullmatch(r"[A-Z][A-Z0-9_-]*\.md", name) is not None
             if not is_doc_ref:
                 continue
             if "://" in line[max(0, m.start() - 80):m.start()] and re.search(
