@@ -490,7 +490,8 @@ class TinyValidationThroughLocalService(ToolThroughServiceCase):
         with open(doc) as f:
             text = f.read()
         self.assertIn("Two ladders were run", text)
-        self.assertIn(" --grid out-grid", text.replace(self.dir + os.sep, ""))
+        # The rebuild command names the grid rung (relative to the source tree when inside it).
+        self.assertRegex(text, r"tools/validation\.py doc \S*out-coarse \S*out --grid \S*out-grid\n")
         with open(os.path.join(out, "table.json")) as f:
             rows = json.load(f)
         for r in rows:

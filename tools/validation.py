@@ -1536,6 +1536,29 @@ def grid_note(labels, grid_labels=()):
     return "The settings change both the parcel weight and the grid."
 
 
+def portable_manifest(man, out):
+    """The manifest kept beside the figures, with the folders the runs were stored in (OUT may be
+    a link to them) and the service folder named as the rebuild commands name them."""
+    rel = os.path.relpath(out, ROOT) if out.startswith(ROOT + os.sep) else out
+    swaps = [(os.path.realpath(out), rel), (out, rel)]
+    m = re.search(r"--local-service (\S+)", man.get("command", ""))
+    if m:
+        swaps.insert(0, (m.group(1), rel + "-service"))
+
+    def fix(v):
+        if isinstance(v, str):
+            for a, b in swaps:
+                v = v.replace(a, b)
+            return v
+        if isinstance(v, list):
+            return [fix(x) for x in v]
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items()}
+        return v
+
+    return fix(man)
+
+
 def cells_of(label):
     """The cell count of a setting label ("10 per parcel, 40 x 150, ...")."""
     nx, ny = label.split(", ")[1].split(" x ")
@@ -1824,7 +1847,7 @@ def cmd_doc(a):
              for r, (st, cs) in zip(rows, settings)]
     for folder in (out, figdir):
         sa.write_json(os.path.join(folder, "table.json"), table)
-    sa.write_json(os.path.join(figdir, "manifest.json"), man)
+    sa.write_json(os.path.join(figdir, "manifest.json"), portable_manifest(man, out))
     sa.write_json(os.path.join(out, "summary.json"), {
         "doc": doc, "figures": [os.path.join(figdir, f) for f in figs], "seeds": seeds,
         "ug": [p["ug"] for p in points], "analyze_mismatch": worst, "end_s": end_s,
