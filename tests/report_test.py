@@ -247,6 +247,17 @@ def write_synthetic(path, short=False, legacy=False, pressure=True, weight=False
         f["collisions/frequency_g0_1"] = np.where(count > 0, 1e3 * centres, 0.0)
         f["collisions/ktgf"] = np.where(count > 0, 1.2e3 * centres, 0.0)
         f["collisions/count"] = count
+        if not legacy:
+            # Binned on the DSMC's eps_s: 6 of the 12 bins filled, Eq. 32 at every probe.
+            dcount = np.where(np.arange(nb) < 6, 50.0, 0.0)
+            f["collisions_dsmc_eps/eps_s_bin"] = centres
+            f["collisions_dsmc_eps/frequency"] = np.where(dcount > 0, 1.1e3 * centres, 0)
+            f["collisions_dsmc_eps/frequency_g0_1"] = np.where(dcount > 0, 0.9e3 * centres, 0)
+            f["collisions_dsmc_eps/ktgf"] = np.where(dcount > 0, 0.7e3 * centres, 0)
+            f["collisions_dsmc_eps/theta"] = np.where(dcount > 0, 0.02, 0)
+            f["collisions_dsmc_eps/count"] = dcount
+            for name in METRICS:
+                f[f"probes/{name}"].attrs["theta_eq32_m2_s2"] = np.float64(0.05)
         for comp, (lo, hi, mu, sd) in {"vp_x": (-2, 2, 0.0, 0.3),
                                        "vp_y": (-2, 8, 3.0, 1.0)}.items():
             e = np.linspace(lo, hi, 81)
@@ -484,6 +495,11 @@ class ReportTest(unittest.TestCase):
     def test_zero_count_bins_left_out(self):
         md = self.page("report.md")
         self.assertIn("(8 non-empty bins)", md)  # Fig. 12 and 13 captions
+
+    def test_fig12_has_the_point_temperature_and_fig13_the_dsmc_binning(self):
+        md = self.page("report.md")
+        self.assertIn(f"θ at {len(METRICS)} probes from the velocity histograms", md)
+        self.assertIn("binned on the DSMC's own eps_s of each cell (6 non-empty bins)", md)
 
     def test_longest_track_is_drawn(self):
         self.assertIn("Tracked parcel 3 (40 samples)", self.page("report.md"))

@@ -770,19 +770,42 @@ def nonempty_bins(f, top, fields):
     return eps[keep], {k: v[keep] for k, v in vals.items()}, cnt
 
 
+def point_temperatures(f, probes):
+    """[(probe, time-mean eps_s, theta)] of Eq. (32) at each probe over the record
+    (/probes/NAME theta_eq32_m2_s2; results written before it have none), probes that saw parcels
+    only."""
+    import numpy as np
+    out = []
+    for p in probes:
+        g = group(f, f"probes/{p.name}")
+        th = attr_scalar(g, "theta_eq32_m2_s2") if g is not None else None
+        eps = dataset(f, f"probes/{p.name}/eps_s")
+        if th is not None and th > 0 and eps is not None and eps.size:
+            out.append((p, float(np.mean(eps)), th))
+    return out
+
+
 def fig_granular(f, out_dir, opts, probes):
     import matplotlib.pyplot as plt
     eps, vals, _ = nonempty_bins(f, "granular", ["theta"])
     if "theta" not in vals:
         raise Skip("no /granular/theta in the file")
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    ax.plot(eps, vals["theta"], "o-", color="C0")
-    ax.set_xlabel("eps_s")
+    ax.plot(eps, vals["theta"], "o-", color="C0", label="per cell, instantaneous")
+    pts = point_temperatures(f, probes)
+    for k, fam in enumerate(sorted({p.family for p, _, _ in pts})):
+        xy = [(e, t) for p, e, t in pts if p.family == fam]
+        ax.plot(*zip(*xy), "D", ls="none", color=f"C{k + 1}", ms=4,
+                label=f"at a point over time, {fam} probes")
+    ax.set_xlabel("eps_s (a probe: its time mean)")
     ax.set_ylabel("granular temperature θ [m²/s²]")
     ax.set_title("Fig. 12: granular temperature (Eq. 32) against eps_s", fontsize=10)
+    ax.legend(fontsize=7)
     fig.tight_layout()
+    point = (f" Beside it, θ at {len(pts)} probes from the velocity histograms of each window over "
+             f"the record (the paper's reading of Eq. 32).") if pts else ""
     return savefig(fig, out_dir, "fig12_granular_temperature.png"), (
-        f"θ = σ_y²/3 + 2σ_x²/3 per eps_s bin ({eps.size} non-empty bins).")
+        f"θ = σ_y²/3 + 2σ_x²/3 per eps_s bin ({eps.size} non-empty bins).{point}")
 
 
 def fig_collisions(f, out_dir, opts, probes):
@@ -794,11 +817,21 @@ def fig_collisions(f, out_dir, opts, probes):
     eps, vals, _ = nonempty_bins(f, "collisions", [s[0] for s in series])
     if not vals:
         raise Skip("no /collisions/frequency, frequency_g0_1 or ktgf in the file")
+    # The same binned on the DSMC's own eps_s (its cell's count), where the file has it: drawn
+    # solid, the field-binned ones faint.
+    try:
+        d_eps, d_vals, _ = nonempty_bins(f, "collisions_dsmc_eps", [s[0] for s in series])
+    except Skip:
+        d_eps, d_vals = None, {}
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    allpos = all(np.all(v[np.isfinite(v)] > 0) for v in vals.values())
+    allpos = all(np.all(v[np.isfinite(v)] > 0) for v in list(vals.values()) + list(d_vals.values()))
+    faint = {"alpha": 0.4} if d_vals else {}
     for key, label, color, style in series:
         if key in vals:
-            ax.plot(eps, vals[key], style, color=color, label=label)
+            ax.plot(eps, vals[key], style, color=color,
+                    label=label + (" (gas field's eps_s)" if d_vals else ""), **faint)
+        if key in d_vals:
+            ax.plot(d_eps, d_vals[key], style, color=color, lw=2, label=label + " (DSMC's eps_s)")
     if allpos:
         ax.set_yscale("log")
     ax.set_xlabel("eps_s")
@@ -806,9 +839,11 @@ def fig_collisions(f, out_dir, opts, probes):
     ax.set_title("Fig. 13: particle collision frequency against eps_s", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
+    dsmc = (f" Solid: binned on the DSMC's own eps_s of each cell ({d_eps.size} non-empty bins), "
+            f"the one Eq. 2-3 were evaluated with; faint: on the gas field's.") if d_vals else ""
     return savefig(fig, out_dir, "fig13_collision_frequency.png"), (
         "Collision frequency per particle per eps_s bin: DSMC with g0 (Eq. 2), with g0 = 1, "
-        f"and Eq. 33 ({eps.size} non-empty bins).")
+        f"and Eq. 33 ({eps.size} non-empty bins).{dsmc}")
 
 
 def _cluster_height_figure(f, out_dir, probes, key, fignum, fname, label, title):
