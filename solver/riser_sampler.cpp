@@ -620,20 +620,20 @@ void RiserSampler::SampleCellTemperature(std::size_t c, double eps_s, double dt_
   const double per_parcel = 1.0 / (n * dt_s);
   fc_.Add(eps_s, cc.parcel_collisions[c] * per_parcel);
   fc_g0_one_.Add(eps_s, cc.parcel_collisions_g0_one[c] * per_parcel);
-  // Eq. (33): f_c = 6.77 (eps_s / d) g0 sqrt(theta), per particle.
-  const double g0 = eps_s < params_.eps_s_max
-                        ? RadialDistributionG0(eps_s, params_.eps_s_max)
-                        : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
-  fc_ktgf_.Add(eps_s, 6.77 * eps_s / params_.d_p * g0 * std::sqrt(theta));
+  // Eq. (33): f_c = 6.77 (eps_s / d) g0 sqrt(theta), per particle; at or above packing g0 is
+  // taken at 0.999 of it.
+  const auto ktgf = [&](double eps) {
+    const double e = eps < params_.eps_s_max ? eps : 0.999 * params_.eps_s_max;
+    const double g0 = RadialDistributionG0(e, params_.eps_s_max);
+    return 6.77 * eps / params_.d_p * g0 * std::sqrt(theta);
+  };
+  fc_ktgf_.Add(eps_s, ktgf(eps_s));
   // The same on the DSMC's own eps_s of the cell (its count; Fig. 13 like with like).
   const double eps_d = cc.eps_s[c];
-  const double g0_d = eps_d < params_.eps_s_max
-                          ? RadialDistributionG0(eps_d, params_.eps_s_max)
-                          : RadialDistributionG0(0.999 * params_.eps_s_max, params_.eps_s_max);
   theta_dsmc_.Add(eps_d, theta);
   fc_dsmc_.Add(eps_d, cc.parcel_collisions[c] * per_parcel);
   fc_g0_one_dsmc_.Add(eps_d, cc.parcel_collisions_g0_one[c] * per_parcel);
-  fc_ktgf_dsmc_.Add(eps_d, 6.77 * eps_d / params_.d_p * g0_d * std::sqrt(theta));
+  fc_ktgf_dsmc_.Add(eps_d, ktgf(eps_d));
 }
 
 PointTemperature PointGranularTemperature(const ProbeSignal::VelocityMoments& m) {

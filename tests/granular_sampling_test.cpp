@@ -14,6 +14,7 @@
 
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
+#include "sampler_test_util.h"
 #include "solver/porosity.h"
 #include "solver/riser_sampler.h"
 #include "solver/riser_simulation.h"
@@ -33,44 +34,13 @@ TEST(GranularSampling,
   // / 2, and Eq. (32) gives theta = sigma_v^2 / 3 + 2 sigma_u^2 / 3. With a = 0.3, b1 = 1,
   // b2 = 2 m/s: 0.25 / 3 + 2 x 0.09 / 3 = 0.143333 m^2/s^2. Every cell's parcels move alike at
   // each instant, so the per-cell theta is exactly 0.
-  CaseParams p;
-  p.scene = Scene::kRiser;
-  p.nx = 10;
-  p.ny = 20;
-  p.width_m = 0.02;
-  p.height_m = 0.2;
-  p.d_p = 1e-4;
-  p.rho_s = 1700;
-  p.real_per_parcel = 10;
-  p.depth_model = DepthModel::kSlab;
-  p.depth_m = 0.01;
-  p.eps_s_max = 0.63;
-  p.sample_rate_hz = 100;
-  p.averaging_start_s = 0;
-  Probe rect;
-  rect.name = "rect";
-  rect.x_m = 0.0093;
-  rect.y_m = 0.0871;
-  rect.window = ProbeWindow::kRectangle;
-  rect.width_m = 0.0071;
-  rect.height_m = 0.0333;
-  Probe cell;
-  cell.name = "cell";
-  cell.x_m = 0.0111;
-  cell.y_m = 0.1234;
-  p.probes = {rect, cell};
-  Grid g;
-  g.nx = p.nx;
-  g.ny = p.ny;
-  g.width_m = p.width_m;
-  g.height_m = p.height_m;
+  CaseParams p = testing::SmallCase();
+  p.probes = {testing::Rect("rect", 0.0093, 0.0871, 0.0071, 0.0333),
+              testing::CellProbe("cell", 0.0111, 0.1234)};
+  const Grid g = testing::GridOf(p);
   RiserSampler s(p, g);
   GasFields f(g);
-  Parcels parcels;
-  std::uint64_t id = 0;
-  for (int j = 0; j < 2 * g.ny; ++j)
-    for (int i = 0; i < 2 * g.nx; ++i)
-      parcels.push_back((i + 0.5) * g.dx() / 2, (j + 0.5) * g.dy() / 2, 0.3, 1.0, 0.0, id++);
+  Parcels parcels = testing::LatticeParcels(g, 0.3, 1.0);
   for (int step = 1; step <= 20; ++step) {
     const bool second = step > 10;
     for (std::size_t k = 0; k < parcels.size(); ++k) {

@@ -14,6 +14,7 @@
 #include "analysis/statistics.h"
 #include "casespec/translate.h"
 #include "casespec_test_util.h"
+#include "sampler_test_util.h"
 #include "solver/porosity.h"
 #include "solver/riser_sampler.h"
 #include "solver/riser_simulation.h"
@@ -21,47 +22,10 @@
 namespace riser::solver {
 namespace {
 
-// A 2 cm x 20 cm riser of 10 x 20 cells (dx = 2 mm, dy = 10 mm), slab of depth 1 cm, 10 real
-// particles per parcel, sampled at 100 Hz (T = 10 ms) from t = 0.
-CaseParams SmallCase() {
-  CaseParams p;
-  p.scene = Scene::kRiser;
-  p.nx = 10;
-  p.ny = 20;
-  p.width_m = 0.02;
-  p.height_m = 0.2;
-  p.d_p = 1e-4;
-  p.rho_s = 1700;
-  p.real_per_parcel = 10;
-  p.depth_model = DepthModel::kSlab;
-  p.depth_m = 0.01;
-  p.eps_s_max = 0.63;
-  p.sample_rate_hz = 100;
-  p.averaging_start_s = 0;
-  return p;
-}
-
-Grid GridOf(const CaseParams& p) {
-  Grid g;
-  g.nx = p.nx;
-  g.ny = p.ny;
-  g.width_m = p.width_m;
-  g.height_m = p.height_m;
-  return g;
-}
-
-Probe Rect(const char* name, double x, double y, double w, double h,
-           ProbeAveraging avg = ProbeAveraging::kSampleInterval) {
-  Probe p;
-  p.name = name;
-  p.x_m = x;
-  p.y_m = y;
-  p.window = ProbeWindow::kRectangle;
-  p.width_m = w;
-  p.height_m = h;
-  p.averaging = avg;
-  return p;
-}
+using testing::GridOf;
+using testing::LatticeParcels;
+using testing::Rect;
+using testing::SmallCase;
 
 TEST(ProbeWindow, AParcelCrossingAtConstantSpeedGivesAPulseOfWindowHeightOverSpeed) {
   // A window over cells 2..4 x 9..10 (x 4-10 mm, y 90-110 mm). One parcel rises at v = 1 m/s at
@@ -95,15 +59,11 @@ TEST(ProbeWindow, AParcelCrossingAtConstantSpeedGivesAPulseOfWindowHeightOverSpe
 }
 
 TEST(ProbeWindow, AUniformParcelFieldGivesTheExactWindowMean) {
-  // Four parcels per cell on a regular lattice at (k + 1/2) dx / 2: the bilinear deposit then
-  // gives every cell node exactly four parcels (the midpoint rule is exact on the tent's linear
-  // pieces, and the wall nodes fold their half-strips back), so any window holds
-  // 4 x (its area / the cell area) parcels: a cell, a rectangle off the cell lines, a disc.
+  // Four parcels per cell on a regular lattice (LatticeParcels: every cell node gets exactly
+  // four), so any window holds 4 x (its area / the cell area) parcels: a cell, a rectangle off
+  // the cell lines, a disc.
   CaseParams p = SmallCase();
-  Probe cell;
-  cell.name = "cell";
-  cell.x_m = 0.0111;
-  cell.y_m = 0.1234;
+  const Probe cell = testing::CellProbe("cell", 0.0111, 0.1234);
   Probe disc;
   disc.name = "disc";
   disc.x_m = 0.01;
@@ -114,11 +74,7 @@ TEST(ProbeWindow, AUniformParcelFieldGivesTheExactWindowMean) {
   const Grid g = GridOf(p);
   RiserSampler s(p, g);
   GasFields f(g);
-  Parcels parcels;
-  std::uint64_t id = 0;
-  for (int j = 0; j < 2 * g.ny; ++j)
-    for (int i = 0; i < 2 * g.nx; ++i)
-      parcels.push_back((i + 0.5) * g.dx() / 2, (j + 0.5) * g.dy() / 2, 0.3, 1.0, 0.0, id++);
+  const Parcels parcels = LatticeParcels(g, 0.3, 1.0);
   for (int step = 1; step <= 25; ++step) s.AfterStep(step * 1e-3, 1e-3, f, parcels, nullptr);
   const double density = 4.0 / (g.dx() * g.dy());  // parcels per m^2
   for (const auto& pr : s.probes()) {

@@ -976,20 +976,24 @@ def region_ratio(run, field):
     the 40-column grid) against the central 20% (its central eight columns), rows above a third
     of the height (the developed part; as riser_demo_test). The regions are in metres, so every
     grid measures the same ones."""
-    import numpy as np
     m, y, x = run["mean"][field], run["y"], run["x"]
     rows = y > y[-1] / 3
-    W = 1.5 * x[-1] - 0.5 * x[-2]  # the last cell centre plus half a cell
+    W = riser_width(x)
     wall = (x < 0.05 * W) | (x > 0.95 * W)
-    centre = np.abs(x - W / 2) < 0.1 * W
-    wm, cm = m[rows][:, wall].mean(), m[rows][:, centre].mean()
+    wm, cm = m[rows][:, wall].mean(), m[rows][:, central(x)].mean()
     return float(wm / cm) if cm != 0 else float("nan")
 
 
-def x_half(point):
-    """Half the riser width of a sweep point [m]."""
-    x = point["runs"][0]["x"]
-    return 0.5 * (1.5 * x[-1] - 0.5 * x[-2])
+def riser_width(x):
+    """The riser width from its cell centres: the last centre plus half a cell."""
+    return 1.5 * x[-1] - 0.5 * x[-2]
+
+
+def central(x):
+    """The cell centres in the central 20% of the width."""
+    import numpy as np
+    W = riser_width(x)
+    return np.abs(x - W / 2) < 0.1 * W
 
 
 def densest_off_centre(run):
@@ -1000,9 +1004,8 @@ def densest_off_centre(run):
     m, y, x = run["mean"]["eps_s"], run["y"], run["x"]
     prof = m[y > y[-1] / 3].mean(axis=0)
     prof = 0.5 * (prof + prof[::-1])
-    W = 1.5 * x[-1] - 0.5 * x[-2]
-    centre = prof[np.abs(x - W / 2) < 0.1 * W].mean()
-    half = x < W / 2
+    centre = prof[central(x)].mean()
+    half = x < riser_width(x) / 2
     k = int(np.argmax(np.where(half, prof, -np.inf)))
     return (float(prof[k] / centre) if centre else float("nan")), float(x[k])
 
@@ -1386,7 +1389,7 @@ def table_rows(points):
             f"mirrored) / the central 20%, and its distance from the wall (Ug {p['ug']:g}, Fig. 8)",
             "densest at the walls", "-",
             f"{fmt_ci(dr, 1, '.3g')} at {fmt_ci(dx, 1000, '.2g')} mm (a cell centre)",
-            (f"a denser ring {dx[1] * 1000:.2g} mm from the wall" if dx[1] > 0.05 * 2 * x_half(p)
+            (f"a denser ring {dx[1] * 1000:.2g} mm from the wall" if dx[1] > 0.05 * riser_width(p["runs"][0]["x"])
              else "densest at the wall") if dr[1] - h > 1 else "no denser region",
             # The position is a cell centre: seeds agree on it exactly, so its CI says nothing
             # and only the ratio is compared across settings.
