@@ -7,6 +7,7 @@ add_library(riser_client
   commands/validate.cpp
   commands/analyze.cpp
   commands/report.cpp
+  commands/reproduce.cpp
   commands/submit.cpp
   commands/status.cpp
   commands/watch.cpp
@@ -19,7 +20,7 @@ add_library(riser_client
 target_compile_definitions(riser_client PRIVATE
   RISER_REPORT_SCRIPT_PATH="${PROJECT_SOURCE_DIR}/client/report/riser_report.py")
 target_include_directories(riser_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(riser_client PUBLIC riser_casespec riser_analysis riser_rpc CLI11::CLI11
+target_link_libraries(riser_client PUBLIC riser_casespec riser_analysis riser_rpc riser_worker CLI11::CLI11
                       PRIVATE riser_warnings)
 
 add_executable(riser main.cpp)

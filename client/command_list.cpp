@@ -22,6 +22,7 @@ CommandList AllCommands() {
   list.push_back(NewValidateCommand());
   list.push_back(NewAnalyzeCommand());
   list.push_back(NewReportCommand());
+  list.push_back(NewReproduceCommand());
   for (auto& command : ServiceCommandList()) list.push_back(std::move(command));
   return list;
 }

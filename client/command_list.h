@@ -19,6 +19,7 @@ using CommandList = std::vector<std::unique_ptr<Command>>;
 std::unique_ptr<Command> NewValidateCommand();
 std::unique_ptr<Command> NewAnalyzeCommand();
 std::unique_ptr<Command> NewReportCommand();
+std::unique_ptr<Command> NewReproduceCommand();
 std::unique_ptr<Command> NewSubmitCommand();
 std::unique_ptr<Command> NewStatusCommand();
 std::unique_ptr<Command> NewWatchCommand();
@@ -28,7 +29,7 @@ std::unique_ptr<Command> NewMetricsCommand();
 std::unique_ptr<Command> NewEnsembleCommand();
 std::unique_ptr<Command> NewDownloadCommand();
 
-// The local commands (validate, analyze, report), then the service commands.
+// The local commands (validate, analyze, report, reproduce), then the service commands.
 CommandList AllCommands();
 // The commands that talk to riser-server: submit, status, watch, runs, cancel, metrics,
 // ensemble, download.

@@ -3,6 +3,7 @@
 find_package(OpenSSL REQUIRED)
 add_library(riser_store
   ensemble_h5.cpp
+  h5_compare.cpp
   h5_file.cpp
   queue_db.cpp
   sqlite_db.cpp

@@ -174,6 +174,19 @@ void H5Writer::SetAttribute(const std::string& object, const std::string& attr,
   }
 }
 
+void H5Writer::SetAttributeUint64(const std::string& object, const std::string& attr,
+                                  std::uint64_t value) {
+  Handle obj(OpenObject(object), CloseObject);
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
+  Handle a(
+      H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_UINT64, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
+  if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_UINT64, &value) < 0) {
+    throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
+  }
+}
+
 void H5Writer::Commit() {
   if (file_ < 0) throw H5Error("'" + path_ + "' is already committed");
   H5Fflush(file_, H5F_SCOPE_GLOBAL);
@@ -268,7 +281,10 @@ std::string H5Reader::ReadStringAttribute(const std::string& object,
     char* s = nullptr;
     Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
-    H5Aread(a.get(), mem.get(), &s);
+    H5Tset_cset(mem.get(), H5Tget_cset(type.get()));  // h5py writes UTF-8, HDF5 reads ASCII
+    if (H5Aread(a.get(), mem.get(), &s) < 0) {
+      throw H5Error("cannot read attribute '" + attr + "' on '" + object + "' as a string");
+    }
     std::string out = s ? s : "";
     H5free_memory(s);
     return out;
@@ -305,6 +321,27 @@ std::int64_t H5Reader::ReadIntAttribute(const std::string& object, const std::st
     throw H5Error("cannot read attribute '" + attr + "' on '" + object + "' as integer");
   }
   return v;
+}
+
+std::uint64_t H5Reader::ReadUint64Attribute(const std::string& object,
+                                            const std::string& attr) const {
+  Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
+  Handle type(H5Aget_type(a.get()), H5Tclose);
+  Handle space(H5Aget_space(a.get()), H5Sclose);
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != 8 ||
+      H5Sget_simple_extent_npoints(space.get()) != 1) {
+    throw H5Error("attribute '" + attr + "' on '" + object + "' in '" + path_ +
+                  "' is not a scalar 64-bit integer");
+  }
+  // A signed attribute is read as int64 and its bits kept: HDF5 would clip a negative value when
+  // converting it to uint64.
+  const bool is_unsigned = H5Tget_sign(type.get()) == H5T_SGN_NONE;
+  std::uint64_t u = 0;
+  std::int64_t s = 0;
+  const herr_t rc = is_unsigned ? H5Aread(a.get(), H5T_NATIVE_UINT64, &u)
+                                : H5Aread(a.get(), H5T_NATIVE_INT64, &s);
+  if (rc >= 0) return is_unsigned ? u : static_cast<std::uint64_t>(s);
+  throw H5Error("cannot read attribute '" + attr + "' on '" + object + "' as an unsigned integer");
 }
 
 std::vector<std::string> H5Reader::ListGroup(const std::string& group) const {

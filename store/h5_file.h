@@ -40,6 +40,9 @@ class H5Writer {
   void SetAttribute(const std::string& object, const std::string& attr, const std::string& value);
   void SetAttribute(const std::string& object, const std::string& attr, double value);
   void SetAttribute(const std::string& object, const std::string& attr, std::int64_t value);
+  // An unsigned 64-bit attribute (H5T_NATIVE_UINT64): seeds, so h5dump, h5py and riser all show
+  // the value itself.
+  void SetAttributeUint64(const std::string& object, const std::string& attr, std::uint64_t value);
   void SetAttributeVector(const std::string& object, const std::string& attr,
                           std::span<const double> values);
 
@@ -75,6 +78,9 @@ class H5Reader {
   std::string ReadStringAttribute(const std::string& object, const std::string& attr) const;
   double ReadDoubleAttribute(const std::string& object, const std::string& attr) const;
   std::int64_t ReadIntAttribute(const std::string& object, const std::string& attr) const;
+  // An unsigned attribute; a signed 64-bit one (files of solver 0.3.0 and before stored seeds as
+  // the int64 with the same bits) is read back as those bits. Other classes throw.
+  std::uint64_t ReadUint64Attribute(const std::string& object, const std::string& attr) const;
   std::vector<double> ReadDoubleVectorAttribute(const std::string& object,
                                                 const std::string& attr) const;
   std::vector<std::string> ListGroup(const std::string& group) const;  // member names, sorted

@@ -5,6 +5,7 @@
 #include <openssl/rand.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -236,7 +237,7 @@ CREATE TABLE runs (
   idx INTEGER NOT NULL,                  -- sweep_point * seed_count + seed_index
   sweep_point INTEGER NOT NULL,
   seed_index INTEGER NOT NULL,
-  seed INTEGER NOT NULL,                 -- uint64 stored as its int64 bits
+  seed INTEGER NOT NULL,                 -- uint64 as its int64 bits (decimal text from v3)
   sweep_values TEXT NOT NULL,            -- one "path<TAB>value" per line
   case_text TEXT NOT NULL,               -- resolved case: overrides, sweep and seed applied
   case_sha256 TEXT NOT NULL,
@@ -313,12 +314,24 @@ CREATE TABLE run_sweep_values (
 );
 )sql";
 
+// Version 3: runs.seed holds the seed's decimal digits, so every reader of the database (the
+// sqlite3 shell included) sees the unsigned 64-bit seed itself; SQLite's integers are signed, and
+// version 2 stored a seed at or above 2^63 as the negative int64 with its bits.
+constexpr const char* kSchemaV3 = R"sql(
+ALTER TABLE runs ADD COLUMN seed_decimal TEXT NOT NULL DEFAULT '0'
+  CHECK (seed_decimal <> '' AND seed_decimal NOT GLOB '*[^0-9]*');
+UPDATE runs SET seed_decimal = printf('%llu', seed);
+ALTER TABLE runs DROP COLUMN seed;
+ALTER TABLE runs RENAME COLUMN seed_decimal TO seed;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& QueueDb::Migrations() {
   static const std::vector<Migration> kMigrations = {
       {1, kSchemaV1},
       {2, kSchemaV2, MoveSweepValuesToRows},
+      {3, kSchemaV3},
   };
   return kMigrations;
 }
@@ -446,6 +459,21 @@ void QueueDb::WakeAll() {
 
 namespace {
 
+// runs.seed is the seed's decimal text (schema version 3).
+std::string SeedText(std::uint64_t seed) { return std::to_string(seed); }
+
+std::uint64_t SeedOfColumn(Stmt& q, int column) {
+  const std::string text = q.Text(column);
+  std::uint64_t seed = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seed);
+  if (ec != std::errc() || end != text.data() + text.size() || text.empty()) {
+    throw SqliteError(
+        "runs.seed = '" + text + "': not the decimal digits of a 64-bit unsigned seed",
+        SQLITE_MISMATCH);
+  }
+  return seed;
+}
+
 constexpr const char* kRunColumns =
     "r.id, r.ensemble_id, r.idx, r.sweep_point, r.seed_index, r.seed, r.state, "
     "r.attempts_used, r.max_attempts, r.worker_id, r.lease_expires_ms, r.p_sim_time_s, "
@@ -461,7 +489,7 @@ RunRecord RunFromRow(Stmt& q) {
   r.index = static_cast<std::uint32_t>(q.Int(2));
   r.sweep_point = static_cast<std::uint32_t>(q.Int(3));
   r.seed_index = static_cast<std::uint32_t>(q.Int(4));
-  r.seed = static_cast<std::uint64_t>(q.Int(5));
+  r.seed = SeedOfColumn(q, 5);
   r.state = static_cast<RunState>(q.Int(6));
   r.attempts_used = static_cast<std::uint32_t>(q.Int(7));
   r.max_attempts = static_cast<std::uint32_t>(q.Int(8));
@@ -776,8 +804,8 @@ SubmitOutcome QueueDb::Submit(const NewEnsemble& e) {
       c.Prepare(
            "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
            "case_sha256, state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
-          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, r.seed, r.case_text,
-                   r.case_sha256, RunState::kQueued, e.max_attempts, now)
+          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, SeedText(r.seed),
+                   r.case_text, r.case_sha256, RunState::kQueued, e.max_attempts, now)
           .Run();
       const std::int64_t run_id = c.LastId();
       InsertSweepValues(c, run_id, r.sweep);
@@ -876,7 +904,7 @@ MetricPage QueueDb::QueryMetrics(const MetricFilter& f) {
     while (q.Step()) {
       cursors.push_back(q.Int(0));
       page.rows.push_back({q.Int(1), q.Int(2), static_cast<std::uint32_t>(q.Int(3)),
-                           static_cast<std::uint64_t>(q.Int(4)), q.Text(5), q.Text(6), q.Dbl(7)});
+                           SeedOfColumn(q, 4), q.Text(5), q.Text(6), q.Dbl(7)});
     }
     if (page.rows.size() > f.limit) {
       page.rows.pop_back();
@@ -948,7 +976,7 @@ std::optional<LeaseGrant> QueueDb::Lease(const std::string& worker_id, std::uint
       if (!q.Step()) return std::nullopt;
       g.run_id = q.Int(0);
       g.case_text = q.Text(1);
-      g.seed = static_cast<std::uint64_t>(q.Int(2));
+      g.seed = SeedOfColumn(q, 2);
       g.has_checkpoint = q.Int(3) != 0;
     }
     {

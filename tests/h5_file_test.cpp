@@ -54,6 +54,27 @@ TEST(H5Result, WriteThenReadGivesTheSameBits) {
   EXPECT_FALSE(r.Exists("/probes/centre/eps_s"));
 }
 
+// A seed is a uint64 attribute (H5T_STD_U64LE): 2^63 + 5 reads back as itself. A signed one, as
+// solver 0.3.0 and before wrote seeds, reads back as its bits: -7995527694508729151 is the int64
+// with the bits of 10451216379200822465 (2^64 - 7995527694508729151).
+TEST(H5Result, SeedAttributesKeepAllSixtyFourUnsignedBits) {
+  const auto path = (TempDir("seed") / "run.h5").string();
+  const std::uint64_t big = (std::uint64_t{1} << 63) + 5;
+  {
+    H5Writer w(path);
+    w.SetAttributeUint64("/", "seed", big);
+    w.SetAttribute("/", "old_seed", std::int64_t{-7995527694508729151});
+    w.SetAttribute("/", "name", std::string("x"));
+    w.Commit();
+  }
+  H5Reader r(path);
+  EXPECT_EQ(r.ReadUint64Attribute("/", "seed"), big);
+  EXPECT_EQ(r.ReadUint64Attribute("/", "old_seed"), 10451216379200822465ull);
+  EXPECT_THROW(r.ReadUint64Attribute("/", "name"), H5Error);
+  const std::string cmd = "h5dump -a /seed " + path + " | grep -q 'H5T_STD_U64LE'";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << "the seed is not stored as an unsigned 64-bit integer";
+}
+
 TEST(H5Result, NonFiniteValuesAreRefusedWithTheirIndex) {
   const auto dir = TempDir("nan");
   const auto path = (dir / "run.h5").string();

@@ -607,5 +607,81 @@ TEST_F(QueueDbTest, VersionOneSweepValuesAreMigratedToRows) {
   EXPECT_THROW(raw.Exec("SELECT sweep_values FROM runs"), SqliteError);  // the column is gone
 }
 
+// The text SQLite holds for runs.seed and its storage class, for run `id`.
+std::pair<std::string, std::string> StoredSeed(SqliteDb& raw, std::int64_t id) {
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(raw.handle(), "SELECT seed, typeof(seed) FROM runs WHERE id = ?", -1,
+                               &st, nullptr),
+            SQLITE_OK);
+  sqlite3_bind_int64(st, 1, id);
+  std::pair<std::string, std::string> out;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    out.first = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    out.second = reinterpret_cast<const char*>(sqlite3_column_text(st, 1));
+  }
+  sqlite3_finalize(st);
+  return out;
+}
+
+// Seeds at and above 2^63 (a SplitMix64 seed is one half the time) are stored as their decimal
+// digits, so the sqlite3 shell shows the seed itself, and read back exactly by every query.
+TEST_F(QueueDbTest, SeedAboveTwoToTheSixtyThreeIsStoredAsItsDigits) {
+  const std::uint64_t big = (std::uint64_t{1} << 63) + 5;  // 9223372036854775813
+  const std::uint64_t top = ~std::uint64_t{0};             // 18446744073709551615
+  riser::v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.mutable_seed_list()->add_seeds(big);
+  req.mutable_seed_list()->add_seeds(top);
+  NewEnsemble plan;
+  ASSERT_TRUE(server::PlanEnsemble(req, &plan).ok());
+  const auto sub = db_->Submit(plan);
+  ASSERT_EQ(sub.run_ids.size(), 2u);
+  EXPECT_EQ(db_->GetRun(sub.run_ids[0]).seed, big);
+  EXPECT_EQ(db_->GetRun(sub.run_ids[1]).seed, top);
+  const auto g = db_->Lease("w", 1, kLeaseMs);
+  ASSERT_TRUE(g.has_value());
+  EXPECT_EQ(g->seed, big);
+  EXPECT_NE(g->case_text.find("seed: 9223372036854775813"), std::string::npos);
+  RunFilter f;
+  f.limit = 10;
+  const RunPage page = db_->ListRuns(f);
+  ASSERT_EQ(page.runs.size(), 2u);
+  EXPECT_EQ(page.runs[1].seed, top);
+  SqliteDb raw(dir_.path() + "/q.db");
+  EXPECT_EQ(StoredSeed(raw, sub.run_ids[0]),
+            (std::pair<std::string, std::string>{"9223372036854775813", "text"}));
+  EXPECT_EQ(StoredSeed(raw, sub.run_ids[1]).first, "18446744073709551615");
+}
+
+// A version-2 database kept a seed above 2^63 as the negative int64 with its bits: the migration
+// rewrites it as the unsigned digits (-7995527694508729151 is 2^64 - 10451216379200822465).
+TEST_F(QueueDbTest, VersionTwoNegativeSeedsBecomeTheirUnsignedDigits) {
+  db_.reset();
+  const std::string path = dir_.path() + "/v2.db";
+  {
+    SqliteDb raw(path);
+    raw.Migrate({QueueDb::Migrations()[0], QueueDb::Migrations()[1]});
+    ASSERT_EQ(raw.SchemaVersion(), 2);
+    raw.Exec(
+        "INSERT INTO cases (id, sha256, name, text, created_ms) VALUES (1, 'abc', 'demo', 'x', 1);"
+        "INSERT INTO ensembles (id, label, case_id, sweep_axes, seed_count, sweep_points, "
+        "max_attempts, created_ms) VALUES (1, '', 1, '', 2, 1, 3, 1);"
+        "INSERT INTO runs (id, ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
+        "case_sha256, state, max_attempts, created_ms) VALUES "
+        "(1, 1, 0, 0, 0, -7995527694508729151, 'x', 'h', 1, 3, 1),"
+        "(2, 1, 1, 0, 1, 7, 'x', 'h', 1, 3, 1);");
+  }
+  QueueDb q(path, [this] { return now_.load(); });
+  EXPECT_EQ(q.GetRun(1).seed, 10451216379200822465ull);
+  EXPECT_EQ(q.GetRun(2).seed, 7u);
+  SqliteDb raw(path);
+  EXPECT_EQ(raw.SchemaVersion(), static_cast<int>(QueueDb::Migrations().size()));
+  EXPECT_EQ(StoredSeed(raw, 1),
+            (std::pair<std::string, std::string>{"10451216379200822465", "text"}));
+  EXPECT_EQ(StoredSeed(raw, 2).first, "7");
+  // The column refuses anything but digits.
+  EXPECT_THROW(raw.Exec("UPDATE runs SET seed = '-1' WHERE id = 2"), SqliteError);
+}
+
 }  // namespace
 }  // namespace riser::store

@@ -122,7 +122,7 @@ TEST(WorkerLocalRun, RiserResultFollowsTheContractAndConservesSolidsMass) {
     EXPECT_TRUE(r.Exists(name)) << name;
   }
   EXPECT_EQ(r.Shape("/mean/eps_s"), (std::vector<hsize_t>{60, 16}));
-  EXPECT_EQ(r.ReadIntAttribute("/", "seed"), 1);
+  EXPECT_EQ(r.ReadUint64Attribute("/", "seed"), 1u);
   EXPECT_EQ(r.ReadStringAttribute("/", "case_sha256").size(), 64u);
   EXPECT_GT(r.ReadIntAttribute("/", "steps"), 0);
   for (const char* attr : {"count", "time_fraction", "frequency_hz", "mean_duration_s",

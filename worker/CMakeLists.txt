@@ -5,6 +5,7 @@ add_library(riser_worker
   progress.cpp
   lease_heartbeat.cpp
   remote_worker.cpp
+  reproduce.cpp
   result_analysis.cpp
   result_metrics.cpp
   result_writer.cpp

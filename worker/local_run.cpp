@@ -74,6 +74,12 @@ LocalRunOutcome RunLocalCase(const LocalRunOptions& o) {
       return BadInput("--restart " + o.restart_path + ": " + e.what());
     }
     source = o.restart_path;
+  } else if (!o.case_text.empty()) {
+    if (!o.case_path.empty() || !o.overrides.empty()) {
+      return BadInput("a case given as text takes no case file and no overrides");
+    }
+    read = casespec::ParseCaseText(o.case_text, o.case_source);
+    source = o.case_source;
   } else if (o.case_path.empty()) {
     return BadInput("--case: a case file is required (or --restart CHECKPOINT)");
   } else {

@@ -13,6 +13,10 @@ namespace riser::worker {
 
 struct LocalRunOptions {
   std::string case_path;
+  // Instead of case_path: the case as text (a result's stored case_textproto), named case_source
+  // in messages. No overrides apply to it.
+  std::string case_text;
+  std::string case_source;
   std::vector<std::string> overrides;  // --set path=value
   std::optional<std::uint64_t> seed;   // --seed: replaces the case's seed
   int threads = 1;                     // OpenMP threads for the solver

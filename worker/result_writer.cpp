@@ -6,12 +6,14 @@ namespace riser::worker {
 
 using store::H5Writer;
 
+const char* BuildIsa() { return RISER_BUILD_ISA; }
+
 void WriteIdentity(H5Writer& w, const RunIdentity& id) {
   w.SetAttribute("/", "case_textproto", id.case_textproto);
   w.SetAttribute("/", "case_sha256", id.case_sha256);
-  w.SetAttribute("/", "seed", static_cast<std::int64_t>(id.seed));
+  w.SetAttributeUint64("/", "seed", id.seed);
   w.SetAttribute("/", "solver_version", std::string(kSolverVersion));
-  w.SetAttribute("/", "build_isa", std::string(RISER_BUILD_ISA));  // -march of the build
+  w.SetAttribute("/", "build_isa", std::string(BuildIsa()));  // -march of the build
   w.SetAttribute("/", "wall_time_s", id.wall_time_s);
   w.SetAttribute("/", "steps", static_cast<std::int64_t>(id.steps));
 }
@@ -117,7 +119,7 @@ void WriteClusters(H5Writer& w, const std::string& name, const analysis::SignalA
   w.SetAttribute(c, "null_mean_duration_sd_s", nl.mean_duration_s.sd);
   w.SetAttribute(c, "frequency_z", nl.frequency_z);
   w.SetAttribute(c, "null_permutations", static_cast<std::int64_t>(nl.permutations));
-  w.SetAttribute(c, "null_seed", static_cast<std::int64_t>(nl.seed));
+  w.SetAttributeUint64(c, "null_seed", nl.seed);
   w.SetAttribute(c, "dispersion_index", dispersion);
 }
 

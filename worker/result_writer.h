@@ -20,6 +20,10 @@ namespace riser::worker {
 
 inline constexpr const char* kSolverVersion = "riser 0.3.0";
 
+// The instruction-set level this build was compiled for (CMake's RISER_ISA level, or "compiler
+// default"): the build_isa attribute of every result it writes.
+const char* BuildIsa();
+
 struct RunIdentity {
   std::string case_textproto;  // canonical text of the case as run (overrides applied)
   std::string case_sha256;
