@@ -30,6 +30,42 @@ std::string EnsembleAveragePath(const std::string& data_dir, std::int64_t ensemb
          std::to_string(sweep_point) + ".h5";
 }
 
+namespace {
+
+std::string Joined(const std::vector<std::string>& lines) {
+  std::string s;
+  for (std::size_t k = 0; k < lines.size(); ++k) s += (k ? "\n" : "") + lines[k];
+  return s;
+}
+
+// /members: what each averaged run was made from, read from its result one file at a time, so
+// the average reproduces from its own file (`riser reproduce`).
+void WriteMembers(H5Writer& w, const std::vector<ResultFile>& runs) {
+  std::vector<std::uint64_t> seeds;
+  std::vector<std::string> hashes, versions, levels;
+  std::string first_case;
+  for (const auto& run : runs) {
+    try {
+      const H5Reader r(run.path);
+      if (first_case.empty()) first_case = r.ReadStringAttribute("/", "case_textproto");
+      seeds.push_back(r.ReadUint64Attribute("/", "seed"));
+      hashes.push_back(r.ReadStringAttribute("/", "case_sha256"));
+      versions.push_back(r.ReadStringAttribute("/", "solver_version"));
+      levels.push_back(r.HasAttribute("/", "build_isa") ? r.ReadStringAttribute("/", "build_isa")
+                                                        : std::string());
+    } catch (const H5Error& e) {
+      throw H5Error(RunName(run.run_id) + ": " + e.what());
+    }
+  }
+  w.WriteVectorUint64("/members/seed", seeds);
+  w.SetAttribute("/members", "case_textproto", first_case);
+  w.SetAttribute("/members", "case_sha256", Joined(hashes));
+  w.SetAttribute("/members", "solver_version", Joined(versions));
+  w.SetAttribute("/members", "build_isa", Joined(levels));
+}
+
+}  // namespace
+
 void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>& runs,
                           const std::string& case_sha256, std::int64_t ensemble_id,
                           std::uint32_t sweep_point) {
@@ -102,6 +138,7 @@ void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>
   w.SetAttribute("/", "case_sha256", case_sha256);
   w.SetAttribute("/", "ensemble_id", EnsembleName(ensemble_id));
   w.SetAttribute("/", "sweep_point", static_cast<std::int64_t>(sweep_point));
+  WriteMembers(w, runs);
   w.Commit();
 }
 

@@ -11,6 +11,12 @@
 //   /run_ids              int64 ids of the runs averaged, ascending
 //   root attributes: n (int64), run_ids ("run-3,run-5,..."), case_sha256 (the ensemble's case),
 //                    ensemble_id ("ens-N"), sweep_point (int64)
+//   /members/seed         uint64 seed of each run, in the order of /run_ids
+//   /members attributes:  case_textproto (the first run's resolved case: the runs of a sweep
+//                         point differ in their seed only), and one line per run, in the same
+//                         order, of case_sha256, solver_version and build_isa
+// With /members the average reproduces from its own file (`riser reproduce`): each run's case is
+// case_textproto with its seed, checked against its case_sha256.
 // The file is derived data: it can always be rebuilt from the run files, so it is written
 // atomically (H5Writer's PATH.partial + rename) outside any database transaction.
 #pragma once

@@ -26,8 +26,9 @@ class Handle {
 };
 
 // HDF5 prints its error stack to stderr by default; riser reports errors by exception instead.
+// The setting is per thread in a thread-safe HDF5 (Debian's is), so each thread makes it once.
 void SilenceHdf5() {
-  static const bool silenced = [] {
+  thread_local const bool silenced = [] {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     return true;
   }();
@@ -96,6 +97,11 @@ void H5Writer::WriteVector(const std::string& name, std::span<const double> valu
 void H5Writer::WriteVectorInt(const std::string& name, std::span<const std::int64_t> values) {
   const hsize_t dims[1] = {values.size()};
   WriteDataset(name, H5T_NATIVE_INT64, 1, dims, values.data());
+}
+
+void H5Writer::WriteVectorUint64(const std::string& name, std::span<const std::uint64_t> values) {
+  const hsize_t dims[1] = {values.size()};
+  WriteDataset(name, H5T_NATIVE_UINT64, 1, dims, values.data());
 }
 
 void H5Writer::WriteMatrix(const std::string& name, std::size_t rows, std::size_t cols,
@@ -256,6 +262,18 @@ std::vector<std::int64_t> H5Reader::ReadVectorInt(const std::string& name) const
   if (n == 0) return out;
   Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (H5Dread(ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
+    throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
+  }
+  return out;
+}
+
+std::vector<std::uint64_t> H5Reader::ReadVectorUint64(const std::string& name) const {
+  std::size_t n = 1;
+  for (hsize_t d : Shape(name)) n *= d;
+  std::vector<std::uint64_t> out(n);
+  if (n == 0) return out;
+  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (H5Dread(ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
     throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
   }
   return out;

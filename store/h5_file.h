@@ -32,6 +32,7 @@ class H5Writer {
   // value.
   void WriteVector(const std::string& name, std::span<const double> values);
   void WriteVectorInt(const std::string& name, std::span<const std::int64_t> values);
+  void WriteVectorUint64(const std::string& name, std::span<const std::uint64_t> values);
   // Row-major rows x cols matrix (rows = ny, cols = nx for fields).
   void WriteMatrix(const std::string& name, std::size_t rows, std::size_t cols,
                    std::span<const double> values);
@@ -74,6 +75,7 @@ class H5Reader {
   bool HasAttribute(const std::string& object, const std::string& attr) const;
   std::vector<double> ReadVector(const std::string& name) const;  // any rank, flattened
   std::vector<std::int64_t> ReadVectorInt(const std::string& name) const;
+  std::vector<std::uint64_t> ReadVectorUint64(const std::string& name) const;
   std::vector<hsize_t> Shape(const std::string& name) const;
   std::string ReadStringAttribute(const std::string& object, const std::string& attr) const;
   double ReadDoubleAttribute(const std::string& object, const std::string& attr) const;

@@ -162,6 +162,8 @@ gtest_discover_tests(riser_demo_test DISCOVERY_TIMEOUT 60
 
 # ---------------------------------------------------------------- the service
 riser_add_test(worker_test SOURCES worker_local_run_test.cpp LIBS riser_worker)
+# riser reproduce: results and ensemble averages re-run from their own files, and the comparison.
+riser_add_test(reproduce_test SOURCES reproduce_test.cpp LIBS riser_worker)
 # The lease loop's building blocks: local-run hooks, metric rows, and the rpc client helpers.
 riser_add_test(worker_remote_test SOURCES worker_remote_test.cpp LIBS riser_worker)
 riser_add_test(rpc_client_test SOURCES rpc_client_test.cpp LIBS riser_rpc)

@@ -101,6 +101,23 @@ TEST(AnalysisCli, TextOutputListsClusterSpectrumAndWaveletNumbers) {
   EXPECT_NE(t.find("wavelet cluster freq.    0.5 Hz (cluster band D"), std::string::npos) << t;
 }
 
+// The permutations' seed is 64-bit unsigned: JSON carries it as the decimal string protobuf's JSON
+// uses for 64-bit integers (a JSON number above 2^53 loses digits in most parsers).
+TEST(AnalysisCli, JsonCarriesTheNullSeedExactlyAsAString) {
+  const fs::path csv = WriteFile("pulses.csv", PulseCsv());
+  std::ostringstream out, err;
+  AnalyzeOptions o;
+  o.rate_hz = 100;
+  o.json = true;
+  o.null_seed = ~std::uint64_t{0};
+  ASSERT_EQ(RunAnalyze(csv.string(), o, out, err), kExitOk) << err.str();
+  const std::string j = out.str();
+  EXPECT_NE(j.find("\"null_seed\": \"18446744073709551615\", \"columns\""), std::string::npos);
+  EXPECT_NE(j.find("\"null_seed\": \"18446744073709551615\", \"dispersion_index\""),
+            std::string::npos)
+      << j;
+}
+
 TEST(AnalysisCli, JsonCarriesTheSameNumbers) {
   const fs::path csv = WriteFile("pulses.csv", PulseCsv());
   std::ostringstream out, err;

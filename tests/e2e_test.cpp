@@ -25,7 +25,9 @@
 
 #include "analysis/statistics.h"
 #include "case_probes.h"
+#include "result_compare.h"
 #include "riser/v1/service.pb.h"
+#include "store/h5_file.h"
 #include "worker/result_metrics.h"
 
 extern char** environ;
@@ -296,9 +298,7 @@ class E2E : public ::testing::Test {
   }
 
   static int CompareH5(const std::string& a, const std::string& b) {
-    const std::string cmd =
-        "/usr/bin/python3 " + std::string(RISER_SOURCE_DIR) + "/tests/compare_h5.py " + a + " " + b;
-    return std::system(cmd.c_str());
+    return riser::testing::CompareResults(a, b);
   }
 
   fs::path dir_;
@@ -396,6 +396,16 @@ TEST_F(E2E, EnsembleOfThreeSeedsOnTwoWorkers) {
   for (const auto& r : one.rows()) EXPECT_EQ(r.metric(), "frequency_hz");
   const auto csv = RiserOk({"metrics", ens, "--metric", "threshold", "--csv"});
   EXPECT_EQ(csv.out.rfind("run,sweep_point,seed,probe,noise,metric,value\n", 0), 0u) << csv.out;
+  // The seeds of this ensemble are all above 2^63 (SplitMix64 of the demo's seed 1: run 0's is
+  // 10451216379200822465): shown exactly, never as a negative int64 or in floating point.
+  const v1::Run first = GetRun(sub.run_ids(0));
+  ASSERT_EQ(first.seed(), 10451216379200822465ull);
+  const std::string digits = "10451216379200822465";
+  EXPECT_NE(csv.out.find(sub.run_ids(0) + ",0," + digits + ","), std::string::npos) << csv.out;
+  EXPECT_NE(RiserOk({"status", sub.run_ids(0), "--json"}).out.find("\"" + digits + "\""),
+            std::string::npos)
+      << "protobuf JSON writes a uint64 as its decimal string";
+  EXPECT_NE(RiserOk({"runs", "--ensemble", ens}).out.find(digits), std::string::npos);
 
   const auto stats = ParseJson<v1::EnsembleStats>(RiserOk({"ensemble", ens, "--json"}).out);
   ExpectStatsMatchRows(stats, rows, 3);
@@ -420,6 +430,17 @@ TEST_F(E2E, EnsembleOfThreeSeedsOnTwoWorkers) {
   EXPECT_EQ(from_file, from_server);
   const std::string local = LocalRun(run.seed(), 0.3, "local.h5");
   EXPECT_EQ(CompareH5(got, local), 0) << "the service's result differs from a local run";
+  EXPECT_EQ(riser::store::H5Reader(got).ReadUint64Attribute("/", "seed"), run.seed());
+
+  // Both the downloaded run and the downloaded average reproduce from their own files.
+  const auto again = Run({RISER_CLI_BIN, "reproduce", got, "--quiet"}, 120);
+  EXPECT_EQ(again.exit_code, 0) << again.out << again.err;
+  EXPECT_NE(again.out.find("identical"), std::string::npos) << again.out;
+  const std::string average = (dir_ / "average.h5").string();
+  RiserOk({"download", ens, "-o", average});
+  const auto mean = Run({RISER_CLI_BIN, "reproduce", average, "--jobs", "2", "--quiet"}, 240);
+  EXPECT_EQ(mean.exit_code, 0) << mean.out << mean.err;
+  EXPECT_NE(mean.out.find("the average of 3 run(s)"), std::string::npos) << mean.out;
 }
 
 // (b) kill -9 of the worker holding a run: the lease expires and the other worker completes it.

@@ -94,7 +94,10 @@ def write_synthetic(path, short=False, legacy=False, pressure=True, weight=False
             f'geometry {{ width_m: {width} height_m: {height} }}\n'
             'probes { name: "centre_y10" x_m: 0.04 y_m: 0.1 width_m: 0.01 height_m: 0.02 }\n')
         f.attrs["case_sha256"] = np.bytes_("0" * 64)
-        f.attrs["seed"] = 3
+        # A seed above 2^63, as half of SplitMix64's are: uint64 in the current layout; legacy
+        # files stored the int64 with its bits (2^64 - 10451216379200822465).
+        f.attrs["seed"] = (np.int64(-7995527694508729151) if legacy
+                           else np.uint64(10451216379200822465))
         f.attrs["solver_version"] = np.bytes_("riser test")
         f.attrs["wall_time_s"] = np.array([1.5])
         f.attrs["steps"] = 1000
@@ -390,6 +393,9 @@ class ReportTest(unittest.TestCase):
                     self.assertIn(fmt4(m[key]), text, f"{page}: {probe} {key}")
                 if m["count"] > 0:
                     self.assertIn(fmt4(m["mean_eps_s_in_cluster"]), text, f"{page}: {probe}")
+            # the seed exactly (not "1.045e+19"), and the command that repeats the run
+            self.assertIn("10451216379200822465", text, page)
+            self.assertIn("riser reproduce full.h5", text, page)
             # the wavelet band of the cluster level (detail_4 = 8-16 Hz at 128 Hz sampling)
             self.assertIn("8–16", text, page)
             self.assertIn("synthetic", text, page)
@@ -477,6 +483,7 @@ class ReportTest(unittest.TestCase):
             self.assertNotIn("Hollow markers", text, page)
             self.assertNotIn("none (not significant)", text, page)
             self.assertNotIn("no band", text, page)
+            self.assertIn("10451216379200822465", text, page)  # the signed seed's bits
         for probe, m in METRICS.items():
             cells = self.md_row(probe, out)
             self.assertEqual(len(cells), len(COL_ORDER))

@@ -11,14 +11,15 @@
 
 #include <unistd.h>
 
+#include "result_compare.h"
+#include "small_riser.h"
 #include "store/h5_file.h"
 
 namespace riser::worker {
 namespace {
 
-std::string Case(const std::string& name) {
-  return std::string(RISER_SOURCE_DIR) + "/cases/" + name + ".textproto";
-}
+using riser::testing::Case;
+using riser::testing::SmallRiser;
 
 std::filesystem::path TempDir(const std::string& name) {
   // The process id keeps concurrent runs of the suite (two build trees) out of each other's way.
@@ -29,23 +30,8 @@ std::filesystem::path TempDir(const std::string& name) {
   return dir;
 }
 
-// The demo riser made small enough for a test: 16 x 60 cells, 0.3 s, sampling from 0.05 s.
-LocalRunOptions SmallRiser(const std::string& out, int threads, std::uint64_t seed) {
-  LocalRunOptions o;
-  o.case_path = Case("riser_demo");
-  o.overrides = {"grid.nx=16", "grid.ny=60", "time.end_s=0.3", "time.averaging_start_s=0.05",
-                 "output.snapshot_interval_s=0.1"};
-  o.seed = seed;
-  o.threads = threads;
-  o.out_path = out;
-  o.progress = false;
-  return o;
-}
-
 int Compare(const std::string& a, const std::string& b) {
-  const std::string cmd =
-      "/usr/bin/python3 " + std::string(RISER_SOURCE_DIR) + "/tests/compare_h5.py " + a + " " + b;
-  return std::system(cmd.c_str());
+  return riser::testing::CompareResults(a, b);
 }
 
 TEST(WorkerLocalRun, SameSeedGivesTheSameBitsAndAnotherSeedDoesNot) {

@@ -10,6 +10,7 @@
 
 #include "analysis/statistics.h"
 #include "case_probes.h"
+#include "result_compare.h"
 #include "store/h5_file.h"
 #include "worker/local_run.h"
 #include "worker/result_metrics.h"
@@ -42,9 +43,7 @@ LocalRunOptions Small(const std::string& out) {
 }
 
 int Compare(const std::string& a, const std::string& b) {
-  const std::string cmd =
-      "/usr/bin/python3 " + std::string(RISER_SOURCE_DIR) + "/tests/compare_h5.py " + a + " " + b;
-  return std::system(cmd.c_str());
+  return riser::testing::CompareResults(a, b);
 }
 
 TEST(WorkerRemote, MetricRowsAreTheResultFilesNumbers) {

@@ -3,18 +3,23 @@
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "casespec/case_file.h"
+#include "store/ensemble_h5.h"
 #include "store/h5_compare.h"
 #include "store/h5_file.h"
+#include "store/run_ids.h"
 #include "worker/local_run.h"
 #include "worker/result_writer.h"
 
@@ -173,6 +178,137 @@ int ReproduceRun(const ReproduceOptions& o, const Stored& s, std::ostream& out, 
   return Verdict(o.path, rerun, out, err);
 }
 
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = text.find('\n', start);
+    out.push_back(text.substr(start, end - start));
+    if (end == std::string::npos) return out;
+    start = end + 1;
+  }
+}
+
+// An ensemble average's members as /members records them.
+struct Member {
+  std::int64_t run_id = 0;
+  std::uint64_t seed = 0;
+  std::string case_text;  // the first member's case with this member's seed
+  std::string path;       // the re-run's result
+};
+
+struct StoredEnsemble {
+  std::vector<Member> members;
+  std::string case_sha256;  // the ensemble's case
+  std::int64_t ensemble_id = 0;
+  std::uint32_t sweep_point = 0;
+};
+
+// Reads /members and rebuilds each member's case; returns "" or why the average cannot be
+// reproduced from its file (the exit-2 reasons).
+std::string ReadEnsemble(const store::H5Reader& r, const std::string& path, StoredEnsemble& e) {
+  if (!r.Exists("/members/seed")) {
+    return path +
+           " is an ensemble average without /members (written before riser recorded its "
+           "runs' seeds): it does not reproduce from its own file";
+  }
+  const auto ids = r.ReadVectorInt("/run_ids");
+  const auto seeds = r.ReadVectorUint64("/members/seed");
+  const auto hashes = Lines(r.ReadStringAttribute("/members", "case_sha256"));
+  const auto versions = Lines(r.ReadStringAttribute("/members", "solver_version"));
+  const auto levels = Lines(r.ReadStringAttribute("/members", "build_isa"));
+  const std::size_t n = ids.size();
+  if (seeds.size() != n || hashes.size() != n || versions.size() != n || levels.size() != n) {
+    return path + ": /members holds " + std::to_string(seeds.size()) + " seeds for " +
+           std::to_string(n) + " runs in /run_ids: the file is damaged";
+  }
+  const auto parsed = casespec::ParseCaseText(r.ReadStringAttribute("/members", "case_textproto"),
+                                              path + " (/members case_textproto)");
+  if (!parsed.ok()) return path + ": the members' case text does not parse";
+  riser::v1::Case c = parsed.value;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::string refusal = VersionRefusal(path, versions[k], levels[k]);
+    if (!refusal.empty()) return refusal + " (run-" + std::to_string(ids[k]) + ")";
+    c.set_seed(seeds[k]);
+    if (casespec::CaseSha256(c) != hashes[k]) {
+      return path + ": run-" + std::to_string(ids[k]) + "'s case_sha256 is not that of the " +
+             "members' case with its seed " + std::to_string(seeds[k]) + ": the file was changed";
+    }
+    e.members.push_back({ids[k], seeds[k], casespec::CanonicalText(c), ""});
+  }
+  e.case_sha256 = r.ReadStringAttribute("/", "case_sha256");
+  e.ensemble_id =
+      store::ParseNumberedName(r.ReadStringAttribute("/", "ensemble_id"), store::kEnsemblePrefix)
+          .value_or(0);
+  e.sweep_point = static_cast<std::uint32_t>(r.ReadIntAttribute("/", "sweep_point"));
+  return "";
+}
+
+// Re-runs every member, `jobs` at a time; returns "" or the first failure.
+std::string RunMembers(const ReproduceOptions& o, const fs::path& dir, StoredEnsemble& e) {
+  std::atomic<std::size_t> next{0};
+  std::mutex mu;
+  std::string failure;
+  const auto worker = [&] {
+    for (std::size_t k = next++; k < e.members.size(); k = next++) {
+      Member& m = e.members[k];
+      m.path = (dir / ("run-" + std::to_string(m.run_id) + ".h5")).string();
+      LocalRunOptions lo;
+      lo.case_text = m.case_text;
+      lo.case_source = o.path + " (run-" + std::to_string(m.run_id) + ")";
+      lo.threads = o.threads;
+      lo.out_path = m.path;
+      lo.progress = false;
+      const LocalRunOutcome r = RunLocalCase(lo);
+      if (r.exit_code != 0) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (failure.empty()) failure = "run-" + std::to_string(m.run_id) + ": " + r.message;
+        return;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 0; j < o.jobs; ++j) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  return failure;
+}
+
+int ReproduceEnsemble(const ReproduceOptions& o, const store::H5Reader& r, std::ostream& out,
+                      std::ostream& err) {
+  StoredEnsemble e;
+  std::string why;
+  try {
+    why = ReadEnsemble(r, o.path, e);
+  } catch (const store::H5Error& x) {
+    why = o.path + " is not a readable ensemble average: " + x.what();
+  }
+  if (!why.empty()) {
+    err << "riser reproduce: " << why << "\n";
+    return kReproduceRefused;
+  }
+  out << "stored: " << o.path << ", the average of " << e.members.size() << " run(s) of "
+      << store::EnsembleName(e.ensemble_id) << " at sweep point " << e.sweep_point << "\n"
+      << "re-run: each run on " << o.threads << " thread(s), " << o.jobs << " at a time, "
+      << kSolverVersion << ", " << BuildIsa() << " build" << std::endl;
+  TempFolder temp;
+  const std::string failure = RunMembers(o, temp.path(), e);
+  if (!failure.empty()) {
+    err << "riser reproduce: a run of " << o.path << " did not finish: " << failure << "\n";
+    return kReproduceFailed;
+  }
+  std::vector<store::ResultFile> runs;
+  for (const auto& m : e.members) runs.push_back({m.run_id, m.path});
+  const std::string average =
+      o.out_path.empty() ? (temp.path() / "average.h5").string() : o.out_path;
+  try {
+    store::WriteEnsembleAverage(average, runs, e.case_sha256, e.ensemble_id, e.sweep_point);
+  } catch (const store::H5Error& x) {
+    err << "riser reproduce: the re-run average of " << o.path << " failed: " << x.what() << "\n";
+    return kReproduceFailed;
+  }
+  return Verdict(o.path, average, out, err);
+}
+
 }  // namespace
 
 bool SameBitsAcrossLevels(const std::string& a, const std::string& b) {
@@ -194,6 +330,9 @@ int Reproduce(const ReproduceOptions& o, std::ostream& out, std::ostream& err) {
   Stored s;
   try {
     const store::H5Reader r(o.path);
+    if (!r.HasAttribute("/", "case_textproto") && r.Exists("/run_ids")) {
+      return ReproduceEnsemble(o, r, out, err);
+    }
     if (!r.HasAttribute("/", "case_textproto")) {
       err << "riser reproduce: " << o.path
           << " is not a riser result: it has no case_textproto attribute on / (a run's result) "

@@ -124,8 +124,8 @@ void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
       << ", \"mode\": " << JsonString(o.mode) << ", \"levels\": " << o.levels
       << ", \"welch_segment\": " << sp.segment_length << ", \"welch_segments\": " << sp.segments
       << ", \"psd_resolution_hz\": " << JsonNum(sp.resolution_hz)
-      << ", \"null_permutations\": " << o.permutations << ", \"null_seed\": " << o.null_seed
-      << ", \"columns\": [";
+      << ", \"null_permutations\": " << o.permutations
+      << ", \"null_seed\": " << JsonString(std::to_string(o.null_seed)) << ", \"columns\": [";
   for (std::size_t k = 0; k < cols.size(); ++k) {
     const ColumnResult& c = cols[k];
     const auto& s = c.a.clusters;
@@ -149,7 +149,8 @@ void PrintJson(const std::string& path, const AnalyzeOptions& o, std::size_t n,
         << ", \"null_mean_duration_s\": "
         << JsonNum(nl.mean_duration_s.n ? nl.mean_duration_s.mean : nan)
         << ", \"frequency_z\": " << JsonNum(nl.frequency_z)
-        << ", \"null_permutations\": " << nl.permutations << ", \"null_seed\": " << nl.seed
+        << ", \"null_permutations\": " << nl.permutations
+        << ", \"null_seed\": " << JsonString(std::to_string(nl.seed))
         << ", \"dispersion_index\": " << JsonOpt(v.dispersion_index) << "}";
     const auto& w = c.a.welch;
     const auto& pg = c.a.periodogram;

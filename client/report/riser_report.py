@@ -67,6 +67,19 @@ def attr_array(obj, name):
         return None
 
 
+def attr_uint64(obj, name, default=None):
+    """An integer attribute exactly, as a Python int (a seed: never through a float). A signed
+    64-bit attribute, as solver 0.3.0 and before wrote seeds, is read as its unsigned bits."""
+    import numpy as np
+    if obj is None or name not in obj.attrs:
+        return default
+    a = np.asarray(obj.attrs[name]).ravel()
+    if a.size == 0 or a.dtype.kind not in "iu":
+        return default
+    v = int(a[0])
+    return v + (1 << 64) if v < 0 else v
+
+
 def attr_str(obj, name, default=""):
     import numpy as np
     if obj is None or name not in obj.attrs:
@@ -328,7 +341,11 @@ def run_summary(f, path):
         v = attr_str(f, key)
         if v:
             items.append((label, v))
-    for key, label in (("seed", "seed"), ("steps", "steps"), ("wall_time_s", "wall time [s]")):
+    seed = attr_uint64(f, "seed")
+    if seed is not None:
+        items.append(("seed", str(seed)))
+        items.append(("reproduce", f"riser reproduce {os.path.basename(path)}"))
+    for key, label in (("steps", "steps"), ("wall_time_s", "wall time [s]")):
         v = attr_scalar(f, key)
         if v is not None:
             items.append((label, fmt(v)))
