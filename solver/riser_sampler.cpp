@@ -6,6 +6,10 @@
 #include <string>
 #include <utility>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "solver/parcel_push.h"
 #include "solver/porosity.h"
 #include "solver/radial_distribution.h"
@@ -357,6 +361,23 @@ struct RiserSampler::WindowSums {
   }
 };
 
+namespace {
+int MaxThreads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+int ThreadNum() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+}  // namespace
+
 void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& parcels,
                                     const DsmcCollisions* dsmc) {
   // The parcels of cells [c0, c1] of one row: a contiguous range of sorted slots (the sort's keys
@@ -364,15 +385,22 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
   const CellSort* sort = dsmc != nullptr ? &dsmc->sort() : nullptr;
   const bool sorted =
       sort != nullptr && sort->cells() == grid_.cells() && sort->order().size() == parcels.size();
-  for (std::size_t k = 0; k < probes_.size(); ++k) {
-    ProbeSignal& pr = probes_[k];
+  // The probes are independent (each sums its own window into its own accumulator, in slot
+  // order), so they run on the threads in any order with the same bits.
+  const auto probes = static_cast<std::ptrdiff_t>(probes_.size());
+  const bool parallel = parcels.size() >= kParallelProbesMinParcels && probes > 1;
+  scratch_w_.resize(static_cast<std::size_t>(parallel ? MaxThreads() : 1));
+#pragma omp parallel for schedule(dynamic, 1) if (parallel)
+  for (std::ptrdiff_t k = 0; k < probes; ++k) {
+    ProbeSignal& pr = probes_[static_cast<std::size_t>(k)];
     if (pr.averaging == ProbeAveraging::kInstantaneous && !sampling) continue;
     const double w_step = pr.averaging == ProbeAveraging::kInstantaneous ? 1.0 : dt_s;
     const ProbeWindowGeometry& g = pr.geometry;
-    ProbeAccumulator& a = acc_[k];
+    ProbeAccumulator& a = acc_[static_cast<std::size_t>(k)];
     WindowSums sums{g, deposit_, parcels, a, w_step, params_.real_per_parcel, g.ci1 - g.ci0 + 3};
     if (sorted && sort->order_is_identity()) {
-      VisitSortedRows(sums, *sort);
+      VisitSortedRows(sums, *sort,
+                      scratch_w_[static_cast<std::size_t>(parallel ? ThreadNum() : 0)]);
     } else if (sorted) {
       for (int j = g.cj0; j <= g.cj1; ++j) {
         const std::size_t b = sort->cell_begin(grid_.cell(g.ci0, j));
@@ -396,7 +424,8 @@ void RiserSampler::AccumulateProbes(double dt_s, bool sampling, const Parcels& p
 // every node their stencils reach; written for the vectoriser, docs/performance.md), then the
 // accumulation, with Visit's scalar rule for the rest (the wall and end half-strips). Both give a
 // parcel the same weight.
-void RiserSampler::VisitSortedRows(WindowSums& sums, const CellSort& sort) {
+void RiserSampler::VisitSortedRows(WindowSums& sums, const CellSort& sort,
+                                   std::vector<double>& scratch) const {
   const ProbeWindowGeometry& g = sums.g;
   const int pw = sums.pw;
   const double* pad = g.padded_overlap.data();
@@ -407,8 +436,8 @@ void RiserSampler::VisitSortedRows(WindowSums& sums, const CellSort& sort) {
   for (int j = g.cj0; j <= g.cj1; ++j) {
     const std::size_t b = sort.cell_begin(grid_.cell(g.ci0, j));
     const std::size_t e = sort.cell_end(grid_.cell(g.ci1, j));
-    scratch_w_.resize(e - b);
-    double* wv = scratch_w_.data();
+    scratch.resize(e - b);
+    double* wv = scratch.data();
 #pragma omp simd
     for (std::size_t slot = b; slot < e; ++slot) {
       double tx = px[slot] * ix - ox, ty = py[slot] * iy - oy;

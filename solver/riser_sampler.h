@@ -117,6 +117,11 @@ struct Histogram {
 
 class RiserSampler {
  public:
+  // From this many parcels on, the probes' window sums of a step run on the OpenMP threads, one
+  // probe at a time per thread (below it a parallel region costs more than it shares out, as for
+  // CellSort::kParallelSortMinParcels). The sums are the same on any thread count.
+  static constexpr std::size_t kParallelProbesMinParcels = 16384;
+
   RiserSampler(const CaseParams& params, const Grid& grid);
 
   // Called after each step with the state at time t_s; samples when a sample time has passed.
@@ -203,7 +208,7 @@ class RiserSampler {
   // Closes every probe's accumulator into one sample.
   void SampleProbes();
   struct WindowSums;  // one probe's window sums of one step (riser_sampler.cpp)
-  void VisitSortedRows(WindowSums& sums, const CellSort& sort);
+  void VisitSortedRows(WindowSums& sums, const CellSort& sort, std::vector<double>& scratch) const;
   void VisitAllParcels(WindowSums& sums) const;
 
   // Save and Load's parts under the prefix s.
@@ -239,9 +244,10 @@ class RiserSampler {
   std::vector<double> times_;
   std::vector<ProbeSignal> probes_;
   std::vector<ProbeAccumulator> acc_;
-  bool accumulating_ = false;      // the first sample's interval has begun
-  Lattice deposit_;                // the solids deposit's lattice (ParcelPush's cell lattice)
-  std::vector<double> scratch_w_;  // AccumulateProbes: one row's window weights
+  bool accumulating_ = false;  // the first sample's interval has begun
+  Lattice deposit_;            // the solids deposit's lattice (ParcelPush's cell lattice)
+  // AccumulateProbes: one row's window weights, one vector per OpenMP thread.
+  std::vector<std::vector<double>> scratch_w_;
   std::vector<Track> tracks_;
   bool tracks_chosen_ = false;
   std::vector<Snapshot> snapshots_;

@@ -182,10 +182,17 @@ TEST(ProbeWindow, TheSortedSearchFindsTheParcelsTheScanFinds) {
   EXPECT_GT(total, 10.0);  // the windows saw parcels
 }
 
-TEST(ProbeWindow, OneAndTwoThreadsGiveTheSameBits) {
+// Both paths of the window sums: the demo's few thousand parcels (one thread) and, at one real
+// particle per parcel, more than RiserSampler::kParallelProbesMinParcels (the probes shared out
+// over the threads). The signals must have the same bits on 1 thread and 2.
+class ProbeWindowThreads : public ::testing::TestWithParam<double> {};
+
+TEST_P(ProbeWindowThreads, OneAndTwoThreadsGiveTheSameBits) {
   auto c = casespec::testing::LoadExample("riser_demo");
   c.mutable_time()->set_averaging_start_s(0.0);
+  c.mutable_parcels()->set_real_per_parcel(GetParam());
   const CaseParams p = casespec::ToSolverParams(c);
+  std::size_t parcels = 0;
   std::vector<std::vector<double>> runs[2];
   for (int threads : {1, 2}) {
 #ifdef _OPENMP
@@ -198,13 +205,22 @@ TEST(ProbeWindow, OneAndTwoThreadsGiveTheSameBits) {
       sim.Step(dt);
       s.AfterStep(sim.time_s(), dt, sim.fields(), sim.parcels(), &sim.dsmc());
     }
+    parcels = sim.parcels().size();
     for (const auto& pr : s.probes())
       for (const auto* v : {&pr.eps_s, &pr.parcels, &pr.parcels_poisson_var, &pr.vp_x, &pr.vp_y})
         runs[threads - 1].push_back(*v);
   }
+  if (GetParam() < 2) {
+    EXPECT_GE(parcels, RiserSampler::kParallelProbesMinParcels) << "the parallel path is not run";
+  } else {
+    EXPECT_LT(parcels, RiserSampler::kParallelProbesMinParcels) << "the serial path is not run";
+  }
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (std::size_t k = 0; k < runs[0].size(); ++k) EXPECT_EQ(runs[0][k], runs[1][k]) << k;
 }
+
+INSTANTIATE_TEST_SUITE_P(SerialAndParallelWindowSums, ProbeWindowThreads,
+                         ::testing::Values(100.0, 1.0));
 
 TEST(ProbeWindow, CountingVarianceOfEpsSIsExactInTheSlabAndMatchesPoissonInTheMonolayer) {
   // Slab: eps_s = c x parcels, so the floor is c^2 x the parcels' Poisson variance.
