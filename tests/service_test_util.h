@@ -54,8 +54,8 @@ inline std::string CaseText(const std::string& name) {
   return ReadText(std::string(RISER_SOURCE_DIR) + "/cases/" + name + ".textproto");
 }
 
-// A result file like the worker's, reduced to /grid and /mean on a 3 x 4 grid; every value is
-// `level` + its cell index, so averages are easy to check by hand.
+// A result file like the worker's, reduced to its identity attributes, /grid and /mean on a 3 x 4
+// grid; every value is `level` + its cell index, so averages are easy to check by hand.
 inline std::string WriteSmallResult(const std::string& path, double level) {
   {
     store::H5Writer w(path);
@@ -67,7 +67,11 @@ inline std::string WriteSmallResult(const std::string& path, double level) {
       for (int i = 0; i < 12; ++i) v[i] = level + i;
       w.WriteMatrix(std::string("/mean/") + f, 3, 4, v);
     }
-    w.SetAttribute("/", "seed", static_cast<std::int64_t>(1));
+    w.SetAttribute("/", "case_textproto", std::string("name: \"small\"\nseed: 1\n"));
+    w.SetAttribute("/", "case_sha256", std::string(64, '0'));
+    w.SetAttributeUint64("/", "seed", 1);
+    w.SetAttribute("/", "solver_version", std::string("riser test"));
+    w.SetAttribute("/", "build_isa", std::string("x86-64-v3"));
     w.Commit();
   }
   return ReadText(path);
