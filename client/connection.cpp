@@ -24,6 +24,10 @@ void AddConnectionFlags(CLI::App* cmd, ConnectionFlags& c, bool csv) {
       ->group("Connection");
   cmd->add_option("--tls-ca", c.tls_ca, "PEM root certificates: connect with TLS")
       ->group("Connection");
+  cmd->add_flag("--insecure-plaintext", c.insecure_plaintext,
+                "send the token without TLS to a server that is not on loopback (trusted "
+                "networks only)")
+      ->group("Connection");
   cmd->add_option("--timeout", c.timeout_s, "seconds to wait for each call (default 30)")
       ->group("Connection")
       ->check(CLI::PositiveNumber);
@@ -73,7 +77,12 @@ Resolved Connect(const ConnectionFlags& c, std::ostream& err) {
       return r;
     }
     config.tls_ca_path = c.tls_ca;
+    config.insecure_plaintext = c.insecure_plaintext;
     r.conn = std::make_unique<rpc::Connection>(config);
+    if (rpc::SendsTokenInPlaintextOffLoopback(config)) {
+      err << "riser: warning: sending the token in plaintext to " << config.address
+          << " (--insecure-plaintext)\n";
+    }
   } catch (const std::exception& e) {
     err << "riser: " << e.what() << "\n";
     r.exit_code = kExitBadInput;

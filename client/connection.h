@@ -20,12 +20,14 @@ struct ConnectionFlags {
   std::string token;
   std::string token_file;
   std::string tls_ca;
+  bool insecure_plaintext = false;  // allow the token in plaintext to a non-loopback server
   double timeout_s = 30;
   bool json = false;
   bool csv = false;
 };
 
-// Adds --server, --token-file, --token, --tls-ca, --timeout (group "Connection") and --json to
+// Adds --server, --token-file, --token, --tls-ca, --insecure-plaintext, --timeout (group
+// "Connection") and --json to
 // `cmd`, and --csv (excluding --json) when `csv`.
 void AddConnectionFlags(CLI::App* cmd, ConnectionFlags& c, bool csv);
 
@@ -37,7 +39,9 @@ struct Resolved {
 
 // The address is --server, else $RISER_SERVER, else kDefaultServer; the token is --token, else
 // the first of --token-file, else $RISER_TOKEN, else the first of $RISER_TOKEN_FILE. No token, a
-// token outside printable ASCII or an unreadable file: a message on `err` and exit code 2.
+// token outside printable ASCII or an unreadable file: a message on `err` and exit code 2. Without
+// --tls-ca a server address that is not loopback is refused (exit code 2) unless
+// --insecure-plaintext is given; then a warning goes to `err`.
 Resolved Connect(const ConnectionFlags& c, std::ostream& err);
 
 // --timeout as the deadline of one call.

@@ -1,9 +1,74 @@
 #include "rpc/channel.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
+#include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <sstream>
 
 namespace riser::rpc {
+
+namespace {
+
+// One "host:port", "[v6]:port" or bare IPv6 literal: whether its host is loopback.
+bool HostPortIsLoopback(const std::string& hostport) {
+  std::string host;
+  if (!hostport.empty() && hostport[0] == '[') {
+    const auto close = hostport.find(']');
+    if (close == std::string::npos) return false;
+    const std::string rest = hostport.substr(close + 1);
+    if (!rest.empty() && rest[0] != ':') return false;
+    host = hostport.substr(1, close - 1);
+  } else if (std::count(hostport.begin(), hostport.end(), ':') > 1) {
+    host = hostport;  // an IPv6 literal without brackets and port
+  } else {
+    host = hostport.substr(0, hostport.find(':'));
+  }
+  std::string lower = host;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  if (lower == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, host.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6) != 0;
+  return false;  // a name other than localhost (never resolved), 0.0.0.0, an empty host
+}
+
+bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+}  // namespace
+
+bool IsLoopbackAddress(const std::string& address) {
+  if (StartsWith(address, "unix:") || StartsWith(address, "unix-abstract:")) return true;
+  std::string a = address;
+  if (StartsWith(a, "ipv4:") || StartsWith(a, "ipv6:")) {
+    a = a.substr(5);
+    if (a.empty()) return false;
+    std::size_t start = 0;
+    while (true) {  // a comma-separated list: every address must be loopback
+      const std::size_t comma = a.find(',', start);
+      if (!HostPortIsLoopback(a.substr(start, comma - start))) return false;
+      if (comma == std::string::npos) return true;
+      start = comma + 1;
+    }
+  }
+  if (StartsWith(a, "dns:")) {
+    a = a.substr(4);
+    if (StartsWith(a, "//")) {  // dns://[authority]/host:port
+      const auto slash = a.find('/', 2);
+      if (slash == std::string::npos) return false;
+      a = a.substr(slash + 1);
+    }
+  }
+  return HostPortIsLoopback(a);
+}
+
+bool SendsTokenInPlaintextOffLoopback(const ChannelConfig& config) {
+  return !config.token.empty() && config.tls_ca_path.empty() && !IsLoopbackAddress(config.address);
+}
 
 const char* const kRetryServiceConfig = R"json({
   "methodConfig": [{
@@ -32,6 +97,13 @@ const char* const kRetryServiceConfig = R"json({
 })json";
 
 Connection::Connection(ChannelConfig config) : config_(std::move(config)) {
+  if (SendsTokenInPlaintextOffLoopback(config_) && !config_.insecure_plaintext) {
+    throw ChannelError("--server " + config_.address +
+                       ": refused to send the token in plaintext: without --tls-ca only a "
+                       "loopback address (127.0.0.0/8, ::1, localhost, unix socket) is trusted; "
+                       "give --tls-ca to connect with TLS, or --insecure-plaintext on a trusted "
+                       "network");
+  }
   std::shared_ptr<grpc::ChannelCredentials> creds;
   if (config_.tls_ca_path.empty()) {
     creds = grpc::InsecureChannelCredentials();

@@ -27,7 +27,22 @@ struct ChannelConfig {
   std::string tls_ca_path;      // PEM root certificates; empty: plaintext (loopback, trusted nets)
   std::string tls_server_name;  // optional: the name the server's certificate is checked against
   int max_message_bytes = kDefaultMaxMessageBytes;  // largest message sent or received
+  // Send the token over plaintext to a non-loopback address (`--insecure-plaintext`: a trusted
+  // network only). Without it such a connection is refused.
+  bool insecure_plaintext = false;
 };
+
+// True for the addresses that never leave the machine: a literal IPv4 address in 127.0.0.0/8, the
+// IPv6 address ::1, the name "localhost" and unix sockets ("unix:", "unix-abstract:"). The address
+// is a gRPC target or listen address: "host:port", "[v6]:port", optionally after "dns:///",
+// "ipv4:" or "ipv6:" (every address of an "ipv4:a,b" list must be loopback). A name is never
+// resolved, so "127.example.com" is not loopback; neither is "0.0.0.0" nor an empty host.
+bool IsLoopbackAddress(const std::string& address);
+
+// True when a connection with `config` would send its token in plaintext to an address that is not
+// loopback (no TLS CA, a token, IsLoopbackAddress false), whether or not insecure_plaintext allows
+// it. Callers warn when it does.
+bool SendsTokenInPlaintextOffLoopback(const ChannelConfig& config);
 
 class ChannelError : public std::runtime_error {
  public:
@@ -38,7 +53,8 @@ class ChannelError : public std::runtime_error {
 // (any thread may make calls with its own context).
 class Connection {
  public:
-  // Throws ChannelError when the CA file cannot be read.
+  // Throws ChannelError when the CA file cannot be read, and when the token would go in plaintext
+  // to a non-loopback address without insecure_plaintext (SendsTokenInPlaintextOffLoopback).
   explicit Connection(ChannelConfig config);
 
   riser::v1::Riser::Stub& stub() const { return *stub_; }

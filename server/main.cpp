@@ -40,6 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--worker-token-file", worker_token_file, "tokens of the worker role");
   app.add_flag("--insecure-no-auth", o.insecure_no_auth,
                "accept calls without tokens (only with a loopback --listen address)");
+  app.add_flag("--insecure-plaintext", o.insecure_plaintext,
+               "listen without TLS on a non-loopback --listen address (trusted networks only; "
+               "warned at every start)");
   app.add_option("--lease-seconds", o.lease_seconds, "lease time of a run (default 30)")
       ->check(CLI::PositiveNumber);
   app.add_option("--tls-cert", o.tls_cert_file, "PEM certificate chain (TLS, with --tls-key)")

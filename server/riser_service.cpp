@@ -158,17 +158,11 @@ Status ValidateMetricName(const std::string& what, const std::string& s, int i) 
 
 }  // namespace
 
-bool IsLoopbackAddress(const std::string& listen) {
-  if (listen.rfind("unix:", 0) == 0) return true;
-  std::string host = listen;
-  const auto colon = listen.rfind(':');
-  if (colon != std::string::npos && listen.find(']') == std::string::npos) {
-    host = listen.substr(0, colon);
-  } else if (!listen.empty() && listen[0] == '[') {
-    host = listen.substr(1, listen.find(']') - 1);
-  }
-  if (host.rfind("ipv4:", 0) == 0) host = host.substr(5);
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+std::string PlaintextWarning(const ServerOptions& options) {
+  if (!options.tls_cert_file.empty() || IsLoopbackAddress(options.listen)) return "";
+  return "--listen " + options.listen +
+         " without TLS (--insecure-plaintext): tokens, cases and results cross the network in "
+         "plaintext; use it only on a trusted network, or give --tls-cert and --tls-key";
 }
 
 RiserServiceImpl::RiserServiceImpl(store::QueueDb& db, const ServerOptions& options)
@@ -881,6 +875,15 @@ RiserServer::RiserServer(const ServerOptions& options) {
   if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
     throw ServerConfigError("--tls-cert and --tls-key go together: give both or neither");
   }
+  const std::string plaintext = PlaintextWarning(options);
+  if (!plaintext.empty() && !options.insecure_plaintext) {
+    throw ServerConfigError("--listen " + options.listen +
+                            ": refused: without TLS (--tls-cert, --tls-key) the server listens "
+                            "only on a loopback address (127.0.0.0/8, ::1, localhost, unix "
+                            "socket); give --tls-cert and --tls-key, or --insecure-plaintext to "
+                            "serve plaintext on a trusted network");
+  }
+  if (!plaintext.empty()) spdlog::warn("riser-server: {}", plaintext);
   std::shared_ptr<grpc::ServerCredentials> creds = grpc::InsecureServerCredentials();
   if (!options.tls_cert_file.empty()) {
     grpc::SslServerCredentialsOptions ssl;

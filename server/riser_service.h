@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "riser/v1/service.grpc.pb.h"
+#include "rpc/channel.h"
 #include "server/auth.h"
 #include "store/queue_db.h"
 
@@ -37,6 +38,8 @@ struct ServerOptions {
   std::vector<std::string> worker_tokens;  // accepted for the worker role
   // Without tokens the server refuses to start unless this is set and it listens on loopback.
   bool insecure_no_auth = false;
+  // Without TLS the server refuses to listen off loopback unless this is set (then it warns).
+  bool insecure_plaintext = false;
   int lease_seconds = 30;                       // lease time; workers heartbeat every third of it
   std::string tls_cert_file;                    // PEM certificate chain; with tls_key_file: TLS
   std::string tls_key_file;                     // PEM private key
@@ -51,8 +54,12 @@ class ServerConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// True for 127.0.0.0/8, ::1, localhost and unix sockets.
-bool IsLoopbackAddress(const std::string& listen);
+// True for 127.0.0.0/8, ::1, localhost and unix sockets (literal addresses only; rpc/channel.h).
+using rpc::IsLoopbackAddress;
+
+// The warning riser-server logs at every start when it listens in plaintext off loopback (allowed
+// by --insecure-plaintext); empty when it listens with TLS or on loopback.
+std::string PlaintextWarning(const ServerOptions& options);
 
 class RiserServiceImpl final : public riser::v1::Riser::Service {
  public:
@@ -132,7 +139,8 @@ class RiserServer {
  public:
   // Opens (creating and migrating) DATA/riser.db, starts the lease reaper and listens. Throws
   // ServerConfigError naming the flag for a bad configuration (no tokens without
-  // --insecure-no-auth, --insecure-no-auth off loopback, unreadable TLS files), and
+  // --insecure-no-auth, --insecure-no-auth off loopback, plaintext off loopback without
+  // --insecure-plaintext, unreadable TLS files), and
   // std::runtime_error when it cannot listen or open the database.
   explicit RiserServer(const ServerOptions& options);
   ~RiserServer();

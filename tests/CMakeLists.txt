@@ -168,7 +168,9 @@ riser_add_test(rpc_client_test SOURCES rpc_client_test.cpp LIBS riser_rpc)
 riser_add_test(server_test SOURCES server_test.cpp LIBS riser_server)
 # The queue database and the in-process server.
 riser_add_test(queue_db_test SOURCES queue_db_test.cpp run_seed_test.cpp LIBS riser_server)
-riser_add_test(service_test SOURCES service_test.cpp LIBS riser_server riser_client)
+# spdlog: the server's start-up warnings are checked through a sink of the default logger.
+find_package(spdlog CONFIG REQUIRED)
+riser_add_test(service_test SOURCES service_test.cpp LIBS riser_server riser_client spdlog::spdlog)
 # End to end: a real riser-server and real riser-worker processes on loopback. The test spawns
 # the three binaries (their paths come from the build) in their own process groups; its files go
 # under e2e/<test name> in this build folder.

@@ -74,6 +74,55 @@ TEST(RpcClient, AConnectionNeedsAReadableCaFile) {
   EXPECT_NE(conn.Context(), nullptr);
 }
 
+// Only literal loopback addresses count: 127.0.0.0/8, ::1, "localhost" and unix sockets; a name
+// that merely starts with "127." would be resolved by DNS to anything.
+TEST(RpcClient, LoopbackAddressesAreLiteralOnly) {
+  for (const char* a : {"127.0.0.1:50051", "127.1.2.3:1", "127.255.255.255:9", "localhost:50051",
+                        "LocalHost:1", "[::1]:50051", "::1", "unix:/tmp/riser.sock",
+                        "unix-abstract:riser", "ipv4:127.0.0.1:5", "ipv4:127.0.0.1:5,127.0.0.2:6",
+                        "ipv6:[::1]:5", "dns:///localhost:50051", "dns://8.8.8.8/127.0.0.1:7"}) {
+    EXPECT_TRUE(IsLoopbackAddress(a)) << a;
+  }
+  for (const char* a :
+       {"127.example.com:50051", "127.0.0.1.example.com:1", "localhost.example.com:1",
+        "0.0.0.0:50051", "10.0.0.1:50051", "128.0.0.1:1", "[::]:50051", "[::2]:1", ":50051", "",
+        "ipv4:127.0.0.1:5,10.0.0.1:6", "ipv4:", "dns:///127.example.com:1", "[::1", "[::1]x",
+        "server.internal:50051", "127.1:50051"}) {
+    EXPECT_FALSE(IsLoopbackAddress(a)) << a;
+  }
+}
+
+// The token is never sent in plaintext off loopback unless the caller says so: without TLS, a
+// non-loopback address is refused with the flag, the address and the rule in the message.
+TEST(RpcClient, TokenInPlaintextOffLoopbackIsRefusedUnlessAllowed) {
+  ChannelConfig c;
+  c.address = "10.0.0.1:50051";
+  c.token = "tok-0123456789abcdef";
+  EXPECT_TRUE(SendsTokenInPlaintextOffLoopback(c));
+  try {
+    Connection conn(c);
+    FAIL() << "a token must not go in plaintext to " << c.address;
+  } catch (const ChannelError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("--server 10.0.0.1:50051"), std::string::npos) << m;
+    EXPECT_NE(m.find("loopback"), std::string::npos) << m;
+    EXPECT_NE(m.find("--tls-ca"), std::string::npos) << m;
+    EXPECT_NE(m.find("--insecure-plaintext"), std::string::npos) << m;
+  }
+  c.address = "127.example.com:50051";
+  EXPECT_THROW(Connection{c}, ChannelError);
+  c.insecure_plaintext = true;
+  EXPECT_NO_THROW(Connection{c});  // allowed by the caller (the CLI and the worker then warn)
+  c.insecure_plaintext = false;
+  c.address = "127.0.0.1:50051";
+  EXPECT_FALSE(SendsTokenInPlaintextOffLoopback(c));
+  EXPECT_NO_THROW(Connection{c});
+  c.address = "10.0.0.1:50051";
+  c.token.clear();  // no secret to leak
+  EXPECT_FALSE(SendsTokenInPlaintextOffLoopback(c));
+  EXPECT_NO_THROW(Connection{c});
+}
+
 // A free loopback port, as the kernel hands out for port 0 (closed again before use).
 int FreeLoopbackPort() {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);

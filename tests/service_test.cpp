@@ -5,6 +5,8 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <atomic>
 #include <chrono>
@@ -18,6 +20,7 @@
 
 #include "client/command.h"
 #include "client/command_list.h"
+#include "client/connection.h"
 #include "server/ensemble_plan.h"
 #include "server/file_io.h"
 #include "service_test_util.h"
@@ -777,6 +780,88 @@ TEST(ServiceConfig, RefusesToStartWithoutAuthUnlessLoopbackAndAskedFor) {
   EXPECT_TRUE(IsLoopbackAddress("localhost:50051"));
   EXPECT_FALSE(IsLoopbackAddress("10.0.0.1:50051"));
   EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
+}
+
+// Plaintext off loopback: refused with the flag, the address and the rule, unless
+// --insecure-plaintext is given, and then warned about at every start. Loopback and TLS need no
+// flag and get no warning.
+TEST(ServiceConfig, RefusesPlaintextOffLoopbackUnlessInsecurePlaintextAndWarns) {
+  test_util::TempDir dir;
+  ServerOptions o;
+  o.data_dir = dir.path();
+  o.client_tokens = {kClientToken};
+  o.worker_tokens = {kWorkerToken};
+  for (const char* listen : {"0.0.0.0:0", "[::]:0", "127.example.com:0"}) {
+    o.listen = listen;
+    try {
+      RiserServer s(o);
+      FAIL() << "a plaintext server must not listen on " << listen;
+    } catch (const ServerConfigError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(std::string("--listen ") + listen), std::string::npos) << m;
+      EXPECT_NE(m.find("loopback"), std::string::npos) << m;
+      EXPECT_NE(m.find("--insecure-plaintext"), std::string::npos) << m;
+      EXPECT_NE(m.find("--tls-cert"), std::string::npos) << m;
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path() + "/riser.db"));  // refused before anything
+
+  std::ostringstream log;
+  auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log);
+  auto previous = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("test", sink));
+  o.listen = "0.0.0.0:0";
+  o.insecure_plaintext = true;
+  for (int start = 0; start < 2; ++start) {
+    RiserServer s(o);
+    EXPECT_GT(s.port(), 0);
+    s.Shutdown();
+  }
+  o.listen = "127.0.0.1:0";
+  {
+    RiserServer s(o);  // loopback: no warning
+    s.Shutdown();
+  }
+  spdlog::set_default_logger(previous);
+  const std::string text = log.str();
+  std::size_t warnings = 0;
+  for (auto at = text.find("without TLS (--insecure-plaintext)"); at != std::string::npos;
+       at = text.find("without TLS (--insecure-plaintext)", at + 1)) {
+    ++warnings;
+  }
+  EXPECT_EQ(warnings, 2u) << text;  // once per start off loopback, none on loopback
+  EXPECT_NE(text.find("--listen 0.0.0.0:0"), std::string::npos) << text;
+  EXPECT_TRUE(PlaintextWarning(o).empty());
+  o.listen = "0.0.0.0:0";
+  o.tls_cert_file = "cert.pem";
+  EXPECT_TRUE(PlaintextWarning(o).empty());  // TLS: nothing to warn about
+}
+
+// The CLI refuses to send its token in plaintext to a server off loopback (exit code 2, the
+// address and the way out in the message) unless --insecure-plaintext is given, then it warns.
+TEST(ServiceConfig, CliRefusesTokenInPlaintextOffLoopbackUnlessInsecurePlaintext) {
+  client::ConnectionFlags c;
+  c.server = "192.0.2.7:50051";
+  c.token = kClientToken;
+  std::ostringstream err;
+  const auto refused = client::Connect(c, err);
+  EXPECT_EQ(refused.conn, nullptr);
+  EXPECT_EQ(refused.exit_code, client::kExitBadInput);
+  EXPECT_NE(err.str().find("--server 192.0.2.7:50051"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("--insecure-plaintext"), std::string::npos) << err.str();
+  c.insecure_plaintext = true;
+  std::ostringstream warned;
+  const auto allowed = client::Connect(c, warned);
+  EXPECT_NE(allowed.conn, nullptr);
+  EXPECT_EQ(allowed.exit_code, 0);
+  EXPECT_NE(warned.str().find("warning: sending the token in plaintext to 192.0.2.7:50051"),
+            std::string::npos)
+      << warned.str();
+  c.insecure_plaintext = false;
+  c.server = "127.0.0.1:50051";
+  std::ostringstream quiet;
+  EXPECT_NE(client::Connect(c, quiet).conn, nullptr);
+  EXPECT_EQ(quiet.str(), "");
 }
 
 // TLS with a self-signed certificate for 127.0.0.1 made by the openssl command line tool.

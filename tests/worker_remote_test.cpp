@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 
@@ -12,6 +13,7 @@
 #include "case_probes.h"
 #include "store/h5_file.h"
 #include "worker/local_run.h"
+#include "worker/remote_worker.h"
 #include "worker/result_metrics.h"
 
 namespace riser::worker {
@@ -162,6 +164,24 @@ TEST(WorkerRemote, AbortWritesNothingAndBadInputCarriesEveryMessage) {
   EXPECT_EQ(b.exit_code, 2);
   EXPECT_NE(b.message.find("particles.diameter_m"), std::string::npos) << b.message;
   EXPECT_NE(b.message.find("particles.density_kg_m3"), std::string::npos) << b.message;
+}
+
+// The worker refuses to send its token in plaintext to a server that is not on loopback (exit code
+// 2, before any connection is made) unless told --insecure-plaintext; "127.example.com" is a name,
+// not a loopback address.
+TEST(WorkerRemote, TokenInPlaintextOffLoopbackIsRefused) {
+  const auto dir = TempDir("plaintext");
+  const std::string tokens = (dir / "worker.tokens").string();
+  std::ofstream(tokens) << "worker-token-0123456789abcdef\n";
+  for (const char* server : {"192.0.2.7:50051", "127.example.com:50051"}) {
+    RemoteWorkerOptions o;
+    o.server = server;
+    o.token_file = tokens;
+    o.work_dir = (dir / "work").string();
+    o.once = true;
+    std::atomic<bool> stop{false};
+    EXPECT_EQ(RunRemoteWorker(o, stop), 2) << server;
+  }
 }
 
 }  // namespace

@@ -50,6 +50,10 @@ int main(int argc, char** argv) {
   app.add_flag("--once", remote.once, "handle at most one run, then exit")->group("Service mode");
   app.add_option("--tls-ca", remote.tls_ca, "PEM root certificates: connect with TLS")
       ->group("Service mode");
+  app.add_flag("--insecure-plaintext", remote.insecure_plaintext,
+               "send the token without TLS to a server that is not on loopback (trusted networks "
+               "only)")
+      ->group("Service mode");
   app.add_option("--poll-ms", remote.poll_ms, "LeaseRun long-poll wait, ms (at most 30000)")
       ->group("Service mode")
       ->check(CLI::Range(1u, 30000u));

@@ -563,7 +563,12 @@ int RunRemoteWorker(const RemoteWorkerOptions& options, const std::atomic<bool>&
     config.token = token;
     config.tls_ca_path = o.tls_ca;
     config.max_message_bytes = o.max_message_bytes;
+    config.insecure_plaintext = o.insecure_plaintext;
     rpc::Connection conn(config);
+    if (rpc::SendsTokenInPlaintextOffLoopback(config)) {
+      std::cerr << "riser-worker: warning: sending the token in plaintext to " << o.server
+                << " (--insecure-plaintext)\n";
+    }
     Worker w(o, stop, conn);
     rc = w.Loop();
   } catch (const rpc::ChannelError& e) {

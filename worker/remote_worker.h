@@ -23,10 +23,13 @@ struct RemoteWorkerOptions {
   std::string server = "127.0.0.1:50051";
   std::string token_file;  // worker token (first token of the file)
   std::string tls_ca;      // PEM root certificates: TLS to the server (empty: plaintext)
-  int threads = 1;         // solver threads
-  std::string worker_id;   // default host:pid
-  std::string work_dir;    // where runs are staged (default: a fresh folder under the temp dir)
-  bool once = false;       // handle at most one run, then exit
+  // Plaintext to a non-loopback server (the token crosses the network unencrypted); refused
+  // without it.
+  bool insecure_plaintext = false;
+  int threads = 1;        // solver threads
+  std::string worker_id;  // default host:pid
+  std::string work_dir;   // where runs are staged (default: a fresh folder under the temp dir)
+  bool once = false;      // handle at most one run, then exit
   std::uint32_t poll_ms = 10000;  // LeaseRun long-poll wait
   bool progress = true;           // progress lines of the run on stderr
   int max_message_bytes = 64 << 20;
@@ -34,7 +37,8 @@ struct RemoteWorkerOptions {
 
 // Runs the loop until `stop` (checked between calls and between solver steps) or, with `once`,
 // until one run was handled. Returns the exit code: 0 stopped or done, 2 bad options (token file,
-// CA file, work dir; or the server refused the token), 3 with `once` when the run could not be
+// CA file, work dir, plaintext to a non-loopback server without insecure_plaintext; or the server
+// refused the token), 3 with `once` when the run could not be
 // completed (failed, or its result not stored).
 int RunRemoteWorker(const RemoteWorkerOptions& options, const std::atomic<bool>& stop);
 
