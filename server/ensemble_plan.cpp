@@ -6,8 +6,55 @@
 #include "casespec/case_file.h"
 #include "casespec/run_seed.h"
 #include "casespec/validate.h"
+#include "rpc/file_transfer.h"
+#include "store/run_ids.h"
 
 namespace riser::server {
+
+namespace {
+
+grpc::Status Invalid(const std::string& msg) {
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, msg);
+}
+
+// The bounds of a resolved case: its description, its probes and its canonical text.
+grpc::Status CheckCaseBounds(const riser::v1::Case& c) {
+  if (c.description().size() > kMaxDescriptionBytes) {
+    return Invalid("case.description: " + std::to_string(c.description().size()) +
+                   " bytes: must be at most " + std::to_string(kMaxDescriptionBytes));
+  }
+  if (c.probes_size() > kMaxProbes) {
+    return Invalid("case.probes: " + std::to_string(c.probes_size()) + " probes: must be at most " +
+                   std::to_string(kMaxProbes));
+  }
+  const std::size_t bytes = casespec::CanonicalText(c).size();
+  if (bytes > kMaxCaseTextBytes) {
+    return Invalid("case: " + std::to_string(bytes) +
+                   " bytes of canonical text after the overrides: must be at most " +
+                   std::to_string(kMaxCaseTextBytes));
+  }
+  return grpc::Status::OK;
+}
+
+// Reads `text` (an ensemble's canonical case text) into `out` and applies the sweep values in
+// order; every problem is appended to `errors`. False when the text does not read back.
+bool ReadPoint(const std::string& text, const std::vector<store::SweepValue>& values,
+               riser::v1::Case* out, std::vector<std::string>* errors) {
+  const auto read = casespec::ParseCaseText(text, "case");
+  if (!read.ok()) {
+    for (const auto& e : read.errors) errors->push_back(e.ToString());
+    return false;
+  }
+  *out = read.value;
+  for (const auto& v : values) {
+    for (const auto& e : casespec::ApplyOverride(*out, v.path + "=" + v.value)) {
+      errors->push_back(e.ToString());
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 grpc::Status ResolveCase(const riser::v1::Case* message, const std::string* text,
                          const google::protobuf::RepeatedPtrField<std::string>& overrides,
@@ -15,6 +62,10 @@ grpc::Status ResolveCase(const riser::v1::Case* message, const std::string* text
   if (message) {
     *out = *message;
   } else if (text) {
+    if (text->size() > kMaxCaseTextBytes) {
+      return Invalid("case_textproto: " + std::to_string(text->size()) +
+                     " bytes: must be at most " + std::to_string(kMaxCaseTextBytes));
+    }
     const auto read = casespec::ParseCaseText(*text, "case_textproto");
     if (!read.ok()) {
       std::string msg;
@@ -32,6 +83,42 @@ grpc::Status ResolveCase(const riser::v1::Case* message, const std::string* text
   }
   if (!override_errors.empty()) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, override_errors);
+  }
+  return CheckCaseBounds(*out);
+}
+
+grpc::Status PointCase(const std::string& ensemble_case_text,
+                       const std::vector<store::SweepValue>& values, riser::v1::Case* out) {
+  std::vector<std::string> errors;
+  ReadPoint(ensemble_case_text, values, out, &errors);
+  if (errors.empty()) return grpc::Status::OK;
+  std::string msg;
+  for (const auto& e : errors) msg += e + "\n";
+  return Invalid(msg);
+}
+
+std::string RunCaseText(riser::v1::Case point_case, std::uint64_t seed) {
+  point_case.set_seed(seed);
+  return casespec::CanonicalText(point_case);
+}
+
+grpc::Status LeaseCaseText(const store::LeaseGrant& grant, std::string* text) {
+  const std::string run = store::RunName(grant.run_id);
+  if (!grant.case_text.empty()) {
+    *text = grant.case_text;
+  } else {
+    riser::v1::Case c;
+    if (grpc::Status st = PointCase(grant.ensemble_case_text, grant.sweep, &c); !st.ok()) {
+      return grpc::Status(grpc::StatusCode::INTERNAL,
+                          run + ": the ensemble's case no longer resolves: " + st.error_message());
+    }
+    *text = RunCaseText(std::move(c), grant.seed);
+  }
+  const std::string sha = rpc::Sha256Hex(*text);
+  if (sha != grant.case_sha256) {
+    return grpc::Status(grpc::StatusCode::INTERNAL, run + ": the resolved case hashes to " + sha +
+                                                        ", the run was submitted " +
+                                                        "with case_sha256 " + grant.case_sha256);
   }
   return grpc::Status::OK;
 }
@@ -114,13 +201,13 @@ grpc::Status PlanEnsemble(const riser::v1::SubmitEnsembleRequest& request,
     problems.push_back("max_attempts = " + std::to_string(request.max_attempts()) +
                        ": must be at most " + std::to_string(kMaxAttemptsLimit));
   }
-  if (request.label().size() > 1024) {
+  if (request.label().size() > kMaxLabelBytes) {
     problems.push_back("label: " + std::to_string(request.label().size()) +
-                       " bytes: must be at most 1024");
+                       " bytes: must be at most " + std::to_string(kMaxLabelBytes));
   }
-  if (request.idempotency_key().size() > 256) {
+  if (request.idempotency_key().size() > kMaxIdempotencyKeyBytes) {
     problems.push_back("idempotency_key: " + std::to_string(request.idempotency_key().size()) +
-                       " bytes: must be at most 256");
+                       " bytes: must be at most " + std::to_string(kMaxIdempotencyKeyBytes));
   }
   std::vector<store::SweepAxis> axes;
   std::uint64_t points = 1;
@@ -146,10 +233,18 @@ grpc::Status PlanEnsemble(const riser::v1::SubmitEnsembleRequest& request,
     points *= static_cast<std::uint64_t>(ax.values_size());
     if (points > kMaxRunsPerEnsemble) break;
   }
-  if (points * std::max<std::size_t>(seeds.size(), 1) > kMaxRunsPerEnsemble) {
+  const std::uint64_t runs = points * std::max<std::size_t>(seeds.size(), 1);
+  const std::string base_text = casespec::CanonicalText(base);
+  if (runs > kMaxRunsPerEnsemble) {
     problems.push_back("the ensemble has " + std::to_string(points) + " sweep points x " +
                        std::to_string(seeds.size()) + " seeds: must be at most " +
                        std::to_string(kMaxRunsPerEnsemble) + " runs");
+  } else if (runs * base_text.size() > kMaxResolvedBytesPerEnsemble) {
+    problems.push_back("the ensemble has " + std::to_string(runs) + " runs x " +
+                       std::to_string(base_text.size()) +
+                       " bytes of case text = " + std::to_string(runs * base_text.size()) +
+                       " bytes: must be at most " + std::to_string(kMaxResolvedBytesPerEnsemble) +
+                       " (fewer seeds or sweep points, or a smaller case)");
   }
   if (!problems.empty()) {
     std::string msg = "the submission is invalid:\n";
@@ -157,37 +252,48 @@ grpc::Status PlanEnsemble(const riser::v1::SubmitEnsembleRequest& request,
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, msg);
   }
 
-  // Every sweep point is resolved and validated before anything is queued.
+  // Every sweep point is resolved (from the canonical text, as when a run is leased) and validated
+  // before anything is queued; the runs' hashes are worked out on the way, one text at a time.
+  out->runs.clear();
   riser::v1::ValidateCaseResponse details;
   std::string msg;
   std::size_t count = 0;
-  std::vector<riser::v1::Case> point_cases;
   for (std::uint32_t k = 0; k < points; ++k) {
-    riser::v1::Case c = base;
     const auto values = SweepPointValues(axes, k);
     const std::string label = PointLabel(k, values);
-    bool parsed = true;
-    for (const auto& v : values) {
-      for (const auto& e : casespec::ApplyOverride(c, v.path + "=" + v.value)) {
-        msg += label + e.ToString() + "\n";
-        ++count;
-        parsed = false;
-      }
+    riser::v1::Case c;
+    std::vector<std::string> errors;
+    if (!ReadPoint(base_text, values, &c, &errors) || !errors.empty()) {
+      for (const auto& e : errors) msg += label + e + "\n";
+      count += errors.size();
+      continue;
     }
-    if (parsed) {
-      for (const auto& v : casespec::Validate(c)) {
-        auto* out_v = details.add_violations();
-        out_v->set_rule_id(v.rule_id);
-        out_v->set_path(v.path);
-        out_v->set_value(v.value);
-        out_v->set_message(label + v.ToString());
-        msg += out_v->message() + "\n";
-        ++count;
-      }
+    if (grpc::Status st = CheckCaseBounds(c); !st.ok()) {  // a swept description, say
+      msg += label + st.error_message() + "\n";
+      ++count;
+      continue;
     }
-    point_cases.push_back(std::move(c));
+    for (const auto& v : casespec::Validate(c)) {
+      auto* out_v = details.add_violations();
+      out_v->set_rule_id(v.rule_id);
+      out_v->set_path(v.path);
+      out_v->set_value(v.value);
+      out_v->set_message(label + v.ToString());
+      msg += out_v->message() + "\n";
+      ++count;
+    }
+    for (std::uint32_t i = 0; i < seeds.size() && count == 0; ++i) {
+      store::NewRun r;
+      r.sweep_point = k;
+      r.seed_index = i;
+      r.seed = seeds[i];
+      r.sweep = values;
+      r.case_sha256 = rpc::Sha256Hex(RunCaseText(c, seeds[i]));
+      out->runs.push_back(std::move(r));
+    }
   }
   if (count) {
+    out->runs.clear();
     details.set_valid(false);
     details.set_case_sha256(casespec::CaseSha256(base));
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -198,29 +304,13 @@ grpc::Status PlanEnsemble(const riser::v1::SubmitEnsembleRequest& request,
 
   out->label = request.label();
   out->case_name = base.name();
-  out->case_text = casespec::CanonicalText(base);
+  out->case_text = base_text;
   out->case_sha256 = casespec::CaseSha256(base);
   out->sweep = axes;
   out->seed_count = static_cast<std::uint32_t>(seeds.size());
   out->sweep_points = static_cast<std::uint32_t>(points);
   out->max_attempts = max_attempts;
   out->idempotency_key = request.idempotency_key();
-  out->runs.clear();
-  for (std::uint32_t k = 0; k < points; ++k) {
-    const auto values = SweepPointValues(axes, k);
-    for (std::uint32_t i = 0; i < seeds.size(); ++i) {
-      riser::v1::Case c = point_cases[k];
-      c.set_seed(seeds[i]);
-      store::NewRun r;
-      r.sweep_point = k;
-      r.seed_index = i;
-      r.seed = seeds[i];
-      r.sweep = values;
-      r.case_text = casespec::CanonicalText(c);
-      r.case_sha256 = casespec::CaseSha256(c);
-      out->runs.push_back(std::move(r));
-    }
-  }
   return grpc::Status::OK;
 }
 

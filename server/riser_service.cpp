@@ -558,13 +558,20 @@ Status RiserServiceImpl::LeaseRun(grpc::ServerContext* context, const v1::LeaseR
     while (true) {
       const std::uint64_t seq = db_.ChangeSeq();
       if (auto g = db_.Lease(request->worker_id(), request->threads(), lease_ms_)) {
+        std::string case_text;
+        if (Status st = LeaseCaseText(*g, &case_text); !st.ok()) {
+          // Never run a case other than the one submitted: the run fails for good, with why.
+          spdlog::error("{}", st.error_message());
+          db_.FailRun(g->run_id, g->lease_token, st.error_message(), false);
+          continue;
+        }
         response->set_has_run(true);
         auto* l = response->mutable_lease();
         l->set_run_id(RunName(g->run_id));
         l->set_lease_token(g->lease_token);
         l->set_expires_unix_ms(g->expires_ms);
         l->set_attempt(g->attempt);
-        l->set_case_textproto(g->case_text);
+        l->set_case_textproto(case_text);
         l->set_seed(g->seed);
         l->set_has_checkpoint(g->has_checkpoint);
         l->set_heartbeat_interval_ms(static_cast<std::uint32_t>(lease_ms_ / 3));

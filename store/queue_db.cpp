@@ -313,12 +313,25 @@ CREATE TABLE run_sweep_values (
 );
 )sql";
 
+// Version 3: the resolved case text is no longer stored per run (the server rebuilds it from the
+// ensemble's case, the run's sweep values and its seed). The runs already stored keep their text,
+// byte for byte, in run_case_texts, which later submissions never write.
+constexpr const char* kSchemaV3 = R"sql(
+CREATE TABLE run_case_texts (
+  run_id INTEGER PRIMARY KEY REFERENCES runs(id),
+  text TEXT NOT NULL                     -- the resolved case as stored by schema version 2
+);
+INSERT INTO run_case_texts (run_id, text) SELECT id, case_text FROM runs ORDER BY id;
+ALTER TABLE runs DROP COLUMN case_text;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& QueueDb::Migrations() {
   static const std::vector<Migration> kMigrations = {
       {1, kSchemaV1},
       {2, kSchemaV2, MoveSweepValuesToRows},
+      {3, kSchemaV3},
   };
   return kMigrations;
 }
@@ -774,10 +787,10 @@ SubmitOutcome QueueDb::Submit(const NewEnsemble& e) {
     std::uint32_t index = 0;
     for (const auto& r : e.runs) {
       c.Prepare(
-           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
-           "case_sha256, state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
-          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, r.seed, r.case_text,
-                   r.case_sha256, RunState::kQueued, e.max_attempts, now)
+           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_sha256, "
+           "state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)")
+          .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, r.seed, r.case_sha256,
+                   RunState::kQueued, e.max_attempts, now)
           .Run();
       const std::int64_t run_id = c.LastId();
       InsertSweepValues(c, run_id, r.sweep);
@@ -942,14 +955,24 @@ std::optional<LeaseGrant> QueueDb::Lease(const std::string& worker_id, std::uint
     LeaseGrant g;
     {
       auto q = c.Prepare(
-          "SELECT r.id, r.case_text, r.seed, EXISTS (SELECT 1 FROM checkpoints k WHERE k.run_id = "
-          "r.id) FROM runs r WHERE r.state = ? ORDER BY r.id LIMIT 1");
+          "SELECT r.id, r.seed, EXISTS (SELECT 1 FROM checkpoints k WHERE k.run_id = r.id), "
+          "r.case_sha256, t.text, c.text FROM runs r JOIN ensembles e ON e.id = r.ensemble_id "
+          "JOIN cases c ON c.id = e.case_id LEFT JOIN run_case_texts t ON t.run_id = r.id "
+          "WHERE r.state = ? ORDER BY r.id LIMIT 1");
       q.BindAll(RunState::kQueued);
       if (!q.Step()) return std::nullopt;
       g.run_id = q.Int(0);
-      g.case_text = q.Text(1);
-      g.seed = static_cast<std::uint64_t>(q.Int(2));
-      g.has_checkpoint = q.Int(3) != 0;
+      g.seed = static_cast<std::uint64_t>(q.Int(1));
+      g.has_checkpoint = q.Int(2) != 0;
+      g.case_sha256 = q.Text(3);
+      g.case_text = q.Text(4);
+      g.ensemble_case_text = q.Text(5);
+    }
+    {
+      RunRecord r;
+      r.id = g.run_id;
+      Ops::LoadSweepValues(c, r);
+      g.sweep = std::move(r.sweep);
     }
     {
       auto q = c.Prepare("SELECT COALESCE(MAX(number), 0) + 1 FROM attempts WHERE run_id = ?");

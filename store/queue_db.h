@@ -78,8 +78,9 @@ struct NewRun {
   std::uint32_t seed_index = 0;
   std::uint64_t seed = 0;
   std::vector<SweepValue> sweep;  // the axis values of this run's sweep point
-  std::string case_text;          // resolved case (overrides, sweep, seed), canonical text
-  std::string case_sha256;        // SHA-256 of case_text
+  // SHA-256 of the run's resolved case (the ensemble's case, the sweep values, the seed), whose
+  // text is not stored: the server rebuilds it when the run is leased (LeaseGrant).
+  std::string case_sha256;
 };
 
 struct NewEnsemble {
@@ -164,9 +165,15 @@ struct LeaseGrant {
   std::string lease_token;  // 32 hex digits from OpenSSL RAND_bytes
   std::int64_t expires_ms = 0;
   std::uint32_t attempt = 0;  // the attempt record's number
-  std::string case_text;
   std::uint64_t seed = 0;
   bool has_checkpoint = false;
+  // The run's resolved case is the ensemble's case text with the run's sweep values and seed
+  // applied (the server rebuilds it), whose SHA-256 is case_sha256. Runs stored before schema
+  // version 3 carry their text verbatim in case_text instead (empty otherwise).
+  std::string case_text;
+  std::string ensemble_case_text;
+  std::vector<SweepValue> sweep;
+  std::string case_sha256;
 };
 
 struct HeartbeatOutcome {

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <thread>
 
+#include "casespec/case_file.h"
 #include "casespec/run_seed.h"
 #include "server/ensemble_plan.h"
 #include "server/file_io.h"
@@ -434,7 +435,9 @@ TEST_F(QueueDbTest, SeedsDependOnlyOnBaseSeedAndIndex) {
   ASSERT_EQ(grants.size(), 13u);
   for (auto it = grants.rbegin(); it != grants.rend(); ++it) {
     leased[it->run_id] = it->seed;
-    EXPECT_NE(it->case_text.find("seed: " + std::to_string(it->seed)), std::string::npos);
+    std::string text;
+    ASSERT_TRUE(server::LeaseCaseText(*it, &text).ok());
+    EXPECT_NE(text.find("seed: " + std::to_string(it->seed)), std::string::npos);
   }
   for (std::uint32_t i = 0; i < 3; ++i) {
     const auto a = db_->GetRun(small.run_ids[i]);
@@ -605,6 +608,130 @@ TEST_F(QueueDbTest, VersionOneSweepValuesAreMigratedToRows) {
   SqliteDb raw(path);
   EXPECT_EQ(raw.SchemaVersion(), static_cast<int>(QueueDb::Migrations().size()));
   EXPECT_THROW(raw.Exec("SELECT sweep_values FROM runs"), SqliteError);  // the column is gone
+}
+
+// The resolved texts of a submission as schema version 2 stored them, one per run: the case
+// read and overridden in memory, then each sweep value applied to that message and the seed set
+// (what PlanEnsemble did before the text was rebuilt from the stored case).
+struct OldRun {
+  std::uint32_t sweep_point, seed_index;
+  std::uint64_t seed;
+  std::vector<SweepValue> sweep;
+  std::string text;
+};
+std::vector<OldRun> VersionTwoRuns(const riser::v1::SubmitEnsembleRequest& req,
+                                   riser::v1::Case* base) {
+  EXPECT_TRUE(server::ResolveCase(nullptr, &req.case_textproto(), req.overrides(), base).ok());
+  std::vector<SweepAxis> axes;
+  for (const auto& a : req.sweep())
+    axes.push_back({a.path(), {a.values().begin(), a.values().end()}});
+  std::uint32_t points = 1;
+  for (const auto& a : axes) points *= static_cast<std::uint32_t>(a.values.size());
+  std::vector<OldRun> runs;
+  for (std::uint32_t k = 0; k < points; ++k) {
+    riser::v1::Case c = *base;
+    const auto values = server::SweepPointValues(axes, k);
+    for (const auto& v : values)
+      EXPECT_TRUE(casespec::ApplyOverride(c, v.path + "=" + v.value).empty());
+    for (std::uint32_t i = 0; i < req.seed_count(); ++i) {
+      riser::v1::Case r = c;
+      r.set_seed(casespec::DeriveRunSeed(base->seed(), i));
+      runs.push_back({k, i, r.seed(), values, casespec::CanonicalText(r)});
+    }
+  }
+  return runs;
+}
+
+// A database at schema version 2 (one resolved text per run) opens at version 3: every text moves
+// to run_case_texts byte for byte and the runs lease exactly those texts. The same submission
+// made afterwards stores no text per run, yet its runs lease byte-identical texts with the same
+// hashes, rebuilt from the ensemble's case, the sweep values and the seeds.
+TEST_F(QueueDbTest, VersionTwoRunsLeaseTheirStoredTextAndNewRunsTheSameBytes) {
+  db_.reset();
+  riser::v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.add_overrides("description=overridden, then swept");
+  req.set_seed_count(2);
+  auto* ax = req.add_sweep();
+  ax->set_path("parcels.inlet_velocity_m_s");
+  ax->add_values("0.7");
+  ax->add_values("1.3e-1");
+  riser::v1::Case base;
+  const std::vector<OldRun> old = VersionTwoRuns(req, &base);
+  ASSERT_EQ(old.size(), 4u);
+  const std::string path = dir_.path() + "/v2.db";
+  {
+    SqliteDb raw(path);
+    raw.Migrate({QueueDb::Migrations()[0], QueueDb::Migrations()[1]});
+    ASSERT_EQ(raw.SchemaVersion(), 2);
+    StatementCache st(raw);
+    st.Prepare("INSERT INTO cases (id, sha256, name, text, created_ms) VALUES (1, ?, ?, ?, 1)")
+        .BindAll(casespec::CaseSha256(base), base.name(), casespec::CanonicalText(base))
+        .Run();
+    st.Prepare(
+          "INSERT INTO ensembles (id, label, case_id, sweep_axes, seed_count, sweep_points, "
+          "max_attempts, created_ms) VALUES (1, '', 1, ?, 2, 2, 3, 1)")
+        .BindAll(std::string("parcels.inlet_velocity_m_s\t0.7\t1.3e-1"))
+        .Run();
+    for (std::size_t k = 0; k < old.size(); ++k) {
+      st.Prepare(
+            "INSERT INTO runs (id, ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
+            "case_sha256, state, max_attempts, created_ms) VALUES (?, 1, ?, ?, ?, ?, ?, ?, ?, 3, "
+            "1)")
+          .BindAll(static_cast<std::int64_t>(k + 1), static_cast<std::int64_t>(k),
+                   old[k].sweep_point, old[k].seed_index, static_cast<std::int64_t>(old[k].seed),
+                   old[k].text, server::Sha256Hex(old[k].text), RunState::kQueued)
+          .Run();
+      st.Prepare("INSERT INTO run_sweep_values (run_id, ord, path, value) VALUES (?, 0, ?, ?)")
+          .BindAll(static_cast<std::int64_t>(k + 1), old[k].sweep[0].path, old[k].sweep[0].value)
+          .Run();
+    }
+  }
+  QueueDb q(path, [this] { return now_.load(); });
+  for (const auto& o : old) {
+    const auto g = q.Lease("w", 1, kLeaseMs);
+    ASSERT_TRUE(g.has_value());
+    EXPECT_EQ(g->case_text, o.text);  // stored verbatim by the migration
+    std::string text;
+    ASSERT_TRUE(server::LeaseCaseText(*g, &text).ok());
+    EXPECT_EQ(text, o.text);
+  }
+  {
+    SqliteDb raw(path);
+    EXPECT_EQ(raw.SchemaVersion(), 3);
+    EXPECT_THROW(raw.Exec("SELECT case_text FROM runs"), SqliteError);  // the column is gone
+  }
+
+  NewEnsemble plan;
+  const auto planned = server::PlanEnsemble(req, &plan);
+  ASSERT_TRUE(planned.ok()) << planned.error_message();
+  const auto sub = q.Submit(plan);
+  ASSERT_EQ(sub.run_ids.size(), old.size());
+  for (std::size_t k = 0; k < old.size(); ++k) {
+    const auto g = q.Lease("w", 1, kLeaseMs);
+    ASSERT_TRUE(g.has_value());
+    EXPECT_EQ(g->run_id, sub.run_ids[k]);
+    EXPECT_TRUE(g->case_text.empty());  // nothing stored per run: rebuilt
+    std::string text;
+    const auto st = server::LeaseCaseText(*g, &text);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(text, old[k].text) << "run index " << k;
+    EXPECT_EQ(q.GetRun(g->run_id).case_sha256, server::Sha256Hex(old[k].text));
+  }
+}
+
+// A lease whose rebuilt text does not hash to the run's case_sha256 is refused (INTERNAL), so a
+// worker never runs a case other than the one submitted.
+TEST_F(QueueDbTest, LeaseCaseTextRefusesATextThatDoesNotHashToTheRunsCase) {
+  Submit(1);
+  auto g = db_->Lease("w", 1, kLeaseMs);
+  ASSERT_TRUE(g.has_value());
+  std::string text;
+  ASSERT_TRUE(server::LeaseCaseText(*g, &text).ok());
+  g->seed += 1;
+  const auto st = server::LeaseCaseText(*g, &text);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INTERNAL);
+  EXPECT_NE(st.error_message().find(g->case_sha256), std::string::npos) << st.error_message();
 }
 
 }  // namespace

@@ -13,11 +13,14 @@
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
 #include <mutex>
 #include <random>
 #include <sstream>
 #include <thread>
 
+#include "casespec/case_file.h"
 #include "client/command.h"
 #include "client/command_list.h"
 #include "client/connection.h"
@@ -780,6 +783,124 @@ TEST(ServiceConfig, RefusesToStartWithoutAuthUnlessLoopbackAndAskedFor) {
   EXPECT_TRUE(IsLoopbackAddress("localhost:50051"));
   EXPECT_FALSE(IsLoopbackAddress("10.0.0.1:50051"));
   EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
+}
+
+// The riser demo with a description of `description_bytes` and `padding_bytes` of comment lines
+// (which the canonical text drops).
+std::string BigCase(std::size_t description_bytes, std::size_t padding_bytes) {
+  std::string text = CaseText("riser_demo");
+  const auto at = text.find("description: ");
+  text.erase(at, text.find('\n', at) - at);
+  text.insert(at, "description: \"" + std::string(description_bytes, 'd') + "\"");
+  for (std::size_t n = 0; n < padding_bytes; n += 100) text += "#" + std::string(98, 'c') + "\n";
+  return text;
+}
+
+// The file's size, 0 when it does not exist.
+std::uintmax_t SizeOf(const std::string& path) {
+  std::error_code ec;
+  const auto n = std::filesystem::file_size(path, ec);
+  return ec ? 0 : n;
+}
+
+// The peak resident set of this process (VmHWM), kB.
+long PeakRssKb() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+// A 200 KB case (a 64 KiB description, the most allowed, and comments) x 500 seeds stores its
+// case text once: the runs keep their seeds and hashes, and the text a worker leases is rebuilt.
+TEST(ServiceBounds, BigSubmissionStoresTheCaseTextOnce) {
+  ServerFixture f;  // the default 16 MiB message limit
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(BigCase(64 << 10, 136 << 10));
+  ASSERT_GE(req.case_textproto().size(), 200000u);
+  req.set_seed_count(500);
+  const long rss_before = PeakRssKb();
+  v1::SubmitEnsembleResponse resp;
+  const auto st = f.stub().SubmitEnsemble(Ctx(kClientToken, 120).get(), req, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(resp.run_ids_size(), 500);
+  const long rss_growth_kb = PeakRssKb() - rss_before;
+  const std::string db = f.tmp() + "/data/riser.db";
+  const std::uintmax_t bytes = SizeOf(db) + SizeOf(db + "-wal");
+  v1::ValidateCaseRequest vreq;
+  vreq.set_case_textproto(req.case_textproto());
+  v1::ValidateCaseResponse vresp;
+  ASSERT_TRUE(f.stub().ValidateCase(Ctx(kClientToken).get(), vreq, &vresp).ok());
+  const std::size_t canonical = casespec::CanonicalText(vresp.resolved_case()).size();
+  // One copy of the ~68 KB canonical text in the cases table, another in the WAL until it is
+  // checkpointed, and per run a row of the runs table (ids, seed, 64-hex hash, defaults) and its
+  // index entries, well under 1 KiB: at most 4 canonical copies + 500 KiB. One copy per run, as
+  // before, would be 500 x 68 KB = 34 MB.
+  const std::uintmax_t bound = 4 * canonical + 500 * 1024;
+  std::cout << "riser.db + wal after 500 runs of a " << req.case_textproto().size()
+            << "-byte case: " << bytes << " bytes (bound " << bound << "); peak RSS growth "
+            << rss_growth_kb << " kB\n";
+  EXPECT_LT(bytes, bound);
+  EXPECT_LT(rss_growth_kb, 64 * 1024);  // before: +125 MB for this submission
+
+  v1::LeaseRunRequest lreq;
+  lreq.set_worker_id("w1");
+  v1::LeaseRunResponse lease;
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), lreq, &lease).ok());
+  ASSERT_TRUE(lease.has_run());
+  EXPECT_EQ(lease.lease().run_id(), resp.run_ids(0));
+  const std::string& text = lease.lease().case_textproto();
+  EXPECT_NE(text.find(std::string(64 << 10, 'd')), std::string::npos);
+  EXPECT_NE(text.find("seed: " + std::to_string(lease.lease().seed())), std::string::npos);
+  v1::GetRunRequest g;
+  g.set_run_id(resp.run_ids(0));
+  v1::Run run;
+  ASSERT_TRUE(f.stub().GetRun(Ctx(kClientToken).get(), g, &run).ok());
+  EXPECT_EQ(Sha256Hex(text), run.case_sha256());
+}
+
+// Every bound of a submission: INVALID_ARGUMENT naming the field, the value and the limit.
+TEST(ServiceBounds, OversizedSubmissionsAreRefusedWithTheLimit) {
+  ServerFixture f;
+  const auto refused = [&](v1::SubmitEnsembleRequest req, std::vector<std::string> parts) {
+    v1::SubmitEnsembleResponse resp;
+    const auto st = f.stub().SubmitEnsemble(Ctx(kClientToken, 60).get(), req, &resp);
+    EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT) << parts[0];
+    for (const auto& p : parts)
+      EXPECT_NE(st.error_message().find(p), std::string::npos) << st.error_message().substr(0, 400);
+  };
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(BigCase(100, (256 << 10) + 1));
+  refused(req, {"case_textproto: " + std::to_string(req.case_textproto().size()) + " bytes",
+                "at most 262144"});
+  req.set_case_textproto(BigCase((64 << 10) + 1, 0));
+  refused(req, {"case.description: 65537 bytes", "at most 65536"});
+  std::string probes = CaseText("riser_demo");
+  for (int k = 0; k < 65; ++k) {
+    probes += "probes { name: \"extra" + std::to_string(k) + "\" x_m: 0.04 y_m: 0.5 }\n";
+  }
+  req.set_case_textproto(probes);
+  refused(req, {"case.probes: 75 probes", "at most 64"});
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.set_seed_count(10001);
+  refused(req, {"seed_count = 10001", "at most 10000"});
+  req.set_seed_count(5000);  // 5000 runs x ~68 KB = 340 MB of resolved text
+  req.set_case_textproto(BigCase(64 << 10, 0));
+  refused(req, {"5000 runs x", "at most 268435456"});
+  req.set_seed_count(1);
+  req.set_label(std::string(1025, 'l'));
+  refused(req, {"label: 1025 bytes", "at most 1024"});
+  v1::ValidateCaseRequest v;  // the case bounds hold for ValidateCase too
+  v.set_case_textproto(BigCase((64 << 10) + 1, 0));
+  v1::ValidateCaseResponse vr;
+  const auto st = f.stub().ValidateCase(Ctx(kClientToken).get(), v, &vr);
+  EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("case.description: 65537 bytes"), std::string::npos);
+  v1::ListRunsRequest l;
+  v1::ListRunsResponse runs;
+  ASSERT_TRUE(f.stub().ListRuns(Ctx(kClientToken).get(), l, &runs).ok());
+  EXPECT_EQ(runs.runs_size(), 0);  // nothing queued
 }
 
 // Plaintext off loopback: refused with the flag, the address and the rule, unless
