@@ -706,10 +706,19 @@ Status RiserServiceImpl::UploadResult(grpc::ServerContext* context,
         !st.ok()) {
       return st;
     }
+    const auto run = db_.GetRun(id);
+    const store::AverageBounds bounds =
+        AverageBoundsOf(db_.GetEnsemble(run.ensemble_id), run.sweep_point);
     {
       std::lock_guard<std::mutex> lock(H5Mutex());
       if (H5Fis_hdf5(part.path().c_str()) <= 0) {
         return Invalid("UploadResult: the file of " + h.run_id() + " is not an HDF5 file");
+      }
+      // The datasets the ensemble average reads may not declare more values than the case's grid.
+      try {
+        store::CheckResultBounds(part.path(), id, bounds);
+      } catch (const store::H5Error& e) {
+        return Invalid(std::string("UploadResult: ") + e.what());
       }
     }
     store::StagedFile staged{part.path(), dir + "/result.h5", h.total_bytes(), h.sha256()};
@@ -803,17 +812,31 @@ Status RiserServiceImpl::DownloadCheckpoint(grpc::ServerContext* context,
 
 // ---------------------------------------------------------------- ensemble averages
 
+store::AverageBounds RiserServiceImpl::AverageBoundsOf(const store::EnsembleRecord& e,
+                                                       std::uint32_t sweep_point) {
+  v1::Case c;
+  if (Status st = PointCase(e.case_text, SweepPointValues(e.sweep, sweep_point), &c); !st.ok()) {
+    throw std::runtime_error(EnsembleName(e.id) + " sweep point " + std::to_string(sweep_point) +
+                             ": the case does not resolve: " + st.error_message());
+  }
+  store::AverageBounds b;
+  b.nx = static_cast<std::size_t>(std::max(0, c.grid().nx()));
+  b.ny = static_cast<std::size_t>(std::max(0, c.grid().ny()));
+  return b;
+}
+
 void RiserServiceImpl::UpdateAverage(std::int64_t ensemble_id, std::uint32_t sweep_point) {
-  // Serialised, and the list of runs is read under the lock: the last writer always averages
-  // every run committed before it started, so an older average never overwrites a newer one.
+  // Serialised, and the runs are read under the lock: the last writer always averages every run
+  // committed before it started, so an older average never overwrites a newer one.
   std::lock_guard<std::mutex> lock(average_mu_);
   try {
-    const auto runs = db_.SucceededResults(ensemble_id, sweep_point);
-    if (runs.empty()) return;
+    const auto runs = db_.SweepPointRuns(ensemble_id, sweep_point);
+    if (runs.succeeded.empty()) return;
     const auto e = db_.GetEnsemble(ensemble_id);
+    const store::AverageBounds bounds = AverageBoundsOf(e, sweep_point);
     std::lock_guard<std::mutex> h5(H5Mutex());
-    store::WriteEnsembleAverage(
-        store::EnsembleAveragePath(options_.data_dir, ensemble_id, sweep_point), runs,
+    store::UpdateEnsembleAverage(
+        store::EnsembleAveragePath(options_.data_dir, ensemble_id, sweep_point), runs, bounds,
         e.case_sha256, ensemble_id, sweep_point);
   } catch (const std::exception& ex) {
     spdlog::error("ensemble average of {} sweep point {}: {}", EnsembleName(ensemble_id),
@@ -831,7 +854,7 @@ void RiserServiceImpl::RegenerateAverages() {
         std::lock_guard<std::mutex> h5(H5Mutex());
         store::H5Reader r(path);
         current = r.ReadIntAttribute("/", "n") ==
-                  static_cast<std::int64_t>(db_.SucceededResults(ens, point).size());
+                  static_cast<std::int64_t>(db_.SweepPointRuns(ens, point).succeeded.size());
       } catch (const std::exception&) {
         current = false;
       }

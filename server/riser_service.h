@@ -26,6 +26,7 @@
 #include "riser/v1/service.grpc.pb.h"
 #include "rpc/channel.h"
 #include "server/auth.h"
+#include "store/ensemble_h5.h"
 #include "store/queue_db.h"
 
 namespace riser::server {
@@ -115,11 +116,15 @@ class RiserServiceImpl final : public riser::v1::Riser::Service {
   // Rewrites every ensemble average file that is missing or averages fewer runs than have
   // succeeded (after a crash between a run's commit and its average's write).
   void RegenerateAverages();
-  // Writes the average file of one sweep point from the runs that have succeeded so far.
+  // Updates the average file of one sweep point to the runs that have succeeded so far
+  // (store::UpdateEnsembleAverage: streaming, one file open at a time).
   void UpdateAverage(std::int64_t ensemble_id, std::uint32_t sweep_point);
 
  private:
   riser::v1::Ensemble EnsembleMessage(const store::EnsembleRecord& e);
+  // What the case of the sweep point allows the averaged datasets of a run file to declare.
+  static store::AverageBounds AverageBoundsOf(const store::EnsembleRecord& e,
+                                              std::uint32_t sweep_point);
   grpc::Status StreamFile(grpc::ServerContext* context, const std::string& path,
                           const std::string& sha256,
                           grpc::ServerWriter<riser::v1::FileChunk>* writer);

@@ -1,7 +1,9 @@
 #include "store/ensemble_h5.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
-#include <memory>
+#include <map>
 
 #include "analysis/statistics.h"
 #include "store/h5_file.h"
@@ -30,79 +32,254 @@ std::string EnsembleAveragePath(const std::string& data_dir, std::int64_t ensemb
          std::to_string(sweep_point) + ".h5";
 }
 
-void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>& runs,
-                          const std::string& case_sha256, std::int64_t ensemble_id,
-                          std::uint32_t sweep_point) {
-  if (runs.empty()) throw H5Error("ensemble average " + path + ": no succeeded run to average");
-  std::vector<std::unique_ptr<H5Reader>> files;
-  for (const auto& r : runs) {
-    try {
-      files.push_back(std::make_unique<H5Reader>(r.path));
-    } catch (const H5Error& e) {
-      throw H5Error(RunName(r.run_id) + ": " + e.what());
+namespace {
+
+std::string Dims(const std::vector<hsize_t>& shape) {
+  std::string s;
+  for (std::size_t k = 0; k < shape.size(); ++k) s += (k ? " x " : "") + std::to_string(shape[k]);
+  return s.empty() ? "a scalar" : s;
+}
+
+// Throws unless dataset `name` of `f` has rank 1 or 2 and at most `limit` values; returns its
+// shape. Only the dataspace is read.
+std::vector<hsize_t> CheckedShape(const H5Reader& f, std::int64_t run_id, const std::string& name,
+                                  std::size_t limit, const std::string& rule) {
+  const auto shape = f.Shape(name);
+  std::size_t count = 1;
+  bool over = shape.empty() || shape.size() > 2;
+  for (const hsize_t d : shape) {
+    if (d != 0 && count > limit / d) over = true;
+    count *= static_cast<std::size_t>(d);
+  }
+  if (over || count > limit) {
+    throw H5Error(RunName(run_id) + ": " + name + " declares " + Dims(shape) + " values: " + rule +
+                  " allows at most " + std::to_string(limit) + " (rank 1 or 2); not read");
+  }
+  return shape;
+}
+
+std::string CellRule(const AverageBounds& b) {
+  return "the sweep point's case (grid.ny x grid.nx = " + std::to_string(b.ny) + " x " +
+         std::to_string(b.nx) + " cells)";
+}
+
+// Welford's running mean and sum of squared deviations per cell of one field.
+struct FieldSums {
+  std::vector<hsize_t> shape;
+  std::vector<double> mean, m2;
+};
+
+// The running sums over runs folded in ascending run id.
+struct Sums {
+  std::int64_t n = 0;
+  std::vector<std::int64_t> run_ids;
+  bool has_x = false, has_y = false;
+  std::vector<double> grid_x, grid_y;
+  std::map<std::string, FieldSums> fields;  // the fields present in every run so far
+};
+
+// The update of analysis::Summarize, cell by cell: the statistics after n runs are Summarize's over
+// the n values in the order folded.
+void Fold(FieldSums& s, const std::vector<double>& x, std::int64_t n) {
+  const double dn = static_cast<double>(n);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double delta = x[i] - s.mean[i];
+    s.mean[i] += delta / dn;
+    s.m2[i] += delta * (x[i] - s.mean[i]);
+  }
+}
+
+// The grid axis `name` of a run: recorded from the first run, compared with it afterwards.
+void FoldAxis(const H5Reader& f, std::int64_t run_id, const char* name, std::size_t limit,
+              const AverageBounds& b, bool first, const Sums& s, bool* has,
+              std::vector<double>* v) {
+  if (first) {
+    *has = f.Exists(name);
+    if (*has) {
+      CheckedShape(f, run_id, name, limit, CellRule(b));
+      *v = f.ReadVector(name);
+    }
+    return;
+  }
+  if (!*has) return;
+  CheckedShape(f, run_id, name, limit, CellRule(b));
+  if (f.ReadVector(name) != *v) {
+    throw H5Error(RunName(run_id) + ": " + name + " differs from " + RunName(s.run_ids.front()) +
+                  "'s: the runs of one sweep point must share the grid");
+  }
+}
+
+// Folds one run file into `s`: the file is opened, its sizes checked, its fields read one at a
+// time, and closed again.
+void FoldRun(Sums& s, const ResultFile& run, const AverageBounds& b) {
+  std::unique_ptr<H5Reader> file;
+  try {
+    file = std::make_unique<H5Reader>(run.path);
+  } catch (const H5Error& e) {
+    throw H5Error(RunName(run.run_id) + ": " + e.what());
+  }
+  const H5Reader& f = *file;
+  const bool first = s.n == 0;
+  FoldAxis(f, run.run_id, "/grid/x", b.nx, b, first, s, &s.has_x, &s.grid_x);
+  FoldAxis(f, run.run_id, "/grid/y", b.ny, b, first, s, &s.has_y, &s.grid_y);
+  const std::size_t cells = b.nx * b.ny;
+  if (first) {
+    for (const auto& name : AveragedFields()) {
+      const std::string path = "/mean/" + name;
+      if (!f.Exists(path)) continue;
+      FieldSums fs;
+      fs.shape = CheckedShape(f, run.run_id, path, cells, CellRule(b));
+      s.fields[name] = std::move(fs);
     }
   }
-  const H5Reader& first = *files.front();
+  const std::int64_t n = s.n + 1;
+  for (auto it = s.fields.begin(); it != s.fields.end();) {
+    const std::string path = "/mean/" + it->first;
+    if (!f.Exists(path)) {  // averaged only where every run has it
+      it = s.fields.erase(it);
+      continue;
+    }
+    if (CheckedShape(f, run.run_id, path, cells, CellRule(b)) != it->second.shape) {
+      throw H5Error(RunName(run.run_id) + ": " + path + " has a different shape from " +
+                    RunName(first ? run.run_id : s.run_ids.front()) + "'s");
+    }
+    const std::vector<double> x = f.ReadVector(path);
+    if (first) it->second.mean.assign(x.size(), 0.0), it->second.m2.assign(x.size(), 0.0);
+    Fold(it->second, x, n);
+    ++it;
+  }
+  s.n = n;
+  s.run_ids.push_back(run.run_id);
+}
+
+// The running sums of the settled runs stored in `path`, if they are usable: the file has them
+// and its first state_n run ids are exactly the succeeded runs up to state_through_run_id.
+bool LoadState(const std::string& path, const SweepPointResults& runs, const AverageBounds& b,
+               Sums* s, std::int64_t* through) {
+  if (!std::filesystem::exists(path)) return false;
+  try {
+    H5Reader f(path);
+    if (!f.HasAttribute("/", "state_n") || !f.HasAttribute("/", "state_through_run_id")) {
+      return false;
+    }
+    const std::int64_t n = f.ReadIntAttribute("/", "state_n");
+    *through = f.ReadIntAttribute("/", "state_through_run_id");
+    const auto ids = f.ReadVectorInt("/run_ids");
+    std::vector<std::int64_t> want;
+    for (const auto& r : runs.succeeded) {
+      if (r.run_id <= *through) want.push_back(r.run_id);
+    }
+    if (n < 0 || static_cast<std::size_t>(n) != want.size() || ids.size() < want.size() ||
+        !std::equal(want.begin(), want.end(), ids.begin())) {
+      return false;
+    }
+    s->n = n;
+    s->run_ids = want;
+    if (n == 0) return true;
+    s->has_x = f.Exists("/grid/x");
+    s->has_y = f.Exists("/grid/y");
+    if (s->has_x) s->grid_x = f.ReadVector("/grid/x");
+    if (s->has_y) s->grid_y = f.ReadVector("/grid/y");
+    if (!f.Exists("/state/mean")) return true;
+    for (const auto& name : f.ListGroup("/state/mean")) {
+      FieldSums fs;
+      fs.shape = CheckedShape(f, 0, "/state/mean/" + name, b.nx * b.ny, CellRule(b));
+      fs.mean = f.ReadVector("/state/mean/" + name);
+      fs.m2 = f.ReadVector("/state/m2/" + name);
+      if (fs.m2.size() != fs.mean.size()) return false;
+      s->fields[name] = std::move(fs);
+    }
+    return true;
+  } catch (const H5Error&) {
+    return false;  // unreadable or another layout: rebuilt from the run files
+  }
+}
+
+std::pair<std::size_t, std::size_t> RowsCols(const FieldSums& f) {
+  if (f.shape.size() == 2) return {f.shape[0], f.shape[1]};
+  return {1, f.mean.size()};
+}
+
+void WriteAverage(const std::string& path, const Sums& all, const Sums& settled,
+                  std::int64_t through, const std::string& case_sha256, std::int64_t ensemble_id,
+                  std::uint32_t sweep_point) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
   H5Writer w(path);
-  for (const char* axis : {"/grid/x", "/grid/y"}) {
-    if (!first.Exists(axis)) continue;
-    const auto values = first.ReadVector(axis);
-    for (std::size_t k = 1; k < files.size(); ++k) {
-      if (files[k]->ReadVector(axis) != values) {
-        throw H5Error(RunName(runs[k].run_id) + ": " + axis + " differs from " +
-                      RunName(runs[0].run_id) +
-                      "'s: the runs of one sweep point must share the grid");
-      }
+  if (all.has_x) w.WriteVector("/grid/x", all.grid_x);
+  if (all.has_y) w.WriteVector("/grid/y", all.grid_y);
+  const auto n = static_cast<std::size_t>(all.n);
+  const double t = n >= 2 ? analysis::StudentT975(n - 1) : 0.0;
+  for (const auto& name : AveragedFields()) {
+    const auto it = all.fields.find(name);
+    if (it == all.fields.end()) continue;
+    const FieldSums& fs = it->second;
+    const std::size_t cells = fs.mean.size();
+    std::vector<double> sd(cells, 0.0), lo(fs.mean), hi(fs.mean);
+    for (std::size_t i = 0; i < cells && n >= 2; ++i) {  // as analysis::Summarize
+      sd[i] = std::sqrt(fs.m2[i] / static_cast<double>(n - 1));
+      const double half = t * sd[i] / std::sqrt(static_cast<double>(n));
+      lo[i] = fs.mean[i] - half;
+      hi[i] = fs.mean[i] + half;
     }
-    w.WriteVector(axis, values);
+    const auto [rows, cols] = RowsCols(fs);
+    w.WriteMatrix("/mean/" + name, rows, cols, fs.mean);
+    w.WriteMatrix("/std/" + name, rows, cols, sd);
+    w.WriteMatrix("/ci95_low/" + name, rows, cols, lo);
+    w.WriteMatrix("/ci95_high/" + name, rows, cols, hi);
   }
-  const std::size_t n = files.size();
-  for (const auto& f : AveragedFields()) {
-    const std::string name = "/mean/" + f;
-    bool everywhere = true;
-    for (const auto& file : files) everywhere = everywhere && file->Exists(name);
-    if (!everywhere) continue;
-    const auto shape = first.Shape(name);
-    std::vector<std::vector<double>> data(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      if (files[k]->Shape(name) != shape) {
-        throw H5Error(RunName(runs[k].run_id) + ": " + name + " has a different shape from " +
-                      RunName(runs[0].run_id) + "'s");
-      }
-      data[k] = files[k]->ReadVector(name);
-    }
-    const std::size_t cells = data[0].size();
-    std::vector<double> mean(cells), sd(cells), lo(cells), hi(cells), cell(n);
-    for (std::size_t i = 0; i < cells; ++i) {
-      for (std::size_t k = 0; k < n; ++k) cell[k] = data[k][i];
-      const auto s = analysis::Summarize(cell);
-      mean[i] = s.mean;
-      sd[i] = s.stddev;
-      lo[i] = s.ci95_low();
-      hi[i] = s.ci95_high();
-    }
-    const std::size_t rows = shape.size() == 2 ? shape[0] : 1;
-    const std::size_t cols = shape.size() == 2 ? shape[1] : cells;
-    w.WriteMatrix("/mean/" + f, rows, cols, mean);
-    w.WriteMatrix("/std/" + f, rows, cols, sd);
-    w.WriteMatrix("/ci95_low/" + f, rows, cols, lo);
-    w.WriteMatrix("/ci95_high/" + f, rows, cols, hi);
+  for (const auto& [name, fs] : settled.fields) {
+    const auto [rows, cols] = RowsCols(fs);
+    w.WriteMatrix("/state/mean/" + name, rows, cols, fs.mean);
+    w.WriteMatrix("/state/m2/" + name, rows, cols, fs.m2);
   }
-  std::vector<std::int64_t> ids;
   std::string id_list;
-  for (const auto& r : runs) {
-    ids.push_back(r.run_id);
-    if (!id_list.empty()) id_list += ',';
-    id_list += RunName(r.run_id);
-  }
-  w.WriteVectorInt("/run_ids", ids);
-  w.SetAttribute("/", "n", static_cast<std::int64_t>(n));
+  for (const auto id : all.run_ids) id_list += (id_list.empty() ? "" : ",") + RunName(id);
+  w.WriteVectorInt("/run_ids", all.run_ids);
+  w.SetAttribute("/", "n", all.n);
   w.SetAttribute("/", "run_ids", id_list);
   w.SetAttribute("/", "case_sha256", case_sha256);
   w.SetAttribute("/", "ensemble_id", EnsembleName(ensemble_id));
   w.SetAttribute("/", "sweep_point", static_cast<std::int64_t>(sweep_point));
+  w.SetAttribute("/", "state_n", settled.n);
+  w.SetAttribute("/", "state_through_run_id", through);
   w.Commit();
+}
+
+}  // namespace
+
+void CheckResultBounds(const std::string& path, std::int64_t run_id, const AverageBounds& b) {
+  const H5Reader f(path);
+  const std::string rule = CellRule(b);
+  if (f.Exists("/grid/x")) CheckedShape(f, run_id, "/grid/x", b.nx, rule);
+  if (f.Exists("/grid/y")) CheckedShape(f, run_id, "/grid/y", b.ny, rule);
+  for (const auto& name : AveragedFields()) {
+    if (f.Exists("/mean/" + name)) CheckedShape(f, run_id, "/mean/" + name, b.nx * b.ny, rule);
+  }
+}
+
+void UpdateEnsembleAverage(const std::string& path, const SweepPointResults& runs,
+                           const AverageBounds& bounds, const std::string& case_sha256,
+                           std::int64_t ensemble_id, std::uint32_t sweep_point) {
+  if (runs.succeeded.empty()) {
+    throw H5Error("ensemble average " + path + ": no succeeded run to average");
+  }
+  Sums settled;
+  std::int64_t through = 0;
+  if (!LoadState(path, runs, bounds, &settled, &through)) {
+    settled = Sums{};
+    through = 0;
+  }
+  // Every run up to the first unfinished one is finished for good: its sums can be kept.
+  const std::int64_t settled_to = std::max(
+      through, runs.first_unfinished ? runs.first_unfinished - 1 : runs.succeeded.back().run_id);
+  for (const auto& r : runs.succeeded) {
+    if (r.run_id > through && r.run_id <= settled_to) FoldRun(settled, r, bounds);
+  }
+  Sums all = settled;
+  for (const auto& r : runs.succeeded) {
+    if (r.run_id > settled_to) FoldRun(all, r, bounds);
+  }
+  WriteAverage(path, all, settled, settled_to, case_sha256, ensemble_id, sweep_point);
 }
 
 }  // namespace riser::store

@@ -922,15 +922,21 @@ std::vector<StatRecord> QueueDb::GetStats(std::int64_t ensemble_id, const std::s
   });
 }
 
-std::vector<ResultFile> QueueDb::SucceededResults(std::int64_t ensemble_id,
-                                                  std::uint32_t sweep_point) {
+SweepPointResults QueueDb::SweepPointRuns(std::int64_t ensemble_id, std::uint32_t sweep_point) {
   return Read([&](Conn& c) {
+    SweepPointResults out;
+    {
+      auto q = c.Prepare(
+          "SELECT id, result_path FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND "
+          "state = ? ORDER BY id");
+      q.BindAll(ensemble_id, sweep_point, RunState::kSucceeded);
+      while (q.Step()) out.succeeded.push_back({q.Int(0), q.Text(1)});
+    }
     auto q = c.Prepare(
-        "SELECT id, result_path FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND state = ? "
-        "ORDER BY id");
-    q.BindAll(ensemble_id, sweep_point, RunState::kSucceeded);
-    std::vector<ResultFile> out;
-    while (q.Step()) out.push_back({q.Int(0), q.Text(1)});
+        "SELECT COALESCE(MIN(id), 0) FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND "
+        "state IN (?, ?, ?)");
+    q.BindAll(ensemble_id, sweep_point, RunState::kQueued, RunState::kLeased, RunState::kRunning);
+    if (q.Step()) out.first_unfinished = q.Int(0);
     return out;
   });
 }

@@ -257,6 +257,12 @@ struct ResultFile {
   std::string path;
 };
 
+// The runs of one sweep point as the ensemble averager needs them, read in one snapshot.
+struct SweepPointResults {
+  std::vector<ResultFile> succeeded;  // by run id
+  std::int64_t first_unfinished = 0;  // smallest id of a QUEUED, LEASED or RUNNING run; 0: none
+};
+
 class QueueDb {
  public:
   using Clock = std::function<std::int64_t()>;  // Unix milliseconds
@@ -287,8 +293,9 @@ class QueueDb {
   MetricPage QueryMetrics(const MetricFilter& f);
   std::vector<StatRecord> GetStats(std::int64_t ensemble_id, const std::string& probe,
                                    const std::string& metric);
-  // Result files of the succeeded runs of one sweep point, by run id.
-  std::vector<ResultFile> SucceededResults(std::int64_t ensemble_id, std::uint32_t sweep_point);
+  // Result files of the succeeded runs of one sweep point, by run id, and its first unfinished
+  // run, in one read transaction.
+  SweepPointResults SweepPointRuns(std::int64_t ensemble_id, std::uint32_t sweep_point);
   // (ensemble, sweep point) pairs with at least one succeeded run.
   std::vector<std::pair<std::int64_t, std::uint32_t>> SweepPointsWithResults();
 

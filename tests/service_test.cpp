@@ -8,6 +8,9 @@
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -20,6 +23,7 @@
 #include <sstream>
 #include <thread>
 
+#include "analysis/statistics.h"
 #include "casespec/case_file.h"
 #include "client/command.h"
 #include "client/command_list.h"
@@ -29,6 +33,7 @@
 #include "service_test_util.h"
 #include "store/ensemble_h5.h"
 #include "store/h5_file.h"
+#include "store/run_ids.h"
 
 namespace riser::server {
 namespace {
@@ -901,6 +906,176 @@ TEST(ServiceBounds, OversizedSubmissionsAreRefusedWithTheLimit) {
   v1::ListRunsResponse runs;
   ASSERT_TRUE(f.stub().ListRuns(Ctx(kClientToken).get(), l, &runs).ok());
   EXPECT_EQ(runs.runs_size(), 0);  // nothing queued
+}
+
+// A result file on a 40 x 40 grid (within the demo case's 40 x 150): every value of every field
+// is `level` + 1e-3 x its cell index.
+std::string WriteGridResult(const std::string& path, double level) {
+  {
+    store::H5Writer w(path);
+    std::vector<double> x(40), v(1600);
+    for (int i = 0; i < 40; ++i) x[i] = 0.001 * (i + 0.5);
+    w.WriteVector("/grid/x", x);
+    w.WriteVector("/grid/y", x);
+    for (int i = 0; i < 1600; ++i) v[i] = level + 1e-3 * i;
+    for (const char* f : {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y"}) {
+      w.WriteMatrix(std::string("/mean/") + f, 40, 40, v);
+    }
+    w.Commit();
+  }
+  return test_util::ReadText(path);
+}
+
+// The level of the k-th run's result: irregular, so that the order of the sums shows in the bits.
+double Level(int k) { return 1.0 + 0.37 * k + 1e-3 * ((k * 7919) % 101); }
+
+// 1,200 runs of one sweep point averaged with at most 256 open files (RLIMIT_NOFILE, as `ulimit -n
+// 256`), uploaded in blocks of four in reverse order (so most updates have runs beyond the first
+// unfinished one): the average holds every run, equals analysis::Summarize over the runs in run
+// order bit for bit, equals a rebuild from scratch bit for bit, and the process's peak RSS grows by
+// little while 1,200 x 64 KB of results are averaged.
+TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &old), 0);
+  rlimit lim = old;
+  lim.rlim_cur = std::min<rlim_t>(256, old.rlim_max);
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &lim), 0);
+  ServerOptions o = SmallLimits();
+  o.lease_seconds = 3600;
+  ServerFixture f(o);
+  constexpr int kRuns = 1200;
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.set_seed_count(kRuns);
+  v1::SubmitEnsembleResponse sub;
+  ASSERT_TRUE(f.stub().SubmitEnsemble(Ctx(kClientToken, 120).get(), req, &sub).ok());
+  std::vector<v1::Lease> leases;
+  for (int k = 0; k < kRuns; ++k) {
+    v1::LeaseRunRequest l;
+    l.set_worker_id("w");
+    v1::LeaseRunResponse resp;
+    ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), l, &resp).ok());
+    ASSERT_EQ(resp.lease().run_id(), sub.run_ids(k));
+    leases.push_back(resp.lease());
+  }
+  long rss_after_100 = 0;
+  for (int b = 0; b < kRuns / 4; ++b) {
+    for (int k = 4 * b + 3; k >= 4 * b; --k) {
+      const std::string bytes = WriteGridResult(f.tmp() + "/up.h5", Level(k));
+      auto ctx = Ctx(kWorkerToken);
+      v1::UploadResultResponse resp;
+      auto writer = f.stub().UploadResult(ctx.get(), &resp);
+      v1::UploadResultRequest h;
+      h.mutable_header()->set_run_id(leases[k].run_id());
+      h.mutable_header()->set_lease_token(leases[k].lease_token());
+      h.mutable_header()->set_total_bytes(bytes.size());
+      h.mutable_header()->set_sha256(Sha256Hex(bytes));
+      ASSERT_TRUE(writer->Write(h));
+      for (std::size_t off = 0; off < bytes.size(); off += 64 << 10) {
+        v1::UploadResultRequest d;
+        d.set_data(bytes.substr(off, 64 << 10));
+        ASSERT_TRUE(writer->Write(d));
+      }
+      writer->WritesDone();
+      const auto st = writer->Finish();
+      ASSERT_TRUE(st.ok()) << leases[k].run_id() << ": " << st.error_message();
+    }
+    if (b == 25) rss_after_100 = PeakRssKb();
+  }
+  const long rss_growth_kb = PeakRssKb() - rss_after_100;
+  const std::int64_t ens = store::ParseEnsembleName(sub.ensemble_id()).value();
+  const std::string path = store::EnsembleAveragePath(f.tmp() + "/data", ens, 0);
+  std::map<std::string, std::vector<double>> incremental;
+  {
+    store::H5Reader r(path);
+    EXPECT_EQ(r.ReadIntAttribute("/", "n"), kRuns);
+    EXPECT_EQ(r.ReadIntAttribute("/", "state_n"), kRuns);
+    const auto ids = r.ReadVectorInt("/run_ids");
+    ASSERT_EQ(ids.size(), static_cast<std::size_t>(kRuns));
+    EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+    for (const char* g : {"/mean/", "/std/", "/ci95_low/", "/ci95_high/"}) {
+      for (const char* fld : {"eps_s", "ug_y"})
+        incremental[std::string(g) + fld] = r.ReadVector(std::string(g) + fld);
+    }
+  }
+  for (int cell : {0, 777, 1599}) {
+    std::vector<double> values;
+    for (int k = 0; k < kRuns; ++k) values.push_back(Level(k) + 1e-3 * cell);
+    const auto s = analysis::Summarize(values);
+    EXPECT_EQ(incremental["/mean/eps_s"][cell], s.mean) << cell;
+    EXPECT_EQ(incremental["/std/eps_s"][cell], s.stddev) << cell;
+    EXPECT_EQ(incremental["/ci95_low/eps_s"][cell], s.ci95_low()) << cell;
+    EXPECT_EQ(incremental["/ci95_high/ug_y"][cell], s.ci95_high()) << cell;
+  }
+  // Rebuilt from scratch (as at start-up without the file), streaming the 1,200 run files.
+  std::filesystem::remove(path);
+  f.server().service().UpdateAverage(ens, 0);
+  store::H5Reader r(path);
+  EXPECT_EQ(r.ReadIntAttribute("/", "n"), kRuns);
+  for (const auto& [name, values] : incremental) EXPECT_EQ(r.ReadVector(name), values) << name;
+  std::cout << "1200 runs averaged under RLIMIT_NOFILE " << lim.rlim_cur
+            << "; peak RSS growth over the last 1100 uploads " << rss_growth_kb << " kB\n";
+  EXPECT_LT(rss_growth_kb, 32 * 1024);  // all 1,200 result files in memory would be 77 MB
+  setrlimit(RLIMIT_NOFILE, &old);
+}
+
+// A run file whose averaged dataset declares more values than the case's grid holds is refused
+// at upload, before a value is read (the dataset is chunked and never written, so the file is
+// small however large the declaration).
+TEST(ServiceAverage, OversizedDeclaredDatasetIsRefusedAtUpload) {
+  ServerFixture f(SmallLimits());
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  v1::SubmitEnsembleResponse sub;
+  ASSERT_TRUE(f.stub().SubmitEnsemble(Ctx(kClientToken).get(), req, &sub).ok());
+  v1::LeaseRunRequest l;
+  l.set_worker_id("w");
+  v1::LeaseRunResponse lease;
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), l, &lease).ok());
+  const std::string file = f.tmp() + "/huge.h5";
+  {
+    const hid_t h = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t g = H5Gcreate2(h, "/mean", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[2] = {1000000, 1000000}, chunk[2] = {16, 16};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    const hid_t d =
+        H5Dcreate2(g, "eps_s", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    H5Dclose(d);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Gclose(g);
+    H5Fclose(h);
+  }
+  const std::string bytes = test_util::ReadText(file);
+  ASSERT_LT(bytes.size(), 64u << 10);
+  auto ctx = Ctx(kWorkerToken);
+  v1::UploadResultResponse resp;
+  auto writer = f.stub().UploadResult(ctx.get(), &resp);
+  v1::UploadResultRequest h;
+  h.mutable_header()->set_run_id(lease.lease().run_id());
+  h.mutable_header()->set_lease_token(lease.lease().lease_token());
+  h.mutable_header()->set_total_bytes(bytes.size());
+  h.mutable_header()->set_sha256(Sha256Hex(bytes));
+  writer->Write(h);
+  v1::UploadResultRequest d;
+  d.set_data(bytes);
+  writer->Write(d);
+  writer->WritesDone();
+  const auto st = writer->Finish();
+  EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("/mean/eps_s declares 1000000 x 1000000 values"),
+            std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("grid.ny x grid.nx = 150 x 40"), std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("at most 6000"), std::string::npos) << st.error_message();
+  v1::GetRunRequest g;
+  g.set_run_id(lease.lease().run_id());
+  v1::Run run;
+  ASSERT_TRUE(f.stub().GetRun(Ctx(kClientToken).get(), g, &run).ok());
+  EXPECT_NE(run.state(), v1::SUCCEEDED);
 }
 
 // Plaintext off loopback: refused with the flag, the address and the rule, unless
