@@ -227,10 +227,15 @@ void WriteAverage(const std::string& path, const Sums& all, const Sums& settled,
     w.WriteMatrix("/ci95_low/" + name, rows, cols, lo);
     w.WriteMatrix("/ci95_high/" + name, rows, cols, hi);
   }
+  // The state keeps the run files' shapes (rank 1 or 2): the next update compares them.
   for (const auto& [name, fs] : settled.fields) {
-    const auto [rows, cols] = RowsCols(fs);
-    w.WriteMatrix("/state/mean/" + name, rows, cols, fs.mean);
-    w.WriteMatrix("/state/m2/" + name, rows, cols, fs.m2);
+    if (fs.shape.size() == 2) {
+      w.WriteMatrix("/state/mean/" + name, fs.shape[0], fs.shape[1], fs.mean);
+      w.WriteMatrix("/state/m2/" + name, fs.shape[0], fs.shape[1], fs.m2);
+    } else {
+      w.WriteVector("/state/mean/" + name, fs.mean);
+      w.WriteVector("/state/m2/" + name, fs.m2);
+    }
   }
   std::string id_list;
   for (const auto id : all.run_ids) id_list += (id_list.empty() ? "" : ",") + RunName(id);

@@ -909,7 +909,7 @@ TEST(ServiceBounds, OversizedSubmissionsAreRefusedWithTheLimit) {
 }
 
 // A result file on a 40 x 40 grid (within the demo case's 40 x 150): every value of every field
-// is `level` + 1e-3 x its cell index.
+// is `level` + 1e-3 x its cell index; /mean/p_axial has one value per row, as in the worker's.
 std::string WriteGridResult(const std::string& path, double level) {
   {
     store::H5Writer w(path);
@@ -921,6 +921,7 @@ std::string WriteGridResult(const std::string& path, double level) {
     for (const char* f : {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y"}) {
       w.WriteMatrix(std::string("/mean/") + f, 40, 40, v);
     }
+    w.WriteVector("/mean/p_axial", std::vector<double>(v.begin(), v.begin() + 40));  // one per row
     w.Commit();
   }
   return test_util::ReadText(path);
@@ -994,7 +995,7 @@ TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
     ASSERT_EQ(ids.size(), static_cast<std::size_t>(kRuns));
     EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
     for (const char* g : {"/mean/", "/std/", "/ci95_low/", "/ci95_high/"}) {
-      for (const char* fld : {"eps_s", "ug_y"})
+      for (const char* fld : {"eps_s", "ug_y", "p_axial"})
         incremental[std::string(g) + fld] = r.ReadVector(std::string(g) + fld);
     }
   }
@@ -1006,7 +1007,9 @@ TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
     EXPECT_EQ(incremental["/std/eps_s"][cell], s.stddev) << cell;
     EXPECT_EQ(incremental["/ci95_low/eps_s"][cell], s.ci95_low()) << cell;
     EXPECT_EQ(incremental["/ci95_high/ug_y"][cell], s.ci95_high()) << cell;
+    if (cell < 40) EXPECT_EQ(incremental["/std/p_axial"][cell], s.stddev) << cell;
   }
+  ASSERT_EQ(incremental["/mean/p_axial"].size(), 40u);  // a field of one value per row
   // Rebuilt from scratch (as at start-up without the file), streaming the 1,200 run files.
   std::filesystem::remove(path);
   f.server().service().UpdateAverage(ens, 0);
