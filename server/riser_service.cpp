@@ -158,17 +158,11 @@ Status ValidateMetricName(const std::string& what, const std::string& s, int i) 
 
 }  // namespace
 
-bool IsLoopbackAddress(const std::string& listen) {
-  if (listen.rfind("unix:", 0) == 0) return true;
-  std::string host = listen;
-  const auto colon = listen.rfind(':');
-  if (colon != std::string::npos && listen.find(']') == std::string::npos) {
-    host = listen.substr(0, colon);
-  } else if (!listen.empty() && listen[0] == '[') {
-    host = listen.substr(1, listen.find(']') - 1);
-  }
-  if (host.rfind("ipv4:", 0) == 0) host = host.substr(5);
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+std::string PlaintextWarning(const ServerOptions& options) {
+  if (!options.tls_cert_file.empty() || IsLoopbackAddress(options.listen)) return "";
+  return "--listen " + options.listen +
+         " without TLS (--insecure-plaintext): tokens, cases and results cross the network in "
+         "plaintext; use it only on a trusted network, or give --tls-cert and --tls-key";
 }
 
 RiserServiceImpl::RiserServiceImpl(store::QueueDb& db, const ServerOptions& options)
@@ -564,13 +558,20 @@ Status RiserServiceImpl::LeaseRun(grpc::ServerContext* context, const v1::LeaseR
     while (true) {
       const std::uint64_t seq = db_.ChangeSeq();
       if (auto g = db_.Lease(request->worker_id(), request->threads(), lease_ms_)) {
+        std::string case_text;
+        if (Status st = LeaseCaseText(*g, &case_text); !st.ok()) {
+          // Never run a case other than the one submitted: the run fails for good, with why.
+          spdlog::error("{}", st.error_message());
+          db_.FailRun(g->run_id, g->lease_token, st.error_message(), false);
+          continue;
+        }
         response->set_has_run(true);
         auto* l = response->mutable_lease();
         l->set_run_id(RunName(g->run_id));
         l->set_lease_token(g->lease_token);
         l->set_expires_unix_ms(g->expires_ms);
         l->set_attempt(g->attempt);
-        l->set_case_textproto(g->case_text);
+        l->set_case_textproto(case_text);
         l->set_seed(g->seed);
         l->set_has_checkpoint(g->has_checkpoint);
         l->set_heartbeat_interval_ms(static_cast<std::uint32_t>(lease_ms_ / 3));
@@ -705,10 +706,19 @@ Status RiserServiceImpl::UploadResult(grpc::ServerContext* context,
         !st.ok()) {
       return st;
     }
+    const auto run = db_.GetRun(id);
+    const store::AverageBounds bounds =
+        AverageBoundsOf(db_.GetEnsemble(run.ensemble_id), run.sweep_point);
     {
       std::lock_guard<std::mutex> lock(H5Mutex());
       if (H5Fis_hdf5(part.path().c_str()) <= 0) {
         return Invalid("UploadResult: the file of " + h.run_id() + " is not an HDF5 file");
+      }
+      // The datasets the ensemble average reads may not declare more values than the case's grid.
+      try {
+        store::CheckResultBounds(part.path(), id, bounds);
+      } catch (const store::H5Error& e) {
+        return Invalid(std::string("UploadResult: ") + e.what());
       }
     }
     store::StagedFile staged{part.path(), dir + "/result.h5", h.total_bytes(), h.sha256()};
@@ -802,17 +812,31 @@ Status RiserServiceImpl::DownloadCheckpoint(grpc::ServerContext* context,
 
 // ---------------------------------------------------------------- ensemble averages
 
+store::AverageBounds RiserServiceImpl::AverageBoundsOf(const store::EnsembleRecord& e,
+                                                       std::uint32_t sweep_point) {
+  v1::Case c;
+  if (Status st = PointCase(e.case_text, SweepPointValues(e.sweep, sweep_point), &c); !st.ok()) {
+    throw std::runtime_error(EnsembleName(e.id) + " sweep point " + std::to_string(sweep_point) +
+                             ": the case does not resolve: " + st.error_message());
+  }
+  store::AverageBounds b;
+  b.nx = static_cast<std::size_t>(std::max(0, c.grid().nx()));
+  b.ny = static_cast<std::size_t>(std::max(0, c.grid().ny()));
+  return b;
+}
+
 void RiserServiceImpl::UpdateAverage(std::int64_t ensemble_id, std::uint32_t sweep_point) {
-  // Serialised, and the list of runs is read under the lock: the last writer always averages
-  // every run committed before it started, so an older average never overwrites a newer one.
+  // Serialised, and the runs are read under the lock: the last writer always averages every run
+  // committed before it started, so an older average never overwrites a newer one.
   std::lock_guard<std::mutex> lock(average_mu_);
   try {
-    const auto runs = db_.SucceededResults(ensemble_id, sweep_point);
-    if (runs.empty()) return;
+    const auto runs = db_.SweepPointRuns(ensemble_id, sweep_point);
+    if (runs.succeeded.empty()) return;
     const auto e = db_.GetEnsemble(ensemble_id);
+    const store::AverageBounds bounds = AverageBoundsOf(e, sweep_point);
     std::lock_guard<std::mutex> h5(H5Mutex());
-    store::WriteEnsembleAverage(
-        store::EnsembleAveragePath(options_.data_dir, ensemble_id, sweep_point), runs,
+    store::UpdateEnsembleAverage(
+        store::EnsembleAveragePath(options_.data_dir, ensemble_id, sweep_point), runs, bounds,
         e.case_sha256, ensemble_id, sweep_point);
   } catch (const std::exception& ex) {
     spdlog::error("ensemble average of {} sweep point {}: {}", EnsembleName(ensemble_id),
@@ -830,7 +854,7 @@ void RiserServiceImpl::RegenerateAverages() {
         std::lock_guard<std::mutex> h5(H5Mutex());
         store::H5Reader r(path);
         current = r.ReadIntAttribute("/", "n") ==
-                  static_cast<std::int64_t>(db_.SucceededResults(ens, point).size());
+                  static_cast<std::int64_t>(db_.SweepPointRuns(ens, point).succeeded.size());
       } catch (const std::exception&) {
         current = false;
       }
@@ -881,6 +905,15 @@ RiserServer::RiserServer(const ServerOptions& options) {
   if (options.tls_cert_file.empty() != options.tls_key_file.empty()) {
     throw ServerConfigError("--tls-cert and --tls-key go together: give both or neither");
   }
+  const std::string plaintext = PlaintextWarning(options);
+  if (!plaintext.empty() && !options.insecure_plaintext) {
+    throw ServerConfigError("--listen " + options.listen +
+                            ": refused: without TLS (--tls-cert, --tls-key) the server listens "
+                            "only on a loopback address (127.0.0.0/8, ::1, localhost, unix "
+                            "socket); give --tls-cert and --tls-key, or --insecure-plaintext to "
+                            "serve plaintext on a trusted network");
+  }
+  if (!plaintext.empty()) spdlog::warn("riser-server: {}", plaintext);
   std::shared_ptr<grpc::ServerCredentials> creds = grpc::InsecureServerCredentials();
   if (!options.tls_cert_file.empty()) {
     grpc::SslServerCredentialsOptions ssl;

@@ -1,7 +1,9 @@
 #include "store/ensemble_h5.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
-#include <memory>
+#include <map>
 
 #include "analysis/statistics.h"
 #include "store/h5_file.h"
@@ -32,114 +34,330 @@ std::string EnsembleAveragePath(const std::string& data_dir, std::int64_t ensemb
 
 namespace {
 
-std::string Joined(const std::vector<std::string>& lines) {
+std::string Dims(const std::vector<hsize_t>& shape) {
   std::string s;
-  for (std::size_t k = 0; k < lines.size(); ++k) s += (k ? "\n" : "") + lines[k];
+  for (std::size_t k = 0; k < shape.size(); ++k) s += (k ? " x " : "") + std::to_string(shape[k]);
+  return s.empty() ? "a scalar" : s;
+}
+
+// Throws unless dataset `name` of `f` has rank 1 or 2 and at most `limit` values; returns its
+// shape. Only the dataspace is read.
+std::vector<hsize_t> CheckedShape(const H5Reader& f, std::int64_t run_id, const std::string& name,
+                                  std::size_t limit, const std::string& rule) {
+  const auto shape = f.Shape(name);
+  std::size_t count = 1;
+  bool over = shape.empty() || shape.size() > 2;
+  for (const hsize_t d : shape) {
+    if (d != 0 && count > limit / d) over = true;
+    count *= static_cast<std::size_t>(d);
+  }
+  if (over || count > limit) {
+    throw H5Error(RunName(run_id) + ": " + name + " declares " + Dims(shape) + " values: " + rule +
+                  " allows at most " + std::to_string(limit) + " (rank 1 or 2); not read");
+  }
+  return shape;
+}
+
+std::string CellRule(const AverageBounds& b) {
+  return "the sweep point's case (grid.ny x grid.nx = " + std::to_string(b.ny) + " x " +
+         std::to_string(b.nx) + " cells)";
+}
+
+// Welford's running mean and sum of squared deviations per cell of one field.
+struct FieldSums {
+  std::vector<hsize_t> shape;
+  std::vector<double> mean, m2;
+};
+
+// What a run file says it was made from (its root attributes): /members of the average.
+struct Member {
+  std::uint64_t seed = 0;
+  std::string case_sha256, solver_version, build_isa;
+};
+
+// The running sums over runs folded in ascending run id.
+struct Sums {
+  std::int64_t n = 0;
+  std::vector<std::int64_t> run_ids;
+  std::vector<Member> members;  // one per run id
+  std::string first_case;       // the first run's case_textproto
+  bool has_x = false, has_y = false;
+  std::vector<double> grid_x, grid_y;
+  std::map<std::string, FieldSums> fields;  // the fields present in every run so far
+};
+
+// The update of analysis::Summarize, cell by cell: the statistics after n runs are Summarize's over
+// the n values in the order folded.
+void Fold(FieldSums& s, const std::vector<double>& x, std::int64_t n) {
+  const double dn = static_cast<double>(n);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double delta = x[i] - s.mean[i];
+    s.mean[i] += delta / dn;
+    s.m2[i] += delta * (x[i] - s.mean[i]);
+  }
+}
+
+// The grid axis `name` of a run: recorded from the first run, compared with it afterwards.
+void FoldAxis(const H5Reader& f, std::int64_t run_id, const char* name, std::size_t limit,
+              const AverageBounds& b, bool first, const Sums& s, bool* has,
+              std::vector<double>* v) {
+  if (first) {
+    *has = f.Exists(name);
+    if (*has) {
+      CheckedShape(f, run_id, name, limit, CellRule(b));
+      *v = f.ReadVector(name);
+    }
+    return;
+  }
+  if (!*has) return;
+  CheckedShape(f, run_id, name, limit, CellRule(b));
+  if (f.ReadVector(name) != *v) {
+    throw H5Error(RunName(run_id) + ": " + name + " differs from " + RunName(s.run_ids.front()) +
+                  "'s: the runs of one sweep point must share the grid");
+  }
+}
+
+// The run's identity attributes, appended to s.members (and the first run's case text).
+void FoldIdentity(const H5Reader& f, std::int64_t run_id, Sums& s) {
+  try {
+    Member m;
+    m.seed = f.ReadUint64Attribute("/", "seed");
+    m.case_sha256 = f.ReadStringAttribute("/", "case_sha256");
+    m.solver_version = f.ReadStringAttribute("/", "solver_version");
+    if (f.HasAttribute("/", "build_isa")) m.build_isa = f.ReadStringAttribute("/", "build_isa");
+    if (s.n == 0) s.first_case = f.ReadStringAttribute("/", "case_textproto");
+    s.members.push_back(std::move(m));
+  } catch (const H5Error& e) {
+    throw H5Error(RunName(run_id) + ": not a riser result: " + e.what());
+  }
+}
+
+std::string Joined(const std::vector<Member>& members, std::string Member::*field) {
+  std::string s;
+  for (std::size_t k = 0; k < members.size(); ++k) {
+    if (k) s += '\n';
+    s += members[k].*field;
+  }
   return s;
 }
 
-// /members: what each averaged run was made from, read from its result one file at a time, so
-// the average reproduces from its own file (`riser reproduce`).
-void WriteMembers(H5Writer& w, const std::vector<ResultFile>& runs) {
-  std::vector<std::uint64_t> seeds;
-  std::vector<std::string> hashes, versions, levels;
-  std::string first_case;
-  for (const auto& run : runs) {
-    try {
-      const H5Reader r(run.path);
-      if (first_case.empty()) first_case = r.ReadStringAttribute("/", "case_textproto");
-      seeds.push_back(r.ReadUint64Attribute("/", "seed"));
-      hashes.push_back(r.ReadStringAttribute("/", "case_sha256"));
-      versions.push_back(r.ReadStringAttribute("/", "solver_version"));
-      levels.push_back(r.HasAttribute("/", "build_isa") ? r.ReadStringAttribute("/", "build_isa")
-                                                        : std::string());
-    } catch (const H5Error& e) {
-      throw H5Error(RunName(run.run_id) + ": " + e.what());
-    }
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = text.find('\n', start);
+    out.push_back(text.substr(start, end - start));
+    if (end == std::string::npos) return out;
+    start = end + 1;
   }
-  w.WriteVectorUint64("/members/seed", seeds);
-  w.SetAttribute("/members", "case_textproto", first_case);
-  w.SetAttribute("/members", "case_sha256", Joined(hashes));
-  w.SetAttribute("/members", "solver_version", Joined(versions));
-  w.SetAttribute("/members", "build_isa", Joined(levels));
 }
 
-}  // namespace
+// The /members of the first n runs of an average file; false when it has none for them.
+bool LoadMembers(const H5Reader& f, std::size_t n, Sums* s) {
+  if (n == 0) return true;
+  if (!f.Exists("/members/seed")) return false;
+  const auto seeds = f.ReadVectorUint64("/members/seed");
+  const auto hashes = Lines(f.ReadStringAttribute("/members", "case_sha256"));
+  const auto versions = Lines(f.ReadStringAttribute("/members", "solver_version"));
+  const auto levels = Lines(f.ReadStringAttribute("/members", "build_isa"));
+  if (seeds.size() < n || hashes.size() < n || versions.size() < n || levels.size() < n) {
+    return false;
+  }
+  s->first_case = f.ReadStringAttribute("/members", "case_textproto");
+  for (std::size_t k = 0; k < n; ++k) {
+    s->members.push_back({seeds[k], hashes[k], versions[k], levels[k]});
+  }
+  return true;
+}
 
-void WriteEnsembleAverage(const std::string& path, const std::vector<ResultFile>& runs,
-                          const std::string& case_sha256, std::int64_t ensemble_id,
-                          std::uint32_t sweep_point) {
-  if (runs.empty()) throw H5Error("ensemble average " + path + ": no succeeded run to average");
-  std::vector<std::unique_ptr<H5Reader>> files;
-  for (const auto& r : runs) {
-    try {
-      files.push_back(std::make_unique<H5Reader>(r.path));
-    } catch (const H5Error& e) {
-      throw H5Error(RunName(r.run_id) + ": " + e.what());
+// Folds one run file into `s`: the file is opened, its sizes checked, its fields read one at a
+// time, and closed again.
+void FoldRun(Sums& s, const ResultFile& run, const AverageBounds& b) {
+  std::unique_ptr<H5Reader> file;
+  try {
+    file = std::make_unique<H5Reader>(run.path);
+  } catch (const H5Error& e) {
+    throw H5Error(RunName(run.run_id) + ": " + e.what());
+  }
+  const H5Reader& f = *file;
+  const bool first = s.n == 0;
+  FoldIdentity(f, run.run_id, s);
+  FoldAxis(f, run.run_id, "/grid/x", b.nx, b, first, s, &s.has_x, &s.grid_x);
+  FoldAxis(f, run.run_id, "/grid/y", b.ny, b, first, s, &s.has_y, &s.grid_y);
+  const std::size_t cells = b.nx * b.ny;
+  if (first) {
+    for (const auto& name : AveragedFields()) {
+      const std::string path = "/mean/" + name;
+      if (!f.Exists(path)) continue;
+      FieldSums fs;
+      fs.shape = CheckedShape(f, run.run_id, path, cells, CellRule(b));
+      s.fields[name] = std::move(fs);
     }
   }
-  const H5Reader& first = *files.front();
+  const std::int64_t n = s.n + 1;
+  for (auto it = s.fields.begin(); it != s.fields.end();) {
+    const std::string path = "/mean/" + it->first;
+    if (!f.Exists(path)) {  // averaged only where every run has it
+      it = s.fields.erase(it);
+      continue;
+    }
+    if (CheckedShape(f, run.run_id, path, cells, CellRule(b)) != it->second.shape) {
+      throw H5Error(RunName(run.run_id) + ": " + path + " has a different shape from " +
+                    RunName(first ? run.run_id : s.run_ids.front()) + "'s");
+    }
+    const std::vector<double> x = f.ReadVector(path);
+    if (first) it->second.mean.assign(x.size(), 0.0), it->second.m2.assign(x.size(), 0.0);
+    Fold(it->second, x, n);
+    ++it;
+  }
+  s.n = n;
+  s.run_ids.push_back(run.run_id);
+}
+
+// The running sums of the settled runs stored in `path`, if they are usable: the file has them
+// and its first state_n run ids are exactly the succeeded runs up to state_through_run_id.
+bool LoadState(const std::string& path, const SweepPointResults& runs, const AverageBounds& b,
+               Sums* s, std::int64_t* through) {
+  if (!std::filesystem::exists(path)) return false;
+  try {
+    H5Reader f(path);
+    if (!f.HasAttribute("/", "state_n") || !f.HasAttribute("/", "state_through_run_id")) {
+      return false;
+    }
+    const std::int64_t n = f.ReadIntAttribute("/", "state_n");
+    *through = f.ReadIntAttribute("/", "state_through_run_id");
+    const auto ids = f.ReadVectorInt("/run_ids");
+    std::vector<std::int64_t> want;
+    for (const auto& r : runs.succeeded) {
+      if (r.run_id <= *through) want.push_back(r.run_id);
+    }
+    if (n < 0 || static_cast<std::size_t>(n) != want.size() || ids.size() < want.size() ||
+        !std::equal(want.begin(), want.end(), ids.begin())) {
+      return false;
+    }
+    s->n = n;
+    s->run_ids = want;
+    if (!LoadMembers(f, static_cast<std::size_t>(n), s)) return false;
+    if (n == 0) return true;
+    s->has_x = f.Exists("/grid/x");
+    s->has_y = f.Exists("/grid/y");
+    if (s->has_x) s->grid_x = f.ReadVector("/grid/x");
+    if (s->has_y) s->grid_y = f.ReadVector("/grid/y");
+    if (!f.Exists("/state/mean")) return true;
+    for (const auto& name : f.ListGroup("/state/mean")) {
+      FieldSums fs;
+      fs.shape = CheckedShape(f, 0, "/state/mean/" + name, b.nx * b.ny, CellRule(b));
+      fs.mean = f.ReadVector("/state/mean/" + name);
+      fs.m2 = f.ReadVector("/state/m2/" + name);
+      if (fs.m2.size() != fs.mean.size()) return false;
+      s->fields[name] = std::move(fs);
+    }
+    return true;
+  } catch (const H5Error&) {
+    return false;  // unreadable or another layout: rebuilt from the run files
+  }
+}
+
+std::pair<std::size_t, std::size_t> RowsCols(const FieldSums& f) {
+  if (f.shape.size() == 2) return {f.shape[0], f.shape[1]};
+  return {1, f.mean.size()};
+}
+
+void WriteAverage(const std::string& path, const Sums& all, const Sums& settled,
+                  std::int64_t through, const std::string& case_sha256, std::int64_t ensemble_id,
+                  std::uint32_t sweep_point) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
   H5Writer w(path);
-  for (const char* axis : {"/grid/x", "/grid/y"}) {
-    if (!first.Exists(axis)) continue;
-    const auto values = first.ReadVector(axis);
-    for (std::size_t k = 1; k < files.size(); ++k) {
-      if (files[k]->ReadVector(axis) != values) {
-        throw H5Error(RunName(runs[k].run_id) + ": " + axis + " differs from " +
-                      RunName(runs[0].run_id) +
-                      "'s: the runs of one sweep point must share the grid");
-      }
+  if (all.has_x) w.WriteVector("/grid/x", all.grid_x);
+  if (all.has_y) w.WriteVector("/grid/y", all.grid_y);
+  const auto n = static_cast<std::size_t>(all.n);
+  const double t = n >= 2 ? analysis::StudentT975(n - 1) : 0.0;
+  for (const auto& name : AveragedFields()) {
+    const auto it = all.fields.find(name);
+    if (it == all.fields.end()) continue;
+    const FieldSums& fs = it->second;
+    const std::size_t cells = fs.mean.size();
+    std::vector<double> sd(cells, 0.0), lo(fs.mean), hi(fs.mean);
+    for (std::size_t i = 0; i < cells && n >= 2; ++i) {  // as analysis::Summarize
+      sd[i] = std::sqrt(fs.m2[i] / static_cast<double>(n - 1));
+      const double half = t * sd[i] / std::sqrt(static_cast<double>(n));
+      lo[i] = fs.mean[i] - half;
+      hi[i] = fs.mean[i] + half;
     }
-    w.WriteVector(axis, values);
+    const auto [rows, cols] = RowsCols(fs);
+    w.WriteMatrix("/mean/" + name, rows, cols, fs.mean);
+    w.WriteMatrix("/std/" + name, rows, cols, sd);
+    w.WriteMatrix("/ci95_low/" + name, rows, cols, lo);
+    w.WriteMatrix("/ci95_high/" + name, rows, cols, hi);
   }
-  const std::size_t n = files.size();
-  for (const auto& f : AveragedFields()) {
-    const std::string name = "/mean/" + f;
-    bool everywhere = true;
-    for (const auto& file : files) everywhere = everywhere && file->Exists(name);
-    if (!everywhere) continue;
-    const auto shape = first.Shape(name);
-    std::vector<std::vector<double>> data(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      if (files[k]->Shape(name) != shape) {
-        throw H5Error(RunName(runs[k].run_id) + ": " + name + " has a different shape from " +
-                      RunName(runs[0].run_id) + "'s");
-      }
-      data[k] = files[k]->ReadVector(name);
+  // The state keeps the run files' shapes (rank 1 or 2): the next update compares them.
+  for (const auto& [name, fs] : settled.fields) {
+    if (fs.shape.size() == 2) {
+      w.WriteMatrix("/state/mean/" + name, fs.shape[0], fs.shape[1], fs.mean);
+      w.WriteMatrix("/state/m2/" + name, fs.shape[0], fs.shape[1], fs.m2);
+    } else {
+      w.WriteVector("/state/mean/" + name, fs.mean);
+      w.WriteVector("/state/m2/" + name, fs.m2);
     }
-    const std::size_t cells = data[0].size();
-    std::vector<double> mean(cells), sd(cells), lo(cells), hi(cells), cell(n);
-    for (std::size_t i = 0; i < cells; ++i) {
-      for (std::size_t k = 0; k < n; ++k) cell[k] = data[k][i];
-      const auto s = analysis::Summarize(cell);
-      mean[i] = s.mean;
-      sd[i] = s.stddev;
-      lo[i] = s.ci95_low();
-      hi[i] = s.ci95_high();
-    }
-    const std::size_t rows = shape.size() == 2 ? shape[0] : 1;
-    const std::size_t cols = shape.size() == 2 ? shape[1] : cells;
-    w.WriteMatrix("/mean/" + f, rows, cols, mean);
-    w.WriteMatrix("/std/" + f, rows, cols, sd);
-    w.WriteMatrix("/ci95_low/" + f, rows, cols, lo);
-    w.WriteMatrix("/ci95_high/" + f, rows, cols, hi);
   }
-  std::vector<std::int64_t> ids;
   std::string id_list;
-  for (const auto& r : runs) {
-    ids.push_back(r.run_id);
+  for (const auto id : all.run_ids) {
     if (!id_list.empty()) id_list += ',';
-    id_list += RunName(r.run_id);
+    id_list += RunName(id);
   }
-  w.WriteVectorInt("/run_ids", ids);
-  w.SetAttribute("/", "n", static_cast<std::int64_t>(n));
+  w.WriteVectorInt("/run_ids", all.run_ids);
+  w.SetAttribute("/", "n", all.n);
   w.SetAttribute("/", "run_ids", id_list);
   w.SetAttribute("/", "case_sha256", case_sha256);
   w.SetAttribute("/", "ensemble_id", EnsembleName(ensemble_id));
   w.SetAttribute("/", "sweep_point", static_cast<std::int64_t>(sweep_point));
-  WriteMembers(w, runs);
+  w.SetAttribute("/", "state_n", settled.n);
+  w.SetAttribute("/", "state_through_run_id", through);
+  std::vector<std::uint64_t> seeds;
+  for (const auto& m : all.members) seeds.push_back(m.seed);
+  w.WriteVectorUint64("/members/seed", seeds);
+  w.SetAttribute("/members", "case_textproto", all.first_case);
+  w.SetAttribute("/members", "case_sha256", Joined(all.members, &Member::case_sha256));
+  w.SetAttribute("/members", "solver_version", Joined(all.members, &Member::solver_version));
+  w.SetAttribute("/members", "build_isa", Joined(all.members, &Member::build_isa));
   w.Commit();
+}
+
+}  // namespace
+
+void CheckResultBounds(const std::string& path, std::int64_t run_id, const AverageBounds& b) {
+  const H5Reader f(path);
+  const std::string rule = CellRule(b);
+  if (f.Exists("/grid/x")) CheckedShape(f, run_id, "/grid/x", b.nx, rule);
+  if (f.Exists("/grid/y")) CheckedShape(f, run_id, "/grid/y", b.ny, rule);
+  for (const auto& name : AveragedFields()) {
+    if (f.Exists("/mean/" + name)) CheckedShape(f, run_id, "/mean/" + name, b.nx * b.ny, rule);
+  }
+}
+
+void UpdateEnsembleAverage(const std::string& path, const SweepPointResults& runs,
+                           const AverageBounds& bounds, const std::string& case_sha256,
+                           std::int64_t ensemble_id, std::uint32_t sweep_point) {
+  if (runs.succeeded.empty()) {
+    throw H5Error("ensemble average " + path + ": no succeeded run to average");
+  }
+  Sums settled;
+  std::int64_t through = 0;
+  if (!LoadState(path, runs, bounds, &settled, &through)) {
+    settled = Sums{};
+    through = 0;
+  }
+  // Every run up to the first unfinished one is finished for good: its sums can be kept.
+  const std::int64_t settled_to = std::max(
+      through, runs.first_unfinished ? runs.first_unfinished - 1 : runs.succeeded.back().run_id);
+  for (const auto& r : runs.succeeded) {
+    if (r.run_id > through && r.run_id <= settled_to) FoldRun(settled, r, bounds);
+  }
+  Sums all = settled;
+  for (const auto& r : runs.succeeded) {
+    if (r.run_id > settled_to) FoldRun(all, r, bounds);
+  }
+  WriteAverage(path, all, settled, settled_to, case_sha256, ensemble_id, sweep_point);
 }
 
 }  // namespace riser::store

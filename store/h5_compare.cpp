@@ -62,7 +62,10 @@ struct Value {
   std::string ShapeName() const {
     if (dims.empty()) return "scalar";
     std::string s;
-    for (std::size_t k = 0; k < dims.size(); ++k) s += (k ? " x " : "") + std::to_string(dims[k]);
+    for (std::size_t k = 0; k < dims.size(); ++k) {
+      if (k) s += " x ";
+      s += std::to_string(dims[k]);
+    }
     return s;
   }
 };

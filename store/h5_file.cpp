@@ -41,7 +41,12 @@ herr_t CloseObject(hid_t id) { return H5Oclose(id); }
 
 H5Writer::H5Writer(std::string path) : path_(std::move(path)), partial_(path_ + ".partial") {
   SilenceHdf5();
-  file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // The HDF5 1.8 format or later: attributes above 64 KiB (a case text up to the server's 256 KiB
+  // limit, an average's /members lines) go to dense storage instead of failing in the object
+  // header. Every HDF5 since 1.8 (2008), h5py included, reads it.
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_LATEST);
+  file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   if (file_ < 0) throw H5Error("cannot create HDF5 file '" + partial_ + "'");
 }
 

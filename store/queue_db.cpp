@@ -237,7 +237,7 @@ CREATE TABLE runs (
   idx INTEGER NOT NULL,                  -- sweep_point * seed_count + seed_index
   sweep_point INTEGER NOT NULL,
   seed_index INTEGER NOT NULL,
-  seed INTEGER NOT NULL,                 -- uint64 as its int64 bits (decimal text from v3)
+  seed INTEGER NOT NULL,                 -- uint64 as its int64 bits (decimal text from v4)
   sweep_values TEXT NOT NULL,            -- one "path<TAB>value" per line
   case_text TEXT NOT NULL,               -- resolved case: overrides, sweep and seed applied
   case_sha256 TEXT NOT NULL,
@@ -314,10 +314,22 @@ CREATE TABLE run_sweep_values (
 );
 )sql";
 
-// Version 3: runs.seed holds the seed's decimal digits, so every reader of the database (the
-// sqlite3 shell included) sees the unsigned 64-bit seed itself; SQLite's integers are signed, and
-// version 2 stored a seed at or above 2^63 as the negative int64 with its bits.
+// Version 3: the resolved case text is no longer stored per run (the server rebuilds it from the
+// ensemble's case, the run's sweep values and its seed). The runs already stored keep their text,
+// byte for byte, in run_case_texts, which later submissions never write.
 constexpr const char* kSchemaV3 = R"sql(
+CREATE TABLE run_case_texts (
+  run_id INTEGER PRIMARY KEY REFERENCES runs(id),
+  text TEXT NOT NULL                     -- the resolved case as stored by schema version 2
+);
+INSERT INTO run_case_texts (run_id, text) SELECT id, case_text FROM runs ORDER BY id;
+ALTER TABLE runs DROP COLUMN case_text;
+)sql";
+
+// Version 4: runs.seed holds the seed's decimal digits, so every reader of the database (the
+// sqlite3 shell included) sees the unsigned 64-bit seed itself; SQLite's integers are signed, and
+// version 3 and before stored a seed at or above 2^63 as the negative int64 with its bits.
+constexpr const char* kSchemaV4 = R"sql(
 ALTER TABLE runs ADD COLUMN seed_decimal TEXT NOT NULL DEFAULT '0'
   CHECK (seed_decimal <> '' AND seed_decimal NOT GLOB '*[^0-9]*');
 UPDATE runs SET seed_decimal = printf('%llu', seed);
@@ -332,6 +344,7 @@ const std::vector<Migration>& QueueDb::Migrations() {
       {1, kSchemaV1},
       {2, kSchemaV2, MoveSweepValuesToRows},
       {3, kSchemaV3},
+      {4, kSchemaV4},
   };
   return kMigrations;
 }
@@ -802,10 +815,10 @@ SubmitOutcome QueueDb::Submit(const NewEnsemble& e) {
     std::uint32_t index = 0;
     for (const auto& r : e.runs) {
       c.Prepare(
-           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_text, "
-           "case_sha256, state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+           "INSERT INTO runs (ensemble_id, idx, sweep_point, seed_index, seed, case_sha256, "
+           "state, max_attempts, created_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)")
           .BindAll(out.ensemble_id, index++, r.sweep_point, r.seed_index, SeedText(r.seed),
-                   r.case_text, r.case_sha256, RunState::kQueued, e.max_attempts, now)
+                   r.case_sha256, RunState::kQueued, e.max_attempts, now)
           .Run();
       const std::int64_t run_id = c.LastId();
       InsertSweepValues(c, run_id, r.sweep);
@@ -937,15 +950,21 @@ std::vector<StatRecord> QueueDb::GetStats(std::int64_t ensemble_id, const std::s
   });
 }
 
-std::vector<ResultFile> QueueDb::SucceededResults(std::int64_t ensemble_id,
-                                                  std::uint32_t sweep_point) {
+SweepPointResults QueueDb::SweepPointRuns(std::int64_t ensemble_id, std::uint32_t sweep_point) {
   return Read([&](Conn& c) {
+    SweepPointResults out;
+    {
+      auto q = c.Prepare(
+          "SELECT id, result_path FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND "
+          "state = ? ORDER BY id");
+      q.BindAll(ensemble_id, sweep_point, RunState::kSucceeded);
+      while (q.Step()) out.succeeded.push_back({q.Int(0), q.Text(1)});
+    }
     auto q = c.Prepare(
-        "SELECT id, result_path FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND state = ? "
-        "ORDER BY id");
-    q.BindAll(ensemble_id, sweep_point, RunState::kSucceeded);
-    std::vector<ResultFile> out;
-    while (q.Step()) out.push_back({q.Int(0), q.Text(1)});
+        "SELECT COALESCE(MIN(id), 0) FROM runs WHERE ensemble_id = ? AND sweep_point = ? AND "
+        "state IN (?, ?, ?)");
+    q.BindAll(ensemble_id, sweep_point, RunState::kQueued, RunState::kLeased, RunState::kRunning);
+    if (q.Step()) out.first_unfinished = q.Int(0);
     return out;
   });
 }
@@ -970,14 +989,24 @@ std::optional<LeaseGrant> QueueDb::Lease(const std::string& worker_id, std::uint
     LeaseGrant g;
     {
       auto q = c.Prepare(
-          "SELECT r.id, r.case_text, r.seed, EXISTS (SELECT 1 FROM checkpoints k WHERE k.run_id = "
-          "r.id) FROM runs r WHERE r.state = ? ORDER BY r.id LIMIT 1");
+          "SELECT r.id, r.seed, EXISTS (SELECT 1 FROM checkpoints k WHERE k.run_id = r.id), "
+          "r.case_sha256, t.text, c.text FROM runs r JOIN ensembles e ON e.id = r.ensemble_id "
+          "JOIN cases c ON c.id = e.case_id LEFT JOIN run_case_texts t ON t.run_id = r.id "
+          "WHERE r.state = ? ORDER BY r.id LIMIT 1");
       q.BindAll(RunState::kQueued);
       if (!q.Step()) return std::nullopt;
       g.run_id = q.Int(0);
-      g.case_text = q.Text(1);
-      g.seed = SeedOfColumn(q, 2);
-      g.has_checkpoint = q.Int(3) != 0;
+      g.seed = SeedOfColumn(q, 1);
+      g.has_checkpoint = q.Int(2) != 0;
+      g.case_sha256 = q.Text(3);
+      g.case_text = q.Text(4);
+      g.ensemble_case_text = q.Text(5);
+    }
+    {
+      RunRecord r;
+      r.id = g.run_id;
+      Ops::LoadSweepValues(c, r);
+      g.sweep = std::move(r.sweep);
     }
     {
       auto q = c.Prepare("SELECT COALESCE(MAX(number), 0) + 1 FROM attempts WHERE run_id = ?");

@@ -78,8 +78,9 @@ struct NewRun {
   std::uint32_t seed_index = 0;
   std::uint64_t seed = 0;
   std::vector<SweepValue> sweep;  // the axis values of this run's sweep point
-  std::string case_text;          // resolved case (overrides, sweep, seed), canonical text
-  std::string case_sha256;        // SHA-256 of case_text
+  // SHA-256 of the run's resolved case (the ensemble's case, the sweep values, the seed), whose
+  // text is not stored: the server rebuilds it when the run is leased (LeaseGrant).
+  std::string case_sha256;
 };
 
 struct NewEnsemble {
@@ -164,9 +165,15 @@ struct LeaseGrant {
   std::string lease_token;  // 32 hex digits from OpenSSL RAND_bytes
   std::int64_t expires_ms = 0;
   std::uint32_t attempt = 0;  // the attempt record's number
-  std::string case_text;
   std::uint64_t seed = 0;
   bool has_checkpoint = false;
+  // The run's resolved case is the ensemble's case text with the run's sweep values and seed
+  // applied (the server rebuilds it), whose SHA-256 is case_sha256. Runs stored before schema
+  // version 3 carry their text verbatim in case_text instead (empty otherwise).
+  std::string case_text;
+  std::string ensemble_case_text;
+  std::vector<SweepValue> sweep;
+  std::string case_sha256;
 };
 
 struct HeartbeatOutcome {
@@ -250,6 +257,12 @@ struct ResultFile {
   std::string path;
 };
 
+// The runs of one sweep point as the ensemble averager needs them, read in one snapshot.
+struct SweepPointResults {
+  std::vector<ResultFile> succeeded;  // by run id
+  std::int64_t first_unfinished = 0;  // smallest id of a QUEUED, LEASED or RUNNING run; 0: none
+};
+
 class QueueDb {
  public:
   using Clock = std::function<std::int64_t()>;  // Unix milliseconds
@@ -280,8 +293,9 @@ class QueueDb {
   MetricPage QueryMetrics(const MetricFilter& f);
   std::vector<StatRecord> GetStats(std::int64_t ensemble_id, const std::string& probe,
                                    const std::string& metric);
-  // Result files of the succeeded runs of one sweep point, by run id.
-  std::vector<ResultFile> SucceededResults(std::int64_t ensemble_id, std::uint32_t sweep_point);
+  // Result files of the succeeded runs of one sweep point, by run id, and its first unfinished
+  // run, in one read transaction.
+  SweepPointResults SweepPointRuns(std::int64_t ensemble_id, std::uint32_t sweep_point);
   // (ensemble, sweep point) pairs with at least one succeeded run.
   std::vector<std::pair<std::int64_t, std::uint32_t>> SweepPointsWithResults();
 

@@ -75,6 +75,22 @@ TEST(H5Result, SeedAttributesKeepAllSixtyFourUnsignedBits) {
   EXPECT_EQ(std::system(cmd.c_str()), 0) << "the seed is not stored as an unsigned 64-bit integer";
 }
 
+// A case text may be up to 256 KiB (the server's limit): an attribute of that size is written
+// and read back (HDF5's object header alone holds at most 64 KiB).
+TEST(H5Result, AttributesLargerThanSixtyFourKibibytesRoundTrip) {
+  const auto path = (TempDir("large") / "run.h5").string();
+  std::string text(256 << 10, 'x');
+  for (std::size_t k = 0; k < text.size(); k += 61) text[k] = '\n';
+  {
+    H5Writer w(path);
+    w.SetAttribute("/", "case_textproto", text);
+    w.SetAttribute("/", "seed", std::string("small one beside it"));
+    w.Commit();
+  }
+  H5Reader r(path);
+  EXPECT_EQ(r.ReadStringAttribute("/", "case_textproto"), text);
+}
+
 TEST(H5Result, NonFiniteValuesAreRefusedWithTheirIndex) {
   const auto dir = TempDir("nan");
   const auto path = (dir / "run.h5").string();

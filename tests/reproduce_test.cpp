@@ -175,14 +175,19 @@ TEST(Reproduce, LevelsShareBitsExceptTheBaseline) {
 // longer hashes to the stored case_sha256.
 TEST(Reproduce, EnsembleAverageReproducesFromItsMembers) {
   const auto dir = TempDir("ensemble");
-  std::vector<store::ResultFile> runs;
+  store::SweepPointResults runs;
   for (const std::uint64_t seed : {10451216379200822465ull, 3ull}) {
-    const std::string path = (dir / ("run-" + std::to_string(runs.size() + 4) + ".h5")).string();
+    const auto id = static_cast<std::int64_t>(4 + 2 * runs.succeeded.size());  // runs 4 and 6
+    const std::string path = (dir / ("run-" + std::to_string(id) + ".h5")).string();
     ASSERT_EQ(RunLocal(SmallRiser(path, 1, seed)), 0);
-    runs.push_back({static_cast<std::int64_t>(runs.size() + 4), path});
+    runs.succeeded.push_back({id, path});
   }
+  // As the server writes it while run 5 is still running: run 4 settled (in /state), run 6 beyond
+  // the first unfinished run; the re-run average must come out with the same /state.
+  runs.first_unfinished = 5;
   const std::string average = (dir / "sweep-0.h5").string();
-  store::WriteEnsembleAverage(average, runs, "abc", 2, 0);
+  store::UpdateEnsembleAverage(average, runs, {16, 60}, "abc", 2, 0);
+  ASSERT_EQ(store::H5Reader(average).ReadIntAttribute("/", "state_n"), 1);
   const Outcome r = ReproduceFile(average, 1, 2);
   EXPECT_EQ(r.code, kReproduceIdentical) << r.out << r.err;
   EXPECT_NE(r.out.find("the average of 2 run(s) of ens-2"), std::string::npos) << r.out;
@@ -196,7 +201,7 @@ TEST(Reproduce, EnsembleAverageReproducesFromItsMembers) {
   H5Fclose(f);
   const Outcome bad = ReproduceFile(average);
   EXPECT_EQ(bad.code, kReproduceRefused) << bad.out << bad.err;
-  EXPECT_NE(bad.err.find("run-5's case_sha256 is not that of the members' case with its seed 4"),
+  EXPECT_NE(bad.err.find("run-6's case_sha256 is not that of the members' case with its seed 4"),
             std::string::npos)
       << bad.err;
 }

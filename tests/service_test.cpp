@@ -5,24 +5,35 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
 #include <mutex>
 #include <random>
 #include <sstream>
 #include <thread>
 
+#include "analysis/statistics.h"
+#include "casespec/case_file.h"
 #include "client/command.h"
 #include "client/command_list.h"
+#include "client/connection.h"
 #include "server/ensemble_plan.h"
 #include "server/file_io.h"
 #include "service_test_util.h"
 #include "store/ensemble_h5.h"
 #include "store/h5_file.h"
+#include "store/run_ids.h"
 
 namespace riser::server {
 namespace {
@@ -777,6 +788,382 @@ TEST(ServiceConfig, RefusesToStartWithoutAuthUnlessLoopbackAndAskedFor) {
   EXPECT_TRUE(IsLoopbackAddress("localhost:50051"));
   EXPECT_FALSE(IsLoopbackAddress("10.0.0.1:50051"));
   EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
+}
+
+// The riser demo with a description of `description_bytes` and `padding_bytes` of comment lines
+// (which the canonical text drops).
+std::string BigCase(std::size_t description_bytes, std::size_t padding_bytes) {
+  std::string text = CaseText("riser_demo");
+  const auto at = text.find("description: ");
+  text.erase(at, text.find('\n', at) - at);
+  text.insert(at, "description: \"" + std::string(description_bytes, 'd') + "\"");
+  for (std::size_t n = 0; n < padding_bytes; n += 100) text += "#" + std::string(98, 'c') + "\n";
+  return text;
+}
+
+// The file's size, 0 when it does not exist.
+std::uintmax_t SizeOf(const std::string& path) {
+  std::error_code ec;
+  const auto n = std::filesystem::file_size(path, ec);
+  return ec ? 0 : n;
+}
+
+// The peak resident set of this process (VmHWM), kB.
+long PeakRssKb() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+// A 200 KB case (a 64 KiB description, the most allowed, and comments) x 500 seeds stores its
+// case text once: the runs keep their seeds and hashes, and the text a worker leases is rebuilt.
+TEST(ServiceBounds, BigSubmissionStoresTheCaseTextOnce) {
+  ServerFixture f;  // the default 16 MiB message limit
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(BigCase(64 << 10, 136 << 10));
+  ASSERT_GE(req.case_textproto().size(), 200000u);
+  req.set_seed_count(500);
+  const long rss_before = PeakRssKb();
+  v1::SubmitEnsembleResponse resp;
+  const auto st = f.stub().SubmitEnsemble(Ctx(kClientToken, 120).get(), req, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(resp.run_ids_size(), 500);
+  const long rss_growth_kb = PeakRssKb() - rss_before;
+  const std::string db = f.tmp() + "/data/riser.db";
+  const std::uintmax_t bytes = SizeOf(db) + SizeOf(db + "-wal");
+  v1::ValidateCaseRequest vreq;
+  vreq.set_case_textproto(req.case_textproto());
+  v1::ValidateCaseResponse vresp;
+  ASSERT_TRUE(f.stub().ValidateCase(Ctx(kClientToken).get(), vreq, &vresp).ok());
+  const std::size_t canonical = casespec::CanonicalText(vresp.resolved_case()).size();
+  // One copy of the ~68 KB canonical text in the cases table, another in the WAL until it is
+  // checkpointed, and per run a row of the runs table (ids, seed, 64-hex hash, defaults) and its
+  // index entries, well under 1 KiB: at most 4 canonical copies + 500 KiB. One copy per run, as
+  // before, would be 500 x 68 KB = 34 MB.
+  const std::uintmax_t bound = 4 * canonical + 500 * 1024;
+  std::cout << "riser.db + wal after 500 runs of a " << req.case_textproto().size()
+            << "-byte case: " << bytes << " bytes (bound " << bound << "); peak RSS growth "
+            << rss_growth_kb << " kB\n";
+  EXPECT_LT(bytes, bound);
+  EXPECT_LT(rss_growth_kb, 64 * 1024);  // before: +125 MB for this submission
+
+  v1::LeaseRunRequest lreq;
+  lreq.set_worker_id("w1");
+  v1::LeaseRunResponse lease;
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), lreq, &lease).ok());
+  ASSERT_TRUE(lease.has_run());
+  EXPECT_EQ(lease.lease().run_id(), resp.run_ids(0));
+  const std::string& text = lease.lease().case_textproto();
+  EXPECT_NE(text.find(std::string(64 << 10, 'd')), std::string::npos);
+  EXPECT_NE(text.find("seed: " + std::to_string(lease.lease().seed())), std::string::npos);
+  v1::GetRunRequest g;
+  g.set_run_id(resp.run_ids(0));
+  v1::Run run;
+  ASSERT_TRUE(f.stub().GetRun(Ctx(kClientToken).get(), g, &run).ok());
+  EXPECT_EQ(Sha256Hex(text), run.case_sha256());
+}
+
+// Every bound of a submission: INVALID_ARGUMENT naming the field, the value and the limit.
+TEST(ServiceBounds, OversizedSubmissionsAreRefusedWithTheLimit) {
+  ServerFixture f;
+  const auto refused = [&](v1::SubmitEnsembleRequest req, std::vector<std::string> parts) {
+    v1::SubmitEnsembleResponse resp;
+    const auto st = f.stub().SubmitEnsemble(Ctx(kClientToken, 60).get(), req, &resp);
+    EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT) << parts[0];
+    for (const auto& p : parts)
+      EXPECT_NE(st.error_message().find(p), std::string::npos) << st.error_message().substr(0, 400);
+  };
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(BigCase(100, (256 << 10) + 1));
+  refused(req, {"case_textproto: " + std::to_string(req.case_textproto().size()) + " bytes",
+                "at most 262144"});
+  req.set_case_textproto(BigCase((64 << 10) + 1, 0));
+  refused(req, {"case.description: 65537 bytes", "at most 65536"});
+  std::string probes = CaseText("riser_demo");
+  for (int k = 0; k < 65; ++k) {
+    probes += "probes { name: \"extra" + std::to_string(k) + "\" x_m: 0.04 y_m: 0.5 }\n";
+  }
+  req.set_case_textproto(probes);
+  refused(req, {"case.probes: 75 probes", "at most 64"});
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.set_seed_count(10001);
+  refused(req, {"seed_count = 10001", "at most 10000"});
+  req.set_seed_count(5000);  // 5000 runs x ~68 KB = 340 MB of resolved text
+  req.set_case_textproto(BigCase(64 << 10, 0));
+  refused(req, {"5000 runs x", "at most 268435456"});
+  req.set_seed_count(1);
+  req.set_label(std::string(1025, 'l'));
+  refused(req, {"label: 1025 bytes", "at most 1024"});
+  v1::ValidateCaseRequest v;  // the case bounds hold for ValidateCase too
+  v.set_case_textproto(BigCase((64 << 10) + 1, 0));
+  v1::ValidateCaseResponse vr;
+  const auto st = f.stub().ValidateCase(Ctx(kClientToken).get(), v, &vr);
+  EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("case.description: 65537 bytes"), std::string::npos);
+  v1::ListRunsRequest l;
+  v1::ListRunsResponse runs;
+  ASSERT_TRUE(f.stub().ListRuns(Ctx(kClientToken).get(), l, &runs).ok());
+  EXPECT_EQ(runs.runs_size(), 0);  // nothing queued
+}
+
+// A result file on a 40 x 40 grid (within the demo case's 40 x 150): every value of every field
+// is `level` + 1e-3 x its cell index; /mean/p_axial has one value per row, as in the worker's.
+std::string WriteGridResult(const std::string& path, double level) {
+  {
+    store::H5Writer w(path);
+    std::vector<double> x(40), v(1600);
+    for (int i = 0; i < 40; ++i) x[i] = 0.001 * (i + 0.5);
+    w.WriteVector("/grid/x", x);
+    w.WriteVector("/grid/y", x);
+    for (int i = 0; i < 1600; ++i) v[i] = level + 1e-3 * i;
+    for (const char* f : {"eps_s", "vp_x", "vp_y", "ug_x", "ug_y"}) {
+      w.WriteMatrix(std::string("/mean/") + f, 40, 40, v);
+    }
+    w.WriteVector("/mean/p_axial", std::vector<double>(v.begin(), v.begin() + 40));  // one per row
+    test_util::WriteResultIdentity(w);
+    w.Commit();
+  }
+  return test_util::ReadText(path);
+}
+
+// The level of the k-th run's result: irregular, so that the order of the sums shows in the bits.
+double Level(int k) { return 1.0 + 0.37 * k + 1e-3 * ((k * 7919) % 101); }
+
+// 1,200 runs of one sweep point averaged with at most 256 open files (RLIMIT_NOFILE, as `ulimit -n
+// 256`), uploaded in blocks of four in reverse order (so most updates have runs beyond the first
+// unfinished one): the average holds every run, equals analysis::Summarize over the runs in run
+// order bit for bit, equals a rebuild from scratch bit for bit, and the process's peak RSS grows by
+// little while 1,200 x 64 KB of results are averaged.
+TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &old), 0);
+  rlimit lim = old;
+  lim.rlim_cur = std::min<rlim_t>(256, old.rlim_max);
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &lim), 0);
+  ServerOptions o = SmallLimits();
+  o.lease_seconds = 3600;
+  ServerFixture f(o);
+  constexpr int kRuns = 1200;
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  req.set_seed_count(kRuns);
+  v1::SubmitEnsembleResponse sub;
+  ASSERT_TRUE(f.stub().SubmitEnsemble(Ctx(kClientToken, 120).get(), req, &sub).ok());
+  std::vector<v1::Lease> leases;
+  for (int k = 0; k < kRuns; ++k) {
+    v1::LeaseRunRequest l;
+    l.set_worker_id("w");
+    v1::LeaseRunResponse resp;
+    ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), l, &resp).ok());
+    ASSERT_EQ(resp.lease().run_id(), sub.run_ids(k));
+    leases.push_back(resp.lease());
+  }
+  long rss_after_100 = 0;
+  for (int b = 0; b < kRuns / 4; ++b) {
+    for (int k = 4 * b + 3; k >= 4 * b; --k) {
+      const std::string bytes = WriteGridResult(f.tmp() + "/up.h5", Level(k));
+      auto ctx = Ctx(kWorkerToken);
+      v1::UploadResultResponse resp;
+      auto writer = f.stub().UploadResult(ctx.get(), &resp);
+      v1::UploadResultRequest h;
+      h.mutable_header()->set_run_id(leases[k].run_id());
+      h.mutable_header()->set_lease_token(leases[k].lease_token());
+      h.mutable_header()->set_total_bytes(bytes.size());
+      h.mutable_header()->set_sha256(Sha256Hex(bytes));
+      ASSERT_TRUE(writer->Write(h));
+      for (std::size_t off = 0; off < bytes.size(); off += 64 << 10) {
+        v1::UploadResultRequest d;
+        d.set_data(bytes.substr(off, 64 << 10));
+        ASSERT_TRUE(writer->Write(d));
+      }
+      writer->WritesDone();
+      const auto st = writer->Finish();
+      ASSERT_TRUE(st.ok()) << leases[k].run_id() << ": " << st.error_message();
+    }
+    if (b == 25) rss_after_100 = PeakRssKb();
+  }
+  const long rss_growth_kb = PeakRssKb() - rss_after_100;
+  const std::int64_t ens = store::ParseEnsembleName(sub.ensemble_id()).value();
+  const std::string path = store::EnsembleAveragePath(f.tmp() + "/data", ens, 0);
+  std::map<std::string, std::vector<double>> incremental;
+  {
+    store::H5Reader r(path);
+    EXPECT_EQ(r.ReadIntAttribute("/", "n"), kRuns);
+    EXPECT_EQ(r.ReadIntAttribute("/", "state_n"), kRuns);
+    const auto ids = r.ReadVectorInt("/run_ids");
+    ASSERT_EQ(ids.size(), static_cast<std::size_t>(kRuns));
+    EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+    for (const char* g : {"/mean/", "/std/", "/ci95_low/", "/ci95_high/"}) {
+      for (const char* fld : {"eps_s", "ug_y", "p_axial"})
+        incremental[std::string(g) + fld] = r.ReadVector(std::string(g) + fld);
+    }
+  }
+  for (int cell : {0, 777, 1599}) {
+    std::vector<double> values;
+    for (int k = 0; k < kRuns; ++k) values.push_back(Level(k) + 1e-3 * cell);
+    const auto s = analysis::Summarize(values);
+    EXPECT_EQ(incremental["/mean/eps_s"][cell], s.mean) << cell;
+    EXPECT_EQ(incremental["/std/eps_s"][cell], s.stddev) << cell;
+    EXPECT_EQ(incremental["/ci95_low/eps_s"][cell], s.ci95_low()) << cell;
+    EXPECT_EQ(incremental["/ci95_high/ug_y"][cell], s.ci95_high()) << cell;
+    if (cell < 40) {
+      EXPECT_EQ(incremental["/std/p_axial"][cell], s.stddev) << cell;
+    }
+  }
+  ASSERT_EQ(incremental["/mean/p_axial"].size(), 40u);  // a field of one value per row
+  // Rebuilt from scratch (as at start-up without the file), streaming the 1,200 run files.
+  std::filesystem::remove(path);
+  f.server().service().UpdateAverage(ens, 0);
+  store::H5Reader r(path);
+  EXPECT_EQ(r.ReadIntAttribute("/", "n"), kRuns);
+  for (const auto& [name, values] : incremental) EXPECT_EQ(r.ReadVector(name), values) << name;
+  std::cout << "1200 runs averaged under RLIMIT_NOFILE " << lim.rlim_cur
+            << "; peak RSS growth over the last 1100 uploads " << rss_growth_kb << " kB\n";
+  EXPECT_LT(rss_growth_kb, 32 * 1024);  // all 1,200 result files in memory would be 77 MB
+  setrlimit(RLIMIT_NOFILE, &old);
+}
+
+// A run file whose averaged dataset declares more values than the case's grid holds is refused
+// at upload, before a value is read (the dataset is chunked and never written, so the file is
+// small however large the declaration).
+TEST(ServiceAverage, OversizedDeclaredDatasetIsRefusedAtUpload) {
+  ServerFixture f(SmallLimits());
+  v1::SubmitEnsembleRequest req;
+  req.set_case_textproto(CaseText("riser_demo"));
+  v1::SubmitEnsembleResponse sub;
+  ASSERT_TRUE(f.stub().SubmitEnsemble(Ctx(kClientToken).get(), req, &sub).ok());
+  v1::LeaseRunRequest l;
+  l.set_worker_id("w");
+  v1::LeaseRunResponse lease;
+  ASSERT_TRUE(f.stub().LeaseRun(Ctx(kWorkerToken).get(), l, &lease).ok());
+  const std::string file = f.tmp() + "/huge.h5";
+  {
+    const hid_t h = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t g = H5Gcreate2(h, "/mean", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[2] = {1000000, 1000000}, chunk[2] = {16, 16};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    const hid_t d =
+        H5Dcreate2(g, "eps_s", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    H5Dclose(d);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Gclose(g);
+    H5Fclose(h);
+  }
+  const std::string bytes = test_util::ReadText(file);
+  ASSERT_LT(bytes.size(), 64u << 10);
+  auto ctx = Ctx(kWorkerToken);
+  v1::UploadResultResponse resp;
+  auto writer = f.stub().UploadResult(ctx.get(), &resp);
+  v1::UploadResultRequest h;
+  h.mutable_header()->set_run_id(lease.lease().run_id());
+  h.mutable_header()->set_lease_token(lease.lease().lease_token());
+  h.mutable_header()->set_total_bytes(bytes.size());
+  h.mutable_header()->set_sha256(Sha256Hex(bytes));
+  writer->Write(h);
+  v1::UploadResultRequest d;
+  d.set_data(bytes);
+  writer->Write(d);
+  writer->WritesDone();
+  const auto st = writer->Finish();
+  EXPECT_EQ(st.error_code(), StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("/mean/eps_s declares 1000000 x 1000000 values"),
+            std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("grid.ny x grid.nx = 150 x 40"), std::string::npos)
+      << st.error_message();
+  EXPECT_NE(st.error_message().find("at most 6000"), std::string::npos) << st.error_message();
+  v1::GetRunRequest g;
+  g.set_run_id(lease.lease().run_id());
+  v1::Run run;
+  ASSERT_TRUE(f.stub().GetRun(Ctx(kClientToken).get(), g, &run).ok());
+  EXPECT_NE(run.state(), v1::SUCCEEDED);
+}
+
+// Plaintext off loopback: refused with the flag, the address and the rule, unless
+// --insecure-plaintext is given, and then warned about at every start. Loopback and TLS need no
+// flag and get no warning.
+TEST(ServiceConfig, RefusesPlaintextOffLoopbackUnlessInsecurePlaintextAndWarns) {
+  test_util::TempDir dir;
+  ServerOptions o;
+  o.data_dir = dir.path();
+  o.client_tokens = {kClientToken};
+  o.worker_tokens = {kWorkerToken};
+  for (const char* listen : {"0.0.0.0:0", "[::]:0", "127.example.com:0"}) {
+    o.listen = listen;
+    try {
+      RiserServer s(o);
+      FAIL() << "a plaintext server must not listen on " << listen;
+    } catch (const ServerConfigError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(std::string("--listen ") + listen), std::string::npos) << m;
+      EXPECT_NE(m.find("loopback"), std::string::npos) << m;
+      EXPECT_NE(m.find("--insecure-plaintext"), std::string::npos) << m;
+      EXPECT_NE(m.find("--tls-cert"), std::string::npos) << m;
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path() + "/riser.db"));  // refused before anything
+
+  std::ostringstream log;
+  auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log);
+  auto previous = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("test", sink));
+  o.listen = "0.0.0.0:0";
+  o.insecure_plaintext = true;
+  for (int start = 0; start < 2; ++start) {
+    RiserServer s(o);
+    EXPECT_GT(s.port(), 0);
+    s.Shutdown();
+  }
+  o.listen = "127.0.0.1:0";
+  {
+    RiserServer s(o);  // loopback: no warning
+    s.Shutdown();
+  }
+  spdlog::set_default_logger(previous);
+  const std::string text = log.str();
+  std::size_t warnings = 0;
+  for (auto at = text.find("without TLS (--insecure-plaintext)"); at != std::string::npos;
+       at = text.find("without TLS (--insecure-plaintext)", at + 1)) {
+    ++warnings;
+  }
+  EXPECT_EQ(warnings, 2u) << text;  // once per start off loopback, none on loopback
+  EXPECT_NE(text.find("--listen 0.0.0.0:0"), std::string::npos) << text;
+  EXPECT_TRUE(PlaintextWarning(o).empty());
+  o.listen = "0.0.0.0:0";
+  o.tls_cert_file = "cert.pem";
+  EXPECT_TRUE(PlaintextWarning(o).empty());  // TLS: nothing to warn about
+}
+
+// The CLI refuses to send its token in plaintext to a server off loopback (exit code 2, the
+// address and the way out in the message) unless --insecure-plaintext is given, then it warns.
+TEST(ServiceConfig, CliRefusesTokenInPlaintextOffLoopbackUnlessInsecurePlaintext) {
+  client::ConnectionFlags c;
+  c.server = "192.0.2.7:50051";
+  c.token = kClientToken;
+  std::ostringstream err;
+  const auto refused = client::Connect(c, err);
+  EXPECT_EQ(refused.conn, nullptr);
+  EXPECT_EQ(refused.exit_code, client::kExitBadInput);
+  EXPECT_NE(err.str().find("--server 192.0.2.7:50051"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("--insecure-plaintext"), std::string::npos) << err.str();
+  c.insecure_plaintext = true;
+  std::ostringstream warned;
+  const auto allowed = client::Connect(c, warned);
+  EXPECT_NE(allowed.conn, nullptr);
+  EXPECT_EQ(allowed.exit_code, 0);
+  EXPECT_NE(warned.str().find("warning: sending the token in plaintext to 192.0.2.7:50051"),
+            std::string::npos)
+      << warned.str();
+  c.insecure_plaintext = false;
+  c.server = "127.0.0.1:50051";
+  std::ostringstream quiet;
+  EXPECT_NE(client::Connect(c, quiet).conn, nullptr);
+  EXPECT_EQ(quiet.str(), "");
 }
 
 // TLS with a self-signed certificate for 127.0.0.1 made by the openssl command line tool.

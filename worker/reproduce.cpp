@@ -202,6 +202,8 @@ struct StoredEnsemble {
   std::string case_sha256;  // the ensemble's case
   std::int64_t ensemble_id = 0;
   std::uint32_t sweep_point = 0;
+  store::AverageBounds bounds;     // the members' grid
+  std::int64_t state_through = 0;  // the last run folded into the stored /state
 };
 
 // Reads /members and rebuilds each member's case; returns "" or why the average cannot be
@@ -218,6 +220,7 @@ std::string ReadEnsemble(const store::H5Reader& r, const std::string& path, Stor
   const auto versions = Lines(r.ReadStringAttribute("/members", "solver_version"));
   const auto levels = Lines(r.ReadStringAttribute("/members", "build_isa"));
   const std::size_t n = ids.size();
+  if (n == 0) return path + ": an average of no runs";
   if (seeds.size() != n || hashes.size() != n || versions.size() != n || levels.size() != n) {
     return path + ": /members holds " + std::to_string(seeds.size()) + " seeds for " +
            std::to_string(n) + " runs in /run_ids: the file is damaged";
@@ -241,6 +244,11 @@ std::string ReadEnsemble(const store::H5Reader& r, const std::string& path, Stor
       store::ParseNumberedName(r.ReadStringAttribute("/", "ensemble_id"), store::kEnsemblePrefix)
           .value_or(0);
   e.sweep_point = static_cast<std::uint32_t>(r.ReadIntAttribute("/", "sweep_point"));
+  e.bounds.nx = static_cast<std::size_t>(c.grid().nx());
+  e.bounds.ny = static_cast<std::size_t>(c.grid().ny());
+  if (r.HasAttribute("/", "state_through_run_id")) {
+    e.state_through = r.ReadIntAttribute("/", "state_through_run_id");
+  }
   return "";
 }
 
@@ -296,12 +304,16 @@ int ReproduceEnsemble(const ReproduceOptions& o, const store::H5Reader& r, std::
     err << "riser reproduce: a run of " << o.path << " did not finish: " << failure << "\n";
     return kReproduceFailed;
   }
-  std::vector<store::ResultFile> runs;
-  for (const auto& m : e.members) runs.push_back({m.run_id, m.path});
+  // The server's update, with the runs it had settled when it wrote the file (those up to
+  // state_through_run_id; a later one was still unfinished then), so /state comes out the same.
+  store::SweepPointResults runs;
+  for (const auto& m : e.members) runs.succeeded.push_back({m.run_id, m.path});
+  if (e.state_through < e.members.back().run_id) runs.first_unfinished = e.state_through + 1;
   const std::string average =
       o.out_path.empty() ? (temp.path() / "average.h5").string() : o.out_path;
   try {
-    store::WriteEnsembleAverage(average, runs, e.case_sha256, e.ensemble_id, e.sweep_point);
+    store::UpdateEnsembleAverage(average, runs, e.bounds, e.case_sha256, e.ensemble_id,
+                                 e.sweep_point);
   } catch (const store::H5Error& x) {
     err << "riser reproduce: the re-run average of " << o.path << " failed: " << x.what() << "\n";
     return kReproduceFailed;
