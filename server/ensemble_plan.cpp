@@ -268,8 +268,8 @@ grpc::Status PlanEnsemble(const riser::v1::SubmitEnsembleRequest& request,
       count += errors.size();
       continue;
     }
-    if (grpc::Status bound = CheckCaseBounds(c); !bound.ok()) {  // a swept description, say
-      msg += label + bound.error_message() + "\n";
+    if (grpc::Status bounded = CheckCaseBounds(c); !bounded.ok()) {  // a swept description, say
+      msg += label + bounded.error_message() + "\n";
       ++count;
       continue;
     }

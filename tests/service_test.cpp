@@ -808,6 +808,18 @@ std::uintmax_t SizeOf(const std::string& path) {
   return ec ? 0 : n;
 }
 
+// AddressSanitizer keeps freed memory in quarantine (up to 256 MB), so the peak RSS of a sanitized
+// build says nothing about what the code holds: the RSS bounds are checked in the other builds.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// Resets the peak resident set to the current one (Linux: "5" to /proc/self/clear_refs), so a
+// test measures its own peak whatever ran before it in the process.
+void ResetPeakRss() { std::ofstream("/proc/self/clear_refs") << "5"; }
+
 // The peak resident set of this process (VmHWM), kB.
 long PeakRssKb() {
   std::ifstream in("/proc/self/status");
@@ -825,6 +837,7 @@ TEST(ServiceBounds, BigSubmissionStoresTheCaseTextOnce) {
   req.set_case_textproto(BigCase(64 << 10, 136 << 10));
   ASSERT_GE(req.case_textproto().size(), 200000u);
   req.set_seed_count(500);
+  ResetPeakRss();
   const long rss_before = PeakRssKb();
   v1::SubmitEnsembleResponse resp;
   const auto st = f.stub().SubmitEnsemble(Ctx(kClientToken, 120).get(), req, &resp);
@@ -847,7 +860,9 @@ TEST(ServiceBounds, BigSubmissionStoresTheCaseTextOnce) {
             << "-byte case: " << bytes << " bytes (bound " << bound << "); peak RSS growth "
             << rss_growth_kb << " kB\n";
   EXPECT_LT(bytes, bound);
-  EXPECT_LT(rss_growth_kb, 64 * 1024);  // before: +125 MB for this submission
+  if (!kSanitized) {
+    EXPECT_LT(rss_growth_kb, 64 * 1024);  // before: +125 MB for this submission
+  }
 
   v1::LeaseRunRequest lreq;
   lreq.set_worker_id("w1");
@@ -982,7 +997,10 @@ TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
       const auto st = writer->Finish();
       ASSERT_TRUE(st.ok()) << leases[k].run_id() << ": " << st.error_message();
     }
-    if (b == 25) rss_after_100 = PeakRssKb();
+    if (b == 25) {
+      ResetPeakRss();
+      rss_after_100 = PeakRssKb();
+    }
   }
   const long rss_growth_kb = PeakRssKb() - rss_after_100;
   const std::int64_t ens = store::ParseEnsembleName(sub.ensemble_id()).value();
@@ -1021,7 +1039,9 @@ TEST(ServiceAverage, TwelveHundredRunsAverageWithin256OpenFiles) {
   for (const auto& [name, values] : incremental) EXPECT_EQ(r.ReadVector(name), values) << name;
   std::cout << "1200 runs averaged under RLIMIT_NOFILE " << lim.rlim_cur
             << "; peak RSS growth over the last 1100 uploads " << rss_growth_kb << " kB\n";
-  EXPECT_LT(rss_growth_kb, 32 * 1024);  // all 1,200 result files in memory would be 77 MB
+  if (!kSanitized) {
+    EXPECT_LT(rss_growth_kb, 32 * 1024);  // all 1,200 result files in memory would be 77 MB
+  }
   setrlimit(RLIMIT_NOFILE, &old);
 }
 
