@@ -69,18 +69,12 @@ struct FieldSums {
   std::vector<double> mean, m2;
 };
 
-// What a run file says it was made from (its root attributes): /members of the average.
-struct Member {
-  std::uint64_t seed = 0;
-  std::string case_sha256, solver_version, build_isa;
-};
-
 // The running sums over runs folded in ascending run id.
 struct Sums {
   std::int64_t n = 0;
   std::vector<std::int64_t> run_ids;
-  std::vector<Member> members;  // one per run id
-  std::string first_case;       // the first run's case_textproto
+  std::vector<EnsembleMember> members;  // one per run id
+  std::string first_case;               // the first run's case_textproto
   bool has_x = false, has_y = false;
   std::vector<double> grid_x, grid_y;
   std::map<std::string, FieldSums> fields;  // the fields present in every run so far
@@ -120,7 +114,7 @@ void FoldAxis(const H5Reader& f, std::int64_t run_id, const char* name, std::siz
 // The run's identity attributes, appended to s.members (and the first run's case text).
 void FoldIdentity(const H5Reader& f, std::int64_t run_id, Sums& s) {
   try {
-    Member m;
+    EnsembleMember m;
     m.seed = f.ReadUint64Attribute("/", "seed");
     m.case_sha256 = f.ReadStringAttribute("/", "case_sha256");
     m.solver_version = f.ReadStringAttribute("/", "solver_version");
@@ -132,7 +126,7 @@ void FoldIdentity(const H5Reader& f, std::int64_t run_id, Sums& s) {
   }
 }
 
-std::string Joined(const std::vector<Member>& members, std::string Member::*field) {
+std::string Joined(const std::vector<EnsembleMember>& members, std::string EnsembleMember::*field) {
   std::string s;
   for (std::size_t k = 0; k < members.size(); ++k) {
     if (k) s += '\n';
@@ -155,18 +149,10 @@ std::vector<std::string> Lines(const std::string& text) {
 // The /members of the first n runs of an average file; false when it has none for them.
 bool LoadMembers(const H5Reader& f, std::size_t n, Sums* s) {
   if (n == 0) return true;
-  if (!f.Exists("/members/seed")) return false;
-  const auto seeds = f.ReadVectorUint64("/members/seed");
-  const auto hashes = Lines(f.ReadStringAttribute("/members", "case_sha256"));
-  const auto versions = Lines(f.ReadStringAttribute("/members", "solver_version"));
-  const auto levels = Lines(f.ReadStringAttribute("/members", "build_isa"));
-  if (seeds.size() < n || hashes.size() < n || versions.size() < n || levels.size() < n) {
-    return false;
-  }
-  s->first_case = f.ReadStringAttribute("/members", "case_textproto");
-  for (std::size_t k = 0; k < n; ++k) {
-    s->members.push_back({seeds[k], hashes[k], versions[k], levels[k]});
-  }
+  const auto m = ReadEnsembleMembers(f);
+  if (!m || m->members.size() < n) return false;
+  s->first_case = m->case_textproto;
+  s->members.assign(m->members.begin(), m->members.begin() + static_cast<std::ptrdiff_t>(n));
   return true;
 }
 
@@ -317,13 +303,34 @@ void WriteAverage(const std::string& path, const Sums& all, const Sums& settled,
   for (const auto& m : all.members) seeds.push_back(m.seed);
   w.WriteVectorUint64("/members/seed", seeds);
   w.SetAttribute("/members", "case_textproto", all.first_case);
-  w.SetAttribute("/members", "case_sha256", Joined(all.members, &Member::case_sha256));
-  w.SetAttribute("/members", "solver_version", Joined(all.members, &Member::solver_version));
-  w.SetAttribute("/members", "build_isa", Joined(all.members, &Member::build_isa));
+  w.SetAttribute("/members", "case_sha256", Joined(all.members, &EnsembleMember::case_sha256));
+  w.SetAttribute("/members", "solver_version",
+                 Joined(all.members, &EnsembleMember::solver_version));
+  w.SetAttribute("/members", "build_isa", Joined(all.members, &EnsembleMember::build_isa));
   w.Commit();
 }
 
 }  // namespace
+
+std::optional<EnsembleMembers> ReadEnsembleMembers(const H5Reader& f) {
+  if (!f.Exists("/members/seed")) return std::nullopt;
+  const std::size_t n = f.ReadVectorInt("/run_ids").size();
+  const auto seeds = f.ReadVectorUint64("/members/seed");
+  const auto hashes = Lines(f.ReadStringAttribute("/members", "case_sha256"));
+  const auto versions = Lines(f.ReadStringAttribute("/members", "solver_version"));
+  const auto levels = Lines(f.ReadStringAttribute("/members", "build_isa"));
+  if (seeds.size() != n || hashes.size() != n || versions.size() != n || levels.size() != n) {
+    throw H5Error("/members holds " + std::to_string(seeds.size()) + " seeds and " +
+                  std::to_string(hashes.size()) + " case hashes for " + std::to_string(n) +
+                  " runs in /run_ids: the file is damaged");
+  }
+  EnsembleMembers out;
+  out.case_textproto = f.ReadStringAttribute("/members", "case_textproto");
+  for (std::size_t k = 0; k < n; ++k) {
+    out.members.push_back({seeds[k], hashes[k], versions[k], levels[k]});
+  }
+  return out;
+}
 
 void CheckResultBounds(const std::string& path, std::int64_t run_id, const AverageBounds& b) {
   const H5Reader f(path);

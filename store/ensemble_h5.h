@@ -36,9 +36,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "store/h5_file.h"
 #include "store/queue_db.h"
 
 namespace riser::store {
@@ -65,6 +67,21 @@ void CheckResultBounds(const std::string& path, std::int64_t run_id, const Avera
 void UpdateEnsembleAverage(const std::string& path, const SweepPointResults& runs,
                            const AverageBounds& bounds, const std::string& case_sha256,
                            std::int64_t ensemble_id, std::uint32_t sweep_point);
+
+// One run of an average as /members records it: its result file's root attributes.
+struct EnsembleMember {
+  std::uint64_t seed = 0;
+  std::string case_sha256, solver_version, build_isa;
+};
+
+struct EnsembleMembers {
+  std::string case_textproto;           // the first run's resolved case
+  std::vector<EnsembleMember> members;  // in the order of /run_ids
+};
+
+// The /members of an average file, one per entry of /run_ids; nullopt for a file without them
+// (written before riser recorded them). Throws H5Error when they do not cover /run_ids.
+std::optional<EnsembleMembers> ReadEnsembleMembers(const H5Reader& f);
 
 // DATA/ensembles/ens-N/sweep-K.h5
 std::string EnsembleAveragePath(const std::string& data_dir, std::int64_t ensemble_id,

@@ -9,27 +9,10 @@
 #include <sstream>
 
 #include "store/h5_file.h"  // H5Error
+#include "store/h5_handle.h"
 
 namespace riser::store {
 namespace {
-
-class Handle {
- public:
-  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  ~Handle() {
-    if (id_ >= 0) close_(id_);
-  }
-  Handle(const Handle&) = delete;
-  Handle& operator=(const Handle&) = delete;
-  hid_t get() const { return id_; }
-  bool ok() const { return id_ >= 0; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
-
-herr_t CloseObject(hid_t id) { return H5Oclose(id); }
 
 // What a dataset or attribute holds: its type and shape, its bytes in the native layout (or the
 // text of a variable-length string), and for numbers the values as doubles.
@@ -73,8 +56,8 @@ struct Value {
 // Reads a dataset (is_dataset) or an attribute through the given HDF5 calls.
 Value ReadValue(hid_t id, bool is_dataset, const std::string& entry, const std::string& path) {
   Value v;
-  Handle type(is_dataset ? H5Dget_type(id) : H5Aget_type(id), H5Tclose);
-  Handle space(is_dataset ? H5Dget_space(id) : H5Aget_space(id), H5Sclose);
+  H5Handle type(is_dataset ? H5Dget_type(id) : H5Aget_type(id), H5Tclose);
+  H5Handle space(is_dataset ? H5Dget_space(id) : H5Aget_space(id), H5Sclose);
   if (!type.ok() || !space.ok()) throw H5Error(path + ": cannot read the type of " + entry);
   v.type_class = H5Tget_class(type.get());
   v.type_size = H5Tget_size(type.get());
@@ -105,7 +88,7 @@ Value ReadValue(hid_t id, bool is_dataset, const std::string& entry, const std::
   }
   if (v.type_class == H5T_STRING) {
     std::vector<char*> strings(n, nullptr);
-    Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
     H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
     if (n > 0) read(mem.get(), strings.data());
@@ -117,7 +100,7 @@ Value ReadValue(hid_t id, bool is_dataset, const std::string& entry, const std::
     }
     return v;
   }
-  Handle mem(H5Tget_native_type(type.get(), H5T_DIR_ASCEND), H5Tclose);
+  H5Handle mem(H5Tget_native_type(type.get(), H5T_DIR_ASCEND), H5Tclose);
   if (!mem.ok()) throw H5Error(path + ": " + entry + " has a type riser cannot compare");
   v.bytes.resize(n * H5Tget_size(mem.get()));
   if (n > 0) read(mem.get(), v.bytes.data());
@@ -174,7 +157,7 @@ herr_t AddObject(hid_t, const char* name, const H5L_info_t*, void* data) {
   auto* st = static_cast<VisitState*>(data);
   const std::string object = std::string("/") + name;
   if (Skipped(*st->options, object)) return 0;
-  Handle obj(H5Oopen(st->file, object.c_str(), H5P_DEFAULT), CloseObject);
+  H5Handle obj(H5Oopen(st->file, object.c_str(), H5P_DEFAULT), CloseH5Object);
   if (!obj.ok()) return 0;  // a dangling link: not an object
   const bool dataset = H5Iget_type(obj.get()) == H5I_DATASET;
   (*st->entries)[object] = Entry{dataset ? Entry::kDataset : Entry::kGroup, object, ""};
@@ -185,7 +168,7 @@ herr_t AddObject(hid_t, const char* name, const H5L_info_t*, void* data) {
 std::map<std::string, Entry> Entries(hid_t file, const H5CompareOptions& o) {
   std::map<std::string, Entry> entries;
   {
-    Handle root(H5Oopen(file, "/", H5P_DEFAULT), CloseObject);
+    H5Handle root(H5Oopen(file, "/", H5P_DEFAULT), CloseH5Object);
     AddAttributes(root.get(), "/", o, entries);
   }
   VisitState st{&o, &entries, file};
@@ -195,12 +178,12 @@ std::map<std::string, Entry> Entries(hid_t file, const H5CompareOptions& o) {
 
 Value ReadEntry(hid_t file, const Entry& e, const std::string& key, const std::string& path) {
   if (e.kind == Entry::kDataset) {
-    Handle ds(H5Dopen2(file, e.object.c_str(), H5P_DEFAULT), H5Dclose);
+    H5Handle ds(H5Dopen2(file, e.object.c_str(), H5P_DEFAULT), H5Dclose);
     if (!ds.ok()) throw H5Error(path + ": cannot open " + key);
     return ReadValue(ds.get(), true, key, path);
   }
-  Handle a(H5Aopen_by_name(file, e.object.c_str(), e.attribute.c_str(), H5P_DEFAULT, H5P_DEFAULT),
-           H5Aclose);
+  H5Handle a(H5Aopen_by_name(file, e.object.c_str(), e.attribute.c_str(), H5P_DEFAULT, H5P_DEFAULT),
+             H5Aclose);
   if (!a.ok()) throw H5Error(path + ": cannot open " + key);
   return ReadValue(a.get(), false, key, path);
 }
@@ -248,9 +231,9 @@ H5CompareOptions ResultCompareOptions() {
 
 H5Comparison CompareH5Files(const std::string& path_a, const std::string& path_b,
                             const H5CompareOptions& options) {
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors come back as exceptions, not on stderr
-  Handle fa(H5Fopen(path_a.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
-  Handle fb(H5Fopen(path_b.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  SilenceHdf5();
+  H5Handle fa(H5Fopen(path_a.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  H5Handle fb(H5Fopen(path_b.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   for (const auto* f : {&fa, &fb}) {
     if (!f->ok()) {
       throw H5Error("cannot open '" + (f == &fa ? path_a : path_b) +

@@ -5,46 +5,16 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "store/h5_handle.h"
+
 namespace riser::store {
-namespace {
-
-// Scoped HDF5 handle closed with the given function.
-class Handle {
- public:
-  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  ~Handle() {
-    if (id_ >= 0) close_(id_);
-  }
-  Handle(const Handle&) = delete;
-  Handle& operator=(const Handle&) = delete;
-  hid_t get() const { return id_; }
-  bool ok() const { return id_ >= 0; }
-
- private:
-  hid_t id_;
-  herr_t (*close_)(hid_t);
-};
-
-// HDF5 prints its error stack to stderr by default; riser reports errors by exception instead.
-// The setting is per thread in a thread-safe HDF5 (Debian's is), so each thread makes it once.
-void SilenceHdf5() {
-  thread_local const bool silenced = [] {
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-    return true;
-  }();
-  (void)silenced;
-}
-
-herr_t CloseObject(hid_t id) { return H5Oclose(id); }
-
-}  // namespace
 
 H5Writer::H5Writer(std::string path) : path_(std::move(path)), partial_(path_ + ".partial") {
   SilenceHdf5();
   // The HDF5 1.8 format or later: attributes above 64 KiB (a case text up to the server's 256 KiB
   // limit, an average's /members lines) go to dense storage instead of failing in the object
   // header. Every HDF5 since 1.8 (2008), h5py included, reads it.
-  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_LATEST);
   file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   if (file_ < 0) throw H5Error("cannot create HDF5 file '" + partial_ + "'");
@@ -61,19 +31,19 @@ H5Writer::~H5Writer() {
 void H5Writer::CreateGroup(const std::string& name) {
   if (file_ < 0) throw H5Error("write to committed file '" + path_ + "'");
   if (name == "/" || H5Lexists(file_, name.c_str(), H5P_DEFAULT) > 0) return;
-  Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(lcpl.get(), 1);
-  Handle g(H5Gcreate2(file_, name.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  H5Handle g(H5Gcreate2(file_, name.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   if (!g.ok()) throw H5Error("cannot create group '" + name + "' in '" + path_ + "'");
 }
 
 void H5Writer::WriteDataset(const std::string& name, hid_t type, int rank, const hsize_t* dims,
                             const void* data) {
   if (file_ < 0) throw H5Error("write to committed file '" + path_ + "'");
-  Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
-  Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
+  H5Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
+  H5Handle lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(lcpl.get(), 1);
-  Handle ds(
+  H5Handle ds(
       H5Dcreate2(file_, name.c_str(), type, space.get(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT),
       H5Dclose);
   if (!ds.ok()) throw H5Error("cannot create dataset '" + name + "' in '" + path_ + "'");
@@ -130,14 +100,14 @@ hid_t H5Writer::OpenObject(const std::string& object) {
 
 void H5Writer::SetAttribute(const std::string& object, const std::string& attr,
                             const std::string& value) {
-  Handle obj(OpenObject(object), CloseObject);
-  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Handle obj(OpenObject(object), CloseH5Object);
+  H5Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
   H5Tset_size(type.get(), std::max<std::size_t>(1, value.size()));
   H5Tset_cset(type.get(), H5T_CSET_UTF8);
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(H5Acreate2(obj.get(), attr.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-           H5Aclose);
+  H5Handle a(H5Acreate2(obj.get(), attr.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+             H5Aclose);
   const std::string padded = value.empty() ? std::string(1, '\0') : value;
   if (!a.ok() || H5Awrite(a.get(), type.get(), padded.data()) < 0) {
     throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
@@ -147,11 +117,11 @@ void H5Writer::SetAttribute(const std::string& object, const std::string& attr,
 void H5Writer::SetAttributeVector(const std::string& object, const std::string& attr,
                                   std::span<const double> values) {
   RequireFinite(object + "@" + attr, values);
-  Handle obj(OpenObject(object), CloseObject);
+  H5Handle obj(OpenObject(object), CloseH5Object);
   const hsize_t dims[1] = {values.size()};
-  Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose);
+  H5Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose);
   if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(
+  H5Handle a(
       H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
       H5Aclose);
   if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_DOUBLE, values.data()) < 0) {
@@ -159,43 +129,31 @@ void H5Writer::SetAttributeVector(const std::string& object, const std::string& 
   }
 }
 
-void H5Writer::SetAttribute(const std::string& object, const std::string& attr, double value) {
-  RequireFinite(object + "@" + attr, std::span<const double>(&value, 1));
-  Handle obj(OpenObject(object), CloseObject);
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+void H5Writer::SetScalarAttribute(const std::string& object, const std::string& attr, hid_t type,
+                                  const void* value) {
+  H5Handle obj(OpenObject(object), CloseH5Object);
+  H5Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(
-      H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      H5Aclose);
-  if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_DOUBLE, &value) < 0) {
+  H5Handle a(H5Acreate2(obj.get(), attr.c_str(), type, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+             H5Aclose);
+  if (!a.ok() || H5Awrite(a.get(), type, value) < 0) {
     throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
   }
+}
+
+void H5Writer::SetAttribute(const std::string& object, const std::string& attr, double value) {
+  RequireFinite(object + "@" + attr, std::span<const double>(&value, 1));
+  SetScalarAttribute(object, attr, H5T_NATIVE_DOUBLE, &value);
 }
 
 void H5Writer::SetAttribute(const std::string& object, const std::string& attr,
                             std::int64_t value) {
-  Handle obj(OpenObject(object), CloseObject);
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(
-      H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_INT64, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      H5Aclose);
-  if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_INT64, &value) < 0) {
-    throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
-  }
+  SetScalarAttribute(object, attr, H5T_NATIVE_INT64, &value);
 }
 
 void H5Writer::SetAttributeUint64(const std::string& object, const std::string& attr,
                                   std::uint64_t value) {
-  Handle obj(OpenObject(object), CloseObject);
-  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
-  if (H5Aexists(obj.get(), attr.c_str()) > 0) H5Adelete(obj.get(), attr.c_str());
-  Handle a(
-      H5Acreate2(obj.get(), attr.c_str(), H5T_NATIVE_UINT64, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-      H5Aclose);
-  if (!a.ok() || H5Awrite(a.get(), H5T_NATIVE_UINT64, &value) < 0) {
-    throw H5Error("cannot write attribute '" + attr + "' on '" + object + "'");
-  }
+  SetScalarAttribute(object, attr, H5T_NATIVE_UINT64, &value);
 }
 
 void H5Writer::Commit() {
@@ -239,49 +197,41 @@ bool H5Reader::Exists(const std::string& name) const {
 }
 
 std::vector<hsize_t> H5Reader::Shape(const std::string& name) const {
-  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
+  H5Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
   if (!ds.ok()) throw H5Error("no dataset '" + name + "' in '" + path_ + "'");
-  Handle space(H5Dget_space(ds.get()), H5Sclose);
+  H5Handle space(H5Dget_space(ds.get()), H5Sclose);
   const int rank = H5Sget_simple_extent_ndims(space.get());
   std::vector<hsize_t> dims(static_cast<std::size_t>(std::max(rank, 0)));
   H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
   return dims;
 }
 
-std::vector<double> H5Reader::ReadVector(const std::string& name) const {
-  std::size_t n = 1;
-  for (hsize_t d : Shape(name)) n *= d;
-  std::vector<double> out(n);
-  if (n == 0) return out;
-  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (H5Dread(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
+void H5Reader::ReadAll(const std::string& name, hid_t type, void* out) const {
+  H5Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (H5Dread(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out) < 0) {
     throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
   }
+}
+
+template <class T>
+std::vector<T> H5Reader::ReadVectorAs(const std::string& name, hid_t type) const {
+  std::size_t n = 1;
+  for (hsize_t d : Shape(name)) n *= d;
+  std::vector<T> out(n);
+  if (n > 0) ReadAll(name, type, out.data());
   return out;
+}
+
+std::vector<double> H5Reader::ReadVector(const std::string& name) const {
+  return ReadVectorAs<double>(name, H5T_NATIVE_DOUBLE);
 }
 
 std::vector<std::int64_t> H5Reader::ReadVectorInt(const std::string& name) const {
-  std::size_t n = 1;
-  for (hsize_t d : Shape(name)) n *= d;
-  std::vector<std::int64_t> out(n);
-  if (n == 0) return out;
-  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (H5Dread(ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
-    throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
-  }
-  return out;
+  return ReadVectorAs<std::int64_t>(name, H5T_NATIVE_INT64);
 }
 
 std::vector<std::uint64_t> H5Reader::ReadVectorUint64(const std::string& name) const {
-  std::size_t n = 1;
-  for (hsize_t d : Shape(name)) n *= d;
-  std::vector<std::uint64_t> out(n);
-  if (n == 0) return out;
-  Handle ds(H5Dopen2(file_, name.c_str(), H5P_DEFAULT), H5Dclose);
-  if (H5Dread(ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
-    throw H5Error("cannot read dataset '" + name + "' in '" + path_ + "'");
-  }
-  return out;
+  return ReadVectorAs<std::uint64_t>(name, H5T_NATIVE_UINT64);
 }
 
 namespace {
@@ -295,14 +245,14 @@ hid_t OpenAttribute(hid_t file, const std::string& path, const std::string& obje
 
 std::string H5Reader::ReadStringAttribute(const std::string& object,
                                           const std::string& attr) const {
-  Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
-  Handle type(H5Aget_type(a.get()), H5Tclose);
+  H5Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
+  H5Handle type(H5Aget_type(a.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_STRING) {
     throw H5Error("attribute '" + attr + "' on '" + object + "' is not a string");
   }
   if (H5Tis_variable_str(type.get()) > 0) {
     char* s = nullptr;
-    Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(mem.get(), H5T_VARIABLE);
     H5Tset_cset(mem.get(), H5Tget_cset(type.get()));  // h5py writes UTF-8, HDF5 reads ASCII
     if (H5Aread(a.get(), mem.get(), &s) < 0) {
@@ -321,8 +271,8 @@ std::string H5Reader::ReadStringAttribute(const std::string& object,
 
 std::vector<double> H5Reader::ReadDoubleVectorAttribute(const std::string& object,
                                                         const std::string& attr) const {
-  Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
-  Handle space(H5Aget_space(a.get()), H5Sclose);
+  H5Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
+  H5Handle space(H5Aget_space(a.get()), H5Sclose);
   const hssize_t n = H5Sget_simple_extent_npoints(space.get());
   std::vector<double> out(static_cast<std::size_t>(std::max<hssize_t>(n, 0)));
   if (H5Aread(a.get(), H5T_NATIVE_DOUBLE, out.data()) < 0) {
@@ -338,7 +288,7 @@ double H5Reader::ReadDoubleAttribute(const std::string& object, const std::strin
 }
 
 std::int64_t H5Reader::ReadIntAttribute(const std::string& object, const std::string& attr) const {
-  Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
+  H5Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
   std::int64_t v = 0;
   if (H5Aread(a.get(), H5T_NATIVE_INT64, &v) < 0) {
     throw H5Error("cannot read attribute '" + attr + "' on '" + object + "' as integer");
@@ -348,9 +298,9 @@ std::int64_t H5Reader::ReadIntAttribute(const std::string& object, const std::st
 
 std::uint64_t H5Reader::ReadUint64Attribute(const std::string& object,
                                             const std::string& attr) const {
-  Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
-  Handle type(H5Aget_type(a.get()), H5Tclose);
-  Handle space(H5Aget_space(a.get()), H5Sclose);
+  H5Handle a(OpenAttribute(file_, path_, object, attr), H5Aclose);
+  H5Handle type(H5Aget_type(a.get()), H5Tclose);
+  H5Handle space(H5Aget_space(a.get()), H5Sclose);
   if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != 8 ||
       H5Sget_simple_extent_npoints(space.get()) != 1) {
     throw H5Error("attribute '" + attr + "' on '" + object + "' in '" + path_ +
@@ -368,7 +318,7 @@ std::uint64_t H5Reader::ReadUint64Attribute(const std::string& object,
 }
 
 std::vector<std::string> H5Reader::ListGroup(const std::string& group) const {
-  Handle g(H5Gopen2(file_, group.c_str(), H5P_DEFAULT), H5Gclose);
+  H5Handle g(H5Gopen2(file_, group.c_str(), H5P_DEFAULT), H5Gclose);
   if (!g.ok()) throw H5Error("no group '" + group + "' in '" + path_ + "'");
   H5G_info_t info;
   H5Gget_info(g.get(), &info);

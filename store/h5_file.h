@@ -56,6 +56,8 @@ class H5Writer {
 
  private:
   hid_t OpenObject(const std::string& object);
+  void SetScalarAttribute(const std::string& object, const std::string& attr, hid_t type,
+                          const void* value);
   void WriteDataset(const std::string& name, hid_t type, int rank, const hsize_t* dims,
                     const void* data);
   std::string path_;
@@ -88,6 +90,10 @@ class H5Reader {
   std::vector<std::string> ListGroup(const std::string& group) const;  // member names, sorted
 
  private:
+  // Every value of dataset `name` into `out` (room for all of them) as the memory type `type`.
+  void ReadAll(const std::string& name, hid_t type, void* out) const;
+  template <class T>
+  std::vector<T> ReadVectorAs(const std::string& name, hid_t type) const;
   std::string path_;
   hid_t file_ = -1;
 };

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <ostream>
@@ -65,20 +66,15 @@ bool IsBaseline(const std::string& isa) {
   return isa.empty() || isa == "x86-64" || isa == "compiler default";
 }
 
-// Why the file cannot be opened as HDF5, or "" when it can.
+// Why a file that HDF5 does not open is not readable (after H5Reader, which silenced HDF5).
 std::string UnreadableReason(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return "no such file";
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
-  if (is_hdf5 <= 0) return "not an HDF5 file (no HDF5 signature), so not a riser result";
-  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  if (f < 0) {
-    return "an HDF5 file that does not open: truncated or damaged (" +
-           std::to_string(fs::file_size(path, ec)) + " bytes)";
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    return "not an HDF5 file (no HDF5 signature), so not a riser result";
   }
-  H5Fclose(f);
-  return "";
+  return "an HDF5 file that does not open: truncated or damaged (" +
+         std::to_string(fs::file_size(path, ec)) + " bytes)";
 }
 
 // Reads the identity attributes of a run's result; throws H5Error naming the missing one.
@@ -178,17 +174,6 @@ int ReproduceRun(const ReproduceOptions& o, const Stored& s, std::ostream& out, 
   return Verdict(o.path, rerun, out, err);
 }
 
-std::vector<std::string> Lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t end = text.find('\n', start);
-    out.push_back(text.substr(start, end - start));
-    if (end == std::string::npos) return out;
-    start = end + 1;
-  }
-}
-
 // An ensemble average's members as /members records them.
 struct Member {
   std::int64_t run_id = 0;
@@ -209,35 +194,28 @@ struct StoredEnsemble {
 // Reads /members and rebuilds each member's case; returns "" or why the average cannot be
 // reproduced from its file (the exit-2 reasons).
 std::string ReadEnsemble(const store::H5Reader& r, const std::string& path, StoredEnsemble& e) {
-  if (!r.Exists("/members/seed")) {
+  const auto stored = store::ReadEnsembleMembers(r);
+  if (!stored) {
     return path +
            " is an ensemble average without /members (written before riser recorded its "
            "runs' seeds): it does not reproduce from its own file";
   }
   const auto ids = r.ReadVectorInt("/run_ids");
-  const auto seeds = r.ReadVectorUint64("/members/seed");
-  const auto hashes = Lines(r.ReadStringAttribute("/members", "case_sha256"));
-  const auto versions = Lines(r.ReadStringAttribute("/members", "solver_version"));
-  const auto levels = Lines(r.ReadStringAttribute("/members", "build_isa"));
-  const std::size_t n = ids.size();
-  if (n == 0) return path + ": an average of no runs";
-  if (seeds.size() != n || hashes.size() != n || versions.size() != n || levels.size() != n) {
-    return path + ": /members holds " + std::to_string(seeds.size()) + " seeds for " +
-           std::to_string(n) + " runs in /run_ids: the file is damaged";
-  }
-  const auto parsed = casespec::ParseCaseText(r.ReadStringAttribute("/members", "case_textproto"),
-                                              path + " (/members case_textproto)");
+  if (ids.empty()) return path + ": an average of no runs";
+  const auto parsed =
+      casespec::ParseCaseText(stored->case_textproto, path + " (/members case_textproto)");
   if (!parsed.ok()) return path + ": the members' case text does not parse";
   riser::v1::Case c = parsed.value;
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::string refusal = VersionRefusal(path, versions[k], levels[k]);
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    const store::EnsembleMember& m = stored->members[k];
+    const std::string refusal = VersionRefusal(path, m.solver_version, m.build_isa);
     if (!refusal.empty()) return refusal + " (run-" + std::to_string(ids[k]) + ")";
-    c.set_seed(seeds[k]);
-    if (casespec::CaseSha256(c) != hashes[k]) {
+    c.set_seed(m.seed);
+    if (casespec::CaseSha256(c) != m.case_sha256) {
       return path + ": run-" + std::to_string(ids[k]) + "'s case_sha256 is not that of the " +
-             "members' case with its seed " + std::to_string(seeds[k]) + ": the file was changed";
+             "members' case with its seed " + std::to_string(m.seed) + ": the file was changed";
     }
-    e.members.push_back({ids[k], seeds[k], casespec::CanonicalText(c), ""});
+    e.members.push_back({ids[k], m.seed, casespec::CanonicalText(c), ""});
   }
   e.case_sha256 = r.ReadStringAttribute("/", "case_sha256");
   e.ensemble_id =
@@ -334,14 +312,16 @@ int Reproduce(const ReproduceOptions& o, std::ostream& out, std::ostream& err) {
         << ": both must be >= 1\n";
     return kReproduceRefused;
   }
-  const std::string unreadable = UnreadableReason(o.path);
-  if (!unreadable.empty()) {
-    err << "riser reproduce: " << o.path << ": " << unreadable << "\n";
+  std::unique_ptr<store::H5Reader> file;
+  try {
+    file = std::make_unique<store::H5Reader>(o.path);
+  } catch (const store::H5Error&) {
+    err << "riser reproduce: " << o.path << ": " << UnreadableReason(o.path) << "\n";
     return kReproduceRefused;
   }
+  const store::H5Reader& r = *file;
   Stored s;
   try {
-    const store::H5Reader r(o.path);
     if (!r.HasAttribute("/", "case_textproto") && r.Exists("/run_ids")) {
       return ReproduceEnsemble(o, r, out, err);
     }
